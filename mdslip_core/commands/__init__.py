@@ -1,0 +1,1 @@
+"""CLI subcommands.  Each module here defines ``add_commands(subparsers)``."""

@@ -1,0 +1,72 @@
+"""Exact ballistic flight maps (eq 1: y'' = 0, z'' = -1).
+
+Apex -> touchdown: the leg is held at ``theta_td`` from the apex on, so the toe
+is at ``(y + sin th, z - cos th)`` and touchdown is the first ``t > 0`` with
+``z(t) - cos th = z_g(y(t) + sin th)`` (eq 28 generalised to terrain).  The leg is
+assumed to clear the ground during ascent (massless leg, retracted).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.optimize import brentq
+
+from .model import Apex, Failure
+from .terrain import Flat, Terrain
+
+FLIGHT_HORIZON = 50.0  #: longest descent searched on unbounded terrain [sqrt(r0/g)]
+
+
+def apex_to_touchdown(apex: Apex, theta_td: float, terrain: Terrain):
+    """Descent from ``apex`` to toe strike.
+
+    Returns ``(t, y, z, ydot, zdot, y_toe, z_toe, failure)`` with the body state
+    at touchdown.  ``failure`` is :class:`Failure.NONE` on success.
+    """
+    s, c = math.sin(theta_td), math.cos(theta_td)
+
+    def gap(t):  # toe height above ground during descent
+        return apex.z - 0.5 * t * t - c - float(terrain.height(apex.y + apex.ydot * t + s))
+
+    g0 = gap(0.0)
+    if g0 < 0.0:
+        return _no_td(Failure.APEX_BELOW_TOUCHDOWN)
+    if isinstance(terrain, Flat):
+        t = math.sqrt(2.0 * g0)
+    else:
+        t = _first_root(gap, apex, terrain, theta_td)
+        if t is None:
+            return _no_td(Failure.NO_TOUCHDOWN)
+    y = apex.y + apex.ydot * t
+    return t, y, apex.z - 0.5 * t * t, apex.ydot, -t, y + s, apex.z - 0.5 * t * t - c, Failure.NONE
+
+
+def _no_td(failure):
+    nan = float("nan")
+    return nan, nan, nan, nan, nan, nan, nan, failure
+
+
+def _first_root(gap, apex: Apex, terrain: Terrain, theta_td: float):
+    """First sign change of the toe gap on a grid fine enough for the terrain features."""
+    if np.isfinite(terrain.zmin):  # the toe cannot fall below zmin before touching
+        t_end = math.sqrt(2.0 * max(apex.z - math.cos(theta_td) - terrain.zmin, 0.0)) + 1e-9
+    else:
+        t_end = FLIGHT_HORIZON
+    dt = min(0.01, terrain.resolution / (4.0 * max(abs(apex.ydot), 1e-9)))
+    t = np.linspace(0.0, t_end, max(int(math.ceil(t_end / dt)), 1) + 1)
+    g = (apex.z - 0.5 * t * t - math.cos(theta_td)
+         - terrain.height(apex.y + apex.ydot * t + math.sin(theta_td)))
+    hit = np.flatnonzero(g <= 0.0)
+    if hit.size == 0:
+        return None
+    i = hit[0]
+    if i == 0:
+        return 0.0
+    return brentq(gap, t[i - 1], t[i], xtol=1e-15, rtol=1e-15)
+
+
+def liftoff_to_apex(y, z, ydot, zdot) -> tuple[Apex, float]:
+    """Ascent from a liftoff state with ``zdot > 0``: (next apex, flight time)."""
+    t = zdot
+    return Apex(z=float(z + 0.5 * zdot * zdot), ydot=float(ydot), y=float(y + ydot * t)), float(t)

@@ -1,0 +1,114 @@
+"""SI <-> dimensionless conversion (paper Table 1), the only place units change.
+
+Scales: length r0 [m], time sqrt(r0/g) [s], velocity sqrt(g r0) [m/s],
+force m g [N], energy and torque m g r0 [J, N m], angular rate sqrt(g/r0) [rad/s].
+Derived parameters: k = k_bar r0/(m g), c = c_bar sqrt(r0/g)/m.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+def _positive(name: str, value: float, allow_zero: bool = False) -> float:
+    value = float(value)
+    ok = value >= 0.0 if allow_zero else value > 0.0
+    if not math.isfinite(value) or not ok:
+        rng = "[0, inf)" if allow_zero else "(0, inf)"
+        raise ValueError(f"{name} must be finite and in {rng}, got {value!r}")
+    return value
+
+
+@dataclass(frozen=True)
+class RobotParams:
+    """Physical hopper parameters in SI.
+
+    mass [kg], rest_length r0 [m], stiffness k_bar [N/m], damping c_bar [N s/m],
+    gravity g [m/s^2].
+    """
+
+    mass: float = 10.0
+    rest_length: float = 1.0
+    stiffness: float = 36.0 * 10.0 * 9.81
+    damping: float = 0.96 * 10.0 * math.sqrt(9.81)
+    gravity: float = 9.81
+
+    def __post_init__(self):
+        for name in ("mass", "rest_length", "stiffness", "gravity"):
+            object.__setattr__(self, name, _positive(name, getattr(self, name)))
+        object.__setattr__(self, "damping", _positive("damping", self.damping, True))
+
+    @classmethod
+    def from_dimensionless(cls, k: float, c: float, mass: float = 10.0,
+                           rest_length: float = 1.0, gravity: float = 9.81) -> "RobotParams":
+        """SI parameters that realise dimensionless stiffness ``k`` and damping ``c``."""
+        _positive("k", k)
+        _positive("c", c, True)
+        p = cls(mass, rest_length, 1.0, 0.0, gravity)
+        return cls(mass, rest_length, k * p.force / rest_length, c * mass / p.time, gravity)
+
+    # scales ------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        """Time scale sqrt(r0/g) [s]."""
+        return math.sqrt(self.rest_length / self.gravity)
+
+    @property
+    def length(self) -> float:
+        return self.rest_length
+
+    @property
+    def velocity(self) -> float:
+        """Velocity scale sqrt(g r0) [m/s]."""
+        return math.sqrt(self.gravity * self.rest_length)
+
+    @property
+    def force(self) -> float:
+        """Force scale m g [N]."""
+        return self.mass * self.gravity
+
+    @property
+    def energy(self) -> float:
+        """Energy and torque scale m g r0 [J] = [N m]."""
+        return self.mass * self.gravity * self.rest_length
+
+    # dimensionless model parameters ------------------------------------
+    @property
+    def k(self) -> float:
+        """Dimensionless stiffness k = k_bar r0/(m g)."""
+        return self.stiffness * self.rest_length / self.force
+
+    @property
+    def c(self) -> float:
+        """Dimensionless damping c = c_bar sqrt(r0/g)/m."""
+        return self.damping * self.time / self.mass
+
+
+_SCALES = {
+    "time": "time", "length": "length", "velocity": "velocity", "force": "force",
+    "energy": "energy", "torque": "energy",
+}
+
+
+def _scale(params: RobotParams, quantity: str) -> float:
+    if quantity == "angle":
+        return 1.0
+    if quantity == "angular_velocity":
+        return 1.0 / params.time
+    if quantity == "acceleration":
+        return params.gravity
+    try:
+        return getattr(params, _SCALES[quantity])
+    except KeyError:
+        allowed = sorted([*_SCALES, "angle", "angular_velocity", "acceleration"])
+        raise ValueError(f"quantity must be one of {allowed}, got {quantity!r}") from None
+
+
+def to_si(value, quantity: str, params: RobotParams):
+    """Dimensionless -> SI for ``quantity`` (works on floats and numpy arrays)."""
+    return value * _scale(params, quantity)
+
+
+def to_dimensionless(value, quantity: str, params: RobotParams):
+    """SI -> dimensionless for ``quantity`` (inverse of :func:`to_si`)."""
+    return value / _scale(params, quantity)
