@@ -124,8 +124,8 @@ class StanceLaw:
         lo = self.predict(t_lo)
         preload = (self.c * self.touchdown.rdot) ** 2 / (2 * self.k)
         release = (self.c * float(lo[2])) ** 2 / (2 * self.k)
-        return {"leg": preload + float(w @ p_leg) - release, "hip": float(w @ p_hip),
-                "damping": float(w @ p_damp),
+        return {"leg": preload + float(w @ p_leg), "hip": float(w @ p_hip),
+                "damping": float(w @ p_damp), "unload": release,
                 "positive": preload + float(w @ (np.maximum(p_leg, 0) + np.maximum(p_hip, 0)))}
 
 

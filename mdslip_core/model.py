@@ -71,11 +71,12 @@ class StrideResult:
 
     ``apex`` is the next apex (None on failure).  ``touchdown``/``liftoff`` are
     polar states; ``toe`` the toe position (y, z); ``t_flight_down``, ``t_stance``
-    and ``t_flight_up`` the phase durations.  ``work`` holds actuator work terms
-    (dimensionless energy): ``leg`` (series actuator, including the spring preload
-    at touchdown and its release at liftoff), ``hip`` (tau theta_dot), ``damping``
-    (energy dissipated, >= 0) and ``positive`` (integral of the positive part of
-    the actuator power, for cost of transport).
+    and ``t_flight_up`` the phase durations.  ``work`` holds stance energy terms
+    (dimensionless): ``leg`` (series actuator, including the spring preload at
+    touchdown), ``hip`` (integral of tau theta_dot), ``damping`` (dissipated, >= 0),
+    ``unload`` (spring energy still stored at liftoff, lost with the massless leg)
+    and ``positive`` (integral of the positive part of the actuator power, for cost
+    of transport).  Energy balance: E_next - E = leg + hip - damping - unload.
     """
 
     ok: bool
@@ -92,5 +93,5 @@ class StrideResult:
 
     @property
     def actuator_work(self) -> float:
-        """Net work of both actuators over the stride."""
+        """Net work of both actuators over the stride (leg + hip)."""
         return self.work.get("leg", 0.0) + self.work.get("hip", 0.0)

@@ -64,7 +64,8 @@ def integrate_stance(k, c, td: PolarState, torque=None, gravity=1.0,
         return StanceOutcome(Failure.NO_LIFTOFF, sample=sample)
     t_lo = float(sol.t_events[0][0])
     x = sol.y_events[0][0]
-    work = {"leg": 0.0, "hip": float(x[4]), "damping": float(x[5]), "positive": float(x[6])}
+    work = {"leg": 0.0, "hip": float(x[4]), "damping": float(x[5]),
+            "unload": (c * float(x[2])) ** 2 / (2.0 * k), "positive": float(x[6])}
     return StanceOutcome(Failure.NONE, t_lo, PolarState(*map(float, x[:4])), work, sample)
 
 
