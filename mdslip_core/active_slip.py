@@ -63,7 +63,7 @@ class ActiveSLIP(HopperModel):
         r, th, rd, w = sample(t)
         if np.any(r <= 0.0):
             return StanceOutcome(Failure.BODY_HIT_GROUND, sample=sample)
-        force = np.gradient(rd, t, edge_order=2) - r * w**2 + np.cos(th)  # F = r'' - r th'^2 + cos th
+        force = np.gradient(rd, t, edge_order=2) - r * w**2 + np.cos(th)  # r'' - r th'^2 + cos
         if np.any(force < 0.0):
             return StanceOutcome(Failure.NO_FLIGHT, sample=sample)
         lo = PolarState(1.0, -th0, -rd0, w0)
@@ -74,8 +74,8 @@ class ActiveSLIP(HopperModel):
         spring = force + self.c * rd
         dr_act = spring / self.k + r - 1.0
         p_leg = spring * np.gradient(dr_act, t, edge_order=2)
-        return {"leg": float(spring[0]) ** 2 / (2 * self.k) + float(np.trapezoid(p_leg, t)), "hip": 0.0,
+        preload = float(spring[0]) ** 2 / (2 * self.k)
+        return {"leg": preload + float(np.trapezoid(p_leg, t)), "hip": 0.0,
                 "damping": float(np.trapezoid(self.c * rd**2, t)),
                 "unload": float(spring[-1]) ** 2 / (2 * self.k),
-                "positive": float(spring[0]) ** 2 / (2 * self.k)
-                + float(np.trapezoid(np.maximum(p_leg, 0.0), t))}
+                "positive": preload + float(np.trapezoid(np.maximum(p_leg, 0.0), t))}

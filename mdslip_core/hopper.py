@@ -46,6 +46,7 @@ class HopperModel:
 
     name = "hopper"
     controls: tuple[str, ...] = ()
+    stance_horizon: float = STANCE_HORIZON  #: longest stance searched [sqrt(r0/g)]
 
     def __init__(self, k: float = 36.0, c: float = 0.0):
         self.k = check_finite("k", k, 1e-9)

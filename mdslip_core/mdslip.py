@@ -77,7 +77,7 @@ class StanceLaw:
     """
 
     def __init__(self, k: float, c: float, touchdown: PolarState, C0: float = 0.0,
-                 C1: float = 0.0):
+                 C1: float = 0.0, horizon: float = STANCE_HORIZON):
         if touchdown.thetadot == 0.0 or math.sin(touchdown.theta + C1) == 0.0:
             raise ValueError("MD-SLIP stance law undefined: need thetadot_td != 0 and "
                              "sin(theta_td + C1) != 0 (eq 22)")
@@ -85,7 +85,7 @@ class StanceLaw:
         self.touchdown = touchdown
         self.coef = coefficients(touchdown.rdot, touchdown.theta, touchdown.thetadot, k, C0, C1)
         self.A0, self.A1, self.B0, self.B1 = (float(x) for x in self.coef)
-        self.failure, self.t_liftoff = _find_liftoff(self)
+        self.failure, self.t_liftoff = _find_liftoff(self, horizon)
 
     def __call__(self, t, x):
         """(dr_act, tau) for measured leg state x = (r, theta, rdot, thetadot) at time t."""
@@ -129,7 +129,7 @@ class StanceLaw:
                 "positive": preload + float(w @ (np.maximum(p_leg, 0) + np.maximum(p_hip, 0)))}
 
 
-def _find_liftoff(law: StanceLaw, horizon: float = STANCE_HORIZON):
+def _find_liftoff(law: StanceLaw, horizon: float):
     """First zero of the leg force after it turns compressive; checks the leg on the way."""
     h = math.pi / (32.0 * math.sqrt(law.k))
     t0 = 0.0
@@ -164,7 +164,7 @@ class MDSLIP(HopperModel):
 
     def stance_law(self, touchdown: PolarState, C0: float = 0.0, C1: float = 0.0) -> StanceLaw:
         """Build the stance law (eqs 13, 21) from the measured touchdown state."""
-        return StanceLaw(self.k, self.c, touchdown, C0, C1)
+        return StanceLaw(self.k, self.c, touchdown, C0, C1, self.stance_horizon)
 
     def stance(self, td: PolarState, C0: float = 0.0, C1: float = 0.0) -> StanceOutcome:
         try:

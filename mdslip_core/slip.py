@@ -76,11 +76,11 @@ class SLIP(HopperModel):
     controls = ()
 
     def stance(self, td: PolarState) -> StanceOutcome:
-        return integrate_stance(self.k, self.c, td)
+        return integrate_stance(self.k, self.c, td, horizon=self.stance_horizon)
 
     def stance_law(self, touchdown: PolarState) -> "TorqueProfileLaw":
         """Passive stance: zero commands, integrated prediction."""
-        return TorqueProfileLaw(self.k, self.c, touchdown, 0.0, None)
+        return TorqueProfileLaw(self.k, self.c, touchdown, 0.0, None, self.stance_horizon)
 
 
 class TDSLIP(HopperModel):
@@ -102,13 +102,13 @@ class TDSLIP(HopperModel):
         t_f = self._consistent_tf(touchdown, tau0)
         if t_f is None:
             return TorqueProfileLaw.invalid(touchdown, Failure.NO_LIFTOFF)
-        return TorqueProfileLaw(self.k, self.c, touchdown, tau0, t_f)
+        return TorqueProfileLaw(self.k, self.c, touchdown, tau0, t_f, self.stance_horizon)
 
     def _consistent_tf(self, td: PolarState, tau0: float):
         """Secant iteration on g(t_f) = T_lo(t_f) - t_f (tolerance 1e-12)."""
-        t_lo = integrate_stance(self.k, self.c, td).t_lo
+        t_lo = integrate_stance(self.k, self.c, td, horizon=self.stance_horizon).t_lo
         if tau0 == 0.0:
-            return t_lo if math.isfinite(t_lo) else STANCE_HORIZON
+            return t_lo if math.isfinite(t_lo) else self.stance_horizon
         if not math.isfinite(t_lo):
             t_lo = math.pi / self.omega
         x0, g0 = t_lo, self._g(td, tau0, t_lo)
@@ -125,7 +125,8 @@ class TDSLIP(HopperModel):
         return None
 
     def _g(self, td, tau0, t_f):
-        return integrate_stance(self.k, self.c, td, _ramp(tau0, t_f)).t_lo - t_f
+        return integrate_stance(self.k, self.c, td, _ramp(tau0, t_f),
+                                horizon=self.stance_horizon).t_lo - t_f
 
 
 def _ramp(tau0, t_f):
@@ -138,10 +139,11 @@ class TorqueProfileLaw:
     ``law(t, state) -> (dr_act, tau)`` with dr_act = 0; ``predict(t)`` integrates.
     """
 
-    def __init__(self, k, c, touchdown: PolarState, tau0: float, t_f: float | None):
+    def __init__(self, k, c, touchdown: PolarState, tau0: float, t_f: float | None,
+                 horizon: float = STANCE_HORIZON):
         self.touchdown, self.tau0, self.t_f = touchdown, tau0, t_f
         torque = _ramp(tau0, t_f) if (t_f is not None and tau0 != 0.0) else None
-        self.outcome = integrate_stance(k, c, touchdown, torque)
+        self.outcome = integrate_stance(k, c, touchdown, torque, horizon=horizon)
         self.failure, self.t_liftoff = self.outcome.failure, self.outcome.t_lo
 
     @classmethod
