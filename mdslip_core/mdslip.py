@@ -150,7 +150,7 @@ def _find_liftoff(law: StanceLaw, horizon: float):
             lo = t[neg[0] - 1] if neg[0] > 0 else t0
             t_lo = brentq(lambda s: float(law.leg_force(s)), lo, t[neg[0]],
                           xtol=1e-15, rtol=1e-15, maxiter=200)
-            return Failure.NONE, t_lo
+            return (Failure.NONE, t_lo) if t_lo <= horizon else (Failure.NO_LIFTOFF, float("nan"))
         first = False
         t0 = float(t[-1])
     return Failure.NO_LIFTOFF, float("nan")
