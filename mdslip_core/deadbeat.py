@@ -1,0 +1,326 @@
+"""Apex deadbeat planner: a numeric inverse of the apex return map (Sect. 5.2, Fig 13).
+
+At each apex ``w_i`` the planner picks the controls ``u`` so that the predicted next
+apex ``F(w_i; u)`` equals the target ``w_d``.  The error it drives to zero is the
+relative apex error of eqs 44-45,
+
+    e(u) = ((z1 - z_d)/z_d, (ydot1 - ydot_d)/ydot_d),   residual = |e|.
+
+Unknowns per model (``model.controls`` decides):
+
+* SLIP: ``theta_td`` only - one unknown, two targets, so the plan is the
+  least-squares minimiser of |e| (exact only if the target is reachable, e.g.
+  same energy for the conservative SLIP).
+* TD-SLIP: ``theta_td, alpha`` - a 2x2 root.
+* MD-SLIP: ``theta_td, C0, C1`` - one spare degree of freedom, resolved by
+  ``spare``:
+
+  - ``"symmetric"`` (default): theta_td is the symmetric-gait angle of the
+    *current* apex (t_b = t_theta0, eqs 34-36, measured from the expected
+    ground) and (C0, C1) are solved.  The rule is memoryless, the 2x2 system is
+    well conditioned (C0 mainly sets the energy, C1 the split between z and
+    ydot), and at the target it returns the symmetric periodic gait C0 = C1 = 0.
+  - ``"C0=0"``: hold C0 = 0 and solve (theta_td, C1).
+  - ``"C1=0"``: hold C1 = 0 and solve (theta_td, C0).  Poorly conditioned:
+    theta_td and C0 both mostly change the energy (condition number ~7-20 at
+    the symmetric gait against ~1.5-6 for the other rules), kept for study.
+  - ``"min-change"``: all three unknowns, Gauss-Newton from the warm start
+    (the least change of the controls from the previous plan).
+
+  If the chosen rule finds no exact plan, the planner falls back to a bounded
+  least-squares over all unknowns and returns the best feasible plan with
+  ``ok=False``.
+
+``mode="blind"`` predicts on flat ground at height 0 (the paper's planner);
+``mode="terrain"`` predicts on the terrain object given (the true map).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+from .hopper import check_finite
+from .mdslip import MDSLIP
+from .model import Apex, Failure
+from .terrain import FLAT, Terrain
+
+MODES = ("blind", "terrain")
+SPARE_RULES = ("symmetric", "C0=0", "C1=0", "min-change")
+#: default search box per unknown (dimensionless; theta_td in rad)
+DEFAULT_BOUNDS = {"theta_td": (1e-3, 1.35), "alpha": (-5.0, 5.0), "C0": (-3.0, 3.0),
+                  "C1": (-0.8, 0.8)}
+FAIL_RESIDUAL = 10.0  #: residual component used when a predicted stride fails
+TOL = 1e-8            #: residual below which a plan counts as exact (ok=True)
+
+
+@dataclass
+class Plan:
+    """Controls for one stride: ``theta_td`` [rad], ``controls`` (model keywords),
+    ``predicted`` next apex (None if the best plan still fails), ``ok`` (target
+    reached to ``TOL``), ``residual`` (|e|, see module doc), ``message``."""
+
+    theta_td: float
+    controls: dict
+    predicted: Apex | None
+    ok: bool
+    residual: float
+    message: str = ""
+
+
+def _check_apex(name: str, apex: Apex, need_speed: bool) -> Apex:
+    z = check_finite(f"{name}.z", apex.z)
+    lo = 1e-12 if need_speed else 0.0
+    yd = check_finite(f"{name}.ydot", apex.ydot, lo)
+    return Apex(z, yd, check_finite(f"{name}.y", apex.y))
+
+
+class DeadbeatPlanner:
+    """Numeric inverse of ``model.apex_map`` toward ``target`` (see module doc).
+
+    ``bounds`` overrides entries of :data:`DEFAULT_BOUNDS`; ``terrain`` is used
+    for prediction only in ``mode="terrain"`` (default flat ground).
+    """
+
+    def __init__(self, model, target: Apex, terrain: Terrain | None = None, mode: str = "blind",
+                 bounds: dict | None = None, spare: str = "symmetric", tol: float = TOL):
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        if spare not in SPARE_RULES:
+            raise ValueError(f"spare must be one of {SPARE_RULES}, got {spare!r}")
+        self.model, self.mode, self.spare = model, mode, spare
+        self.target = _check_apex("target", target, need_speed=True)
+        if self.target.z <= 0.0:
+            raise ValueError(f"target.z must be > 0, got {target.z!r}")
+        self.terrain = terrain if terrain is not None else FLAT
+        self.predict_terrain = self.terrain if mode == "terrain" else FLAT
+        self.tol = check_finite("tol", tol, 0.0)
+        self.names = ("theta_td",) + tuple(model.controls)
+        self.bounds = dict(DEFAULT_BOUNDS)
+        for key, val in (bounds or {}).items():
+            if key not in self.names:
+                raise ValueError(f"bounds key must be one of {self.names}, got {key!r}")
+            lo, hi = (check_finite(f"bounds[{key}]", v) for v in val)
+            if not lo < hi:
+                raise ValueError(f"bounds[{key}] needs lo < hi, got {val!r}")
+            self.bounds[key] = (lo, hi)
+        self._last: dict | None = None  # warm start: previous plan's unknowns
+        self._symmetric = MDSLIP(model.k, model.c)
+
+    # -- prediction ----------------------------------------------------------
+    def _observed(self, apex: Apex) -> Apex:
+        return apex if self.mode == "terrain" else Apex(apex.z, apex.ydot, 0.0)
+
+    def predict(self, apex: Apex, values: dict):
+        """Predicted stride under the planner's terrain assumption (a StrideResult)."""
+        ctrl = {n: values[n] for n in self.model.controls}
+        return self.model.apex_map(self._observed(apex), values["theta_td"],
+                                   terrain=self.predict_terrain, **ctrl)
+
+    def error(self, apex: Apex, values: dict) -> np.ndarray | None:
+        """Relative apex error e(u) of the prediction, or None if the stride fails."""
+        res = self.predict(apex, values)
+        if not res.ok:
+            return None
+        t = self.target
+        return np.array([(res.apex.z - t.z) / t.z, (res.apex.ydot - t.ydot) / t.ydot])
+
+    # -- planning ------------------------------------------------------------
+    def plan(self, apex: Apex) -> Plan:
+        """Controls for the stride starting at ``apex`` (never raises on unreachable targets)."""
+        apex = _check_apex("apex", apex, need_speed=False)
+        start = self._initial_guess(apex)
+        if start is None:
+            return Plan(float("nan"), {n: 0.0 for n in self.model.controls}, None, False,
+                        math.inf, "no feasible stride found from this apex")
+        free, fixed = self._unknowns(apex, start)
+        best = self._solve(apex, start, free, fixed)
+        note = ""
+        if best[1] > self.tol and len(free) < len(self.names):
+            alt = self._solve(apex, best[0], self.names, {})
+            if alt[1] < best[1]:
+                best = alt
+                note = f" (fallback: spare rule {self.spare!r} failed, all unknowns solved)"
+        values, resid = best
+        res = self.predict(apex, values)
+        ok = res.ok and resid <= self.tol
+        if res.ok:
+            self._last = values
+        msg = ("target reached" if ok else (
+            f"target not reachable exactly; best feasible plan has residual {resid:.3g}"
+            if res.ok else f"every trial stride failed ({Failure(res.failure).name})")) + note
+        return Plan(values["theta_td"], {n: values[n] for n in self.model.controls},
+                    res.apex if res.ok else None, ok, resid if res.ok else math.inf, msg)
+
+    def reset(self):
+        """Forget the warm start."""
+        self._last = None
+
+    def _unknowns(self, apex: Apex, start: dict):
+        if not isinstance(self.model, MDSLIP) or self.spare == "min-change":
+            return self.names, {}
+        if self.spare in ("C0=0", "C1=0"):
+            held = self.spare[:2]
+            return tuple(n for n in self.names if n != held), {held: 0.0}
+        th = self._symmetric_angle(apex)
+        if not math.isfinite(th):
+            return self.names, {}
+        return ("C0", "C1"), {"theta_td": th}
+
+    def _symmetric_angle(self, apex: Apex) -> float:
+        """Symmetric-gait touchdown angle of ``apex`` above the ground expected below it."""
+        h = 0.0 if self.mode == "blind" else float(self.terrain.height(apex.y))
+        return self._symmetric.symmetric_theta_td(Apex(apex.z - h, apex.ydot), n_scan=120)
+
+    def _initial_guess(self, apex: Apex) -> dict | None:
+        """Warm start if its stride is feasible, else the symmetric angle, else a scan."""
+        zero = {n: 0.0 for n in self.model.controls}
+        for cand in (self._last, "symmetric"):
+            if cand == "symmetric":
+                th = self._symmetric_angle(apex)
+                cand = {"theta_td": th, **zero} if math.isfinite(th) else None
+            if cand is None:
+                continue
+            cand = {**cand, "theta_td": float(np.clip(cand["theta_td"], *self.bounds["theta_td"]))}
+            if self.error(apex, cand) is not None:
+                return cand
+        best, cost = None, math.inf
+        for th in np.linspace(*self.bounds["theta_td"], 25):
+            cand = {"theta_td": float(th), **zero}
+            e = self.error(apex, cand)
+            if e is not None and e @ e < cost:
+                best, cost = cand, float(e @ e)
+        return best
+
+    def _solve(self, apex: Apex, start: dict, free, fixed):
+        """Bounded least squares on e(u) over the ``free`` unknowns; returns (values, |e|)."""
+        free = tuple(free)
+
+        def values_of(x):
+            return {**start, **fixed, **dict(zip(free, (float(v) for v in x), strict=True))}
+
+        def fun(x):
+            e = self.error(apex, values_of(x))
+            return np.full(2, FAIL_RESIDUAL) if e is None else e
+
+        lo = np.array([self.bounds[n][0] for n in free])
+        hi = np.array([self.bounds[n][1] for n in free])
+        x0 = np.clip([start[n] for n in free], lo + 1e-12, hi - 1e-12)
+        if len(free) == 1:
+            sol = minimize_scalar(lambda x: float(fun([x]) @ fun([x])), bounds=(lo[0], hi[0]),
+                                  method="bounded", options={"xatol": 1e-12})
+            x = np.array([sol.x])
+            if float(fun(x) @ fun(x)) > float(fun(x0) @ fun(x0)):
+                x = x0
+        else:
+            x = _gauss_newton(fun, x0, lo, hi)
+        e = fun(x)
+        return values_of(x), float(np.linalg.norm(e))
+
+
+def _gauss_newton(fun, x0, lo, hi, max_iter=40, rel_step=1e-7):
+    """Damped Gauss-Newton on ``fun`` inside the box [lo, hi].
+
+    Forward-difference Jacobian; the step is the minimum-norm least-squares
+    solution (``lstsq``), so square, under- and over-determined systems all work.
+    Backtracks until |e| decreases; failed strides (FAIL_RESIDUAL) are rejected.
+    """
+    x = np.asarray(x0, float)
+    e = fun(x)
+    for _ in range(max_iter):
+        norm = float(np.linalg.norm(e))
+        if norm < 1e-15:
+            break
+        h = rel_step * np.maximum(1.0, np.abs(x))
+        h = np.where(x + h > hi, -h, h)
+        jac = np.column_stack([(fun(x + h[i] * np.eye(x.size)[i]) - e) / h[i]
+                               for i in range(x.size)])
+        step = np.linalg.lstsq(jac, -e, rcond=None)[0]
+        t = 1.0
+        while t > 1e-6:
+            xn = np.clip(x + t * step, lo, hi)
+            en = fun(xn)
+            if float(np.linalg.norm(en)) < norm:
+                break
+            t *= 0.5
+        else:
+            break
+        moved = float(np.linalg.norm(xn - x))
+        x, e = xn, en
+        if moved < 1e-16 * (1.0 + float(np.linalg.norm(x))):
+            break
+    return x
+
+
+def tracking_errors(apexes, target: Apex) -> dict:
+    """P_z, P_ydot, P_a of eqs 44-46 [%] over the given apexes (list of Apex)."""
+    z = np.array([a.z for a in apexes], float)
+    yd = np.array([a.ydot for a in apexes], float)
+    if z.size == 0:
+        return {"P_z": math.nan, "P_ydot": math.nan, "P_a": math.nan}
+    ez = (z - target.z) / target.z
+    ey = (yd - target.ydot) / target.ydot
+    return {"P_z": 100 * math.sqrt(np.mean(ez**2)), "P_ydot": 100 * math.sqrt(np.mean(ey**2)),
+            "P_a": 100 * math.sqrt(np.mean(ez**2 + ey**2))}
+
+
+@dataclass
+class ClosedLoopRun:
+    """Result of :func:`run_closed_loop`: ``apexes[0]`` is the initial apex, ``plans[i]``
+    the plan applied from ``apexes[i]``; ``failure`` is the failure of the last stride
+    (Failure.NONE if all ``n_strides`` completed)."""
+
+    target: Apex
+    apexes: list = field(default_factory=list)
+    plans: list = field(default_factory=list)
+    failure: Failure = Failure.NONE
+
+    @property
+    def ok(self) -> bool:
+        return self.failure == Failure.NONE
+
+    @property
+    def errors(self) -> dict:
+        """eqs 44-46 over the apexes reached by the controller (apexes[1:])."""
+        return tracking_errors(self.apexes[1:], self.target)
+
+    @property
+    def P_z(self) -> float:
+        return self.errors["P_z"]
+
+    @property
+    def P_ydot(self) -> float:
+        return self.errors["P_ydot"]
+
+    @property
+    def P_a(self) -> float:
+        return self.errors["P_a"]
+
+    def as_array(self) -> np.ndarray:
+        """Apexes as an (n, 3) array of (z, ydot, y)."""
+        return np.array([(a.z, a.ydot, a.y) for a in self.apexes], float).reshape(-1, 3)
+
+
+def run_closed_loop(model, planner: DeadbeatPlanner, apex0: Apex, n_strides: int,
+                    terrain: Terrain | None = None) -> ClosedLoopRun:
+    """Fig 13 loop: plan at each apex, simulate the true stride on ``terrain``."""
+    if int(n_strides) != n_strides or n_strides < 0:
+        raise ValueError(f"n_strides must be a non-negative integer, got {n_strides!r}")
+    terrain = terrain if terrain is not None else FLAT
+    run = ClosedLoopRun(planner.target, [apex0])
+    apex = apex0
+    for _ in range(int(n_strides)):
+        plan = planner.plan(apex)
+        run.plans.append(plan)
+        if not math.isfinite(plan.theta_td):
+            run.failure = Failure.INVALID_CONTROL
+            break
+        res = model.apex_map(apex, plan.theta_td, terrain=terrain, **plan.controls)
+        if not res.ok:
+            run.failure = Failure(res.failure)
+            break
+        apex = res.apex
+        run.apexes.append(apex)
+    return run
