@@ -1,0 +1,33 @@
+"""The ``mdslip`` command line: help for every subcommand, clear errors, real output."""
+import subprocess
+import sys
+
+import pytest
+
+from mdslip_core.cli import build_parser, main
+
+SUBCOMMANDS = sorted(build_parser()._subparsers._group_actions[0].choices)
+
+
+@pytest.mark.parametrize("cmd", SUBCOMMANDS)
+def test_every_subcommand_has_help(cmd, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main([cmd, "--help"])
+    assert exc.value.code == 0
+    assert "usage: mdslip" in capsys.readouterr().out
+
+
+def test_hop_symmetric_gait_prints_a_periodic_apex_sequence(tmp_path, capsys):
+    assert main(["hop", "--strides", "3", "--out", str(tmp_path)]) == 0
+    rows = [line.split() for line in capsys.readouterr().out.splitlines()
+            if line.split() and line.split()[0].isdigit()]
+    zs = [float(r[1]) for r in rows]
+    assert len(zs) == 4 and max(abs(z - 1.2) for z in zs) <= 1e-7  # 8 printed decimals
+    assert (tmp_path / "hop.png").stat().st_size > 1000
+
+
+def test_bad_argument_is_a_clear_error():
+    out = subprocess.run([sys.executable, "-m", "mdslip_core.cli", "hop", "--strides", "-2"],
+                         capture_output=True, text=True)
+    assert out.returncode == 2
+    assert "--strides must be in [1, 10000]" in out.stderr
