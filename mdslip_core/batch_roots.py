@@ -1,0 +1,45 @@
+"""Vectorised bracketed root finding for the batch engine (one root per hopper)."""
+from __future__ import annotations
+
+import numpy as np
+
+EPS = np.finfo(float).eps
+
+
+def illinois(fun, a, b, fa, fb, xtol=1e-15, maxiter=200):
+    """Roots of ``fun`` on brackets ``[a, b]`` (arrays, ``fa > 0 >= fb`` or the reverse).
+
+    ``fun(x, idx)`` evaluates hopper(s) ``idx`` at ``x`` (1-D arrays).  Illinois-modified
+    regula falsi with a bisection fallback whenever an estimate leaves the bracket;
+    stops per hopper when the bracket is narrower than ``xtol + 4 eps |x|`` or ``f = 0``
+    (the tolerance of the scalar ``brentq(xtol=1e-15, rtol=1e-15)``).
+    """
+    a, b = np.array(a, float), np.array(b, float)
+    fa, fb = np.array(fa, float), np.array(fb, float)
+    x = np.where(fa == 0.0, a, b)
+    side = np.zeros(a.shape, int)  # which end was kept last: -1 a, +1 b
+    act = np.flatnonzero((fa != 0.0) & (fb != 0.0))
+    for _ in range(maxiter):
+        if act.size == 0:
+            break
+        aa, bb, fA, fB = a[act], b[act], fa[act], fb[act]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            xm = bb - fB * (bb - aa) / (fB - fA)
+        lo, hi = np.minimum(aa, bb), np.maximum(aa, bb)
+        xm = np.where((xm > lo) & (xm < hi), xm, 0.5 * (aa + bb))
+        fm = fun(xm, act)
+        x[act] = xm
+        same_b = np.sign(fm) == np.sign(fB)
+        # replace b: keep a; halve fa if a was kept twice in a row
+        kb = act[same_b]
+        b[kb], fb[kb] = xm[same_b], fm[same_b]
+        fa[kb] = np.where(side[kb] == -1, 0.5 * fa[kb], fa[kb])
+        side[kb] = -1
+        ka = act[~same_b]
+        a[ka], fa[ka] = xm[~same_b], fm[~same_b]
+        fb[ka] = np.where(side[ka] == 1, 0.5 * fb[ka], fb[ka])
+        side[ka] = 1
+        width = np.abs(b[act] - a[act])
+        done = (fm == 0.0) | (width <= xtol + 4.0 * EPS * np.abs(xm)) | ~np.isfinite(fm)
+        act = act[~done]
+    return x
