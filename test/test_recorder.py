@@ -1,0 +1,296 @@
+"""The ``recorder`` executable writes complete, valid rosbag2 (MCAP) bags.
+
+Known counts of several standard message types are published by a plain test node while
+the installed ``recorder`` runs as a subprocess; after SIGINT the bag is read back with
+rosbags and, independently, walked record by record as MCAP, and the payloads are decoded
+with rclpy's own deserializer.
+"""
+from __future__ import annotations
+
+import struct
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
+from nav_msgs.msg import Odometry  # noqa: E402
+from rclpy.event_handler import PublisherEventCallbacks  # noqa: E402
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.serialization import deserialize_message  # noqa: E402
+from ros_procs import Proc, executable, processes, ros_context, spin_until  # noqa: E402
+from ruamel.yaml import YAML  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Bool, Float64MultiArray  # noqa: E402
+
+from mdslip_ros import bag  # noqa: E402
+from mdslip_ros.recorder_node import request_qos  # noqa: E402
+
+RELIABLE = QoSProfile(depth=1000)  # deep enough that the publisher itself never drops
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+BEST_EFFORT = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
+
+
+def joint_state(i):
+    m = JointState(name=["leg", "hip"], position=[1.0 + 1e-3 * i, -0.3 + 1e-4 * i],
+                   velocity=[0.5 * i, -0.25 * i], effort=[100.0 + i, 1e-6 * i])
+    m.header.stamp.sec, m.header.stamp.nanosec, m.header.frame_id = i, 7 * i, "base_link"
+    return m
+
+
+def odometry(i):
+    m = Odometry(child_frame_id="base_link")
+    m.header.frame_id = "odom"
+    m.pose.pose.position.x, m.pose.pose.position.z = 0.01 * i, 1.2 - 1e-3 * i
+    m.twist.twist.linear.x = 2.0 + i
+    m.pose.covariance[35] = float(i)
+    return m
+
+
+def diagnostics(i):
+    status = DiagnosticStatus(level=DiagnosticStatus.WARN, name="simulator", message=f"m{i}",
+                              values=[KeyValue(key="tick", value=str(i))])
+    return DiagnosticArray(status=[status])
+
+
+# topic -> (type, QoS, message factory, count, published before the recorder starts?)
+EARLY = {"/hopper/terrain_like": (Float64MultiArray, LATCHED,
+                                  lambda i: Float64MultiArray(data=[0.0, 0.5, -0.25]), 1)}
+LIVE = {
+    "/hopper/joint_states": (JointState, RELIABLE, joint_state, 400),
+    "/hopper/odom": (Odometry, RELIABLE, odometry, 250),
+    "/hopper/contact": (Bool, RELIABLE, lambda i: Bool(data=i % 3 == 0), 137),
+    "/diagnostics": (DiagnosticArray, RELIABLE, diagnostics, 20),
+}
+LATE = {"/late/commands": (Float64MultiArray, RELIABLE,
+                           lambda i: Float64MultiArray(data=[float(i), -float(i), 1e-9 * i]), 60)}
+SPARSE_TOPIC, LATE_TOPIC = "/hopper/markers_like", "/late/commands"
+SPARSE = {SPARSE_TOPIC: (Bool, BEST_EFFORT, lambda i: Bool(data=True), 5)}
+ALL = {**EARLY, **LIVE, **LATE, **SPARSE}
+
+
+def _publish_all(node, specs, matched):
+    pubs = {}
+    for topic, (typ, qos, _, _) in specs.items():
+        cbs = PublisherEventCallbacks(
+            matched=lambda s, t=topic: matched.__setitem__(t, s.current_count))
+        pubs[topic] = node.create_publisher(typ, topic, qos, event_callbacks=cbs)
+    return pubs
+
+
+def _send(pubs, specs):
+    """Interleave the topics' messages; return what was sent per topic."""
+    sent = {t: [] for t in specs}
+    for i in range(max(s[3] for s in specs.values())):
+        for topic, (_, _, make, count) in specs.items():
+            if i < count:
+                msg = make(i)
+                pubs[topic].publish(msg)
+                sent[topic].append(msg)
+    return sent
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory):
+    """Record EARLY (latched, before start), LIVE, LATE (new topic) and SPARSE topics."""
+    tmp = tmp_path_factory.mktemp("rec")
+    out = tmp / "bag"
+    topics = "[" + ", ".join(ALL) + "]"
+    with ros_context() as (ctx, executor), processes() as procs:
+        node = rclpy.create_node("bag_test_publisher", context=ctx)
+        executor.add_node(node)
+        matched = {}
+        pubs = _publish_all(node, {**EARLY, **LIVE, **SPARSE}, matched)
+        sent = _send({t: pubs[t] for t in EARLY}, EARLY)
+        recorder = Proc([executable("recorder"), "--ros-args", "-p", f"output:={out}",
+                         "-p", f"topics:={topics}", "-p", "discovery_period:=0.05"],
+                        tmp / "recorder.log")
+        procs.append(recorder)
+        live = {**LIVE, **SPARSE}
+        assert spin_until(executor, lambda: all(matched.get(t) for t in live), 30), \
+            recorder.output()
+        sent.update(_send(pubs, live))
+        pubs.update(_publish_all(node, LATE, matched))
+        assert spin_until(executor, lambda: matched.get(LATE_TOPIC), 30), recorder.output()
+        sent.update(_send(pubs, LATE))
+        # SIGINT right after the last publish: the recorder must drain before closing
+        code = recorder.stop()
+        infos = {t: node.get_publishers_info_by_topic(t)[0] for t in ALL}
+        node.destroy_node()
+    assert code == 0, recorder.output()
+    return out, sent, infos, recorder.output()
+
+
+def test_counts_equal_what_was_published(recording):
+    out, sent, _, log = recording
+    counts = bag.topic_counts(out)
+    for topic in {**EARLY, **LIVE, **LATE}:
+        assert counts[topic] == len(sent[topic]), (topic, log)
+    # best effort may drop on overload, never invent
+    assert 1 <= counts[SPARSE_TOPIC] <= len(sent[SPARSE_TOPIC])
+    assert "closed" in log
+
+
+def test_types_and_payloads_round_trip(recording):
+    out, sent, _, _ = recording
+    msgs = bag.read_bag(out)
+    assert [m.stamp_ns for m in msgs] == sorted(m.stamp_ns for m in msgs)
+    for topic in {**EARLY, **LIVE, **LATE}:
+        typ = ALL[topic][0]
+        got = [m for m in msgs if m.topic == topic]
+        assert {m.msgtype for m in got} == {typ.__module__.split(".")[0] + "/msg/" + typ.__name__}
+        # rclpy's deserializer decodes the stored bytes back to the exact sent messages
+        assert [deserialize_message(m.raw, typ) for m in got] == sent[topic]
+    joints = [m.msg for m in msgs if m.topic == "/hopper/joint_states"]
+    assert [j.position[0] for j in joints] == [s.position[0] for s in sent["/hopper/joint_states"]]
+    assert joints[-1].name == ["leg", "hip"] and joints[-1].header.stamp.nanosec == 7 * 399
+    odom = [m.msg for m in msgs if m.topic == "/hopper/odom"]
+    assert [o.pose.covariance[35] for o in odom] == [float(i) for i in range(250)]
+    diag = [m.msg for m in msgs if m.topic == "/diagnostics"]
+    assert [d.status[0].values[0].value for d in diag] == [str(i) for i in range(20)]
+
+
+def test_metadata_is_rosbag2_v9(recording):
+    out, sent, infos, _ = recording
+    info = bag.read_metadata(out)
+    assert info["version"] == 9 and info["storage_identifier"] == "mcap"
+    assert all((out / f).is_file() for f in info["relative_file_paths"])
+    per_topic = {t["topic_metadata"]["name"]: t for t in info["topics_with_message_count"]}
+    assert set(per_topic) == set(ALL)
+    assert info["message_count"] == sum(t["message_count"] for t in per_topic.values())
+    assert info["files"][0]["message_count"] == info["message_count"]
+    for topic, entry in per_topic.items():
+        meta = entry["topic_metadata"]
+        assert meta["serialization_format"] == "cdr"
+        assert meta["type_description_hash"] == str(infos[topic].topic_type_hash)
+        (offer,) = meta["offered_qos_profiles"]  # one publisher per topic
+        qos = ALL[topic][1]
+        assert offer["reliability"] == qos.reliability.name.lower()
+        assert offer["durability"] == qos.durability.name.lower()
+        assert offer["liveliness"] == "automatic"
+        assert set(offer["deadline"]) == {"sec", "nsec"}
+
+
+def _string(buf, pos):
+    (n,) = struct.unpack_from("<I", buf, pos)
+    return buf[pos + 4:pos + 4 + n].decode(), pos + 4 + n
+
+
+def _string_map(buf, pos):
+    (n,) = struct.unpack_from("<I", buf, pos)
+    end, out = pos + 4 + n, {}
+    pos += 4
+    while pos < end:
+        key, pos = _string(buf, pos)
+        out[key], pos = _string(buf, pos)
+    return out, end
+
+
+def _records(buf, pos, end):
+    while pos < end:
+        op, n = struct.unpack_from("<BQ", buf, pos)
+        yield op, buf[pos + 9:pos + 9 + n]
+        pos += 9 + n
+
+
+def walk_mcap(path):
+    """Independent MCAP reader (spec opcodes): channels, schemas, messages, metadata."""
+    data = path.read_bytes()
+    magic = b"\x89MCAP0\r\n"
+    assert data[:8] == magic and data[-8:] == magic
+    channels, schemas, counts, metadata = {}, {}, {}, {}
+
+    def visit(op, rec):
+        if op == 0x03:  # schema
+            sid, = struct.unpack_from("<H", rec)
+            schemas[sid], _ = _string(rec, 2)
+        elif op == 0x04:  # channel
+            cid, sid = struct.unpack_from("<HH", rec)
+            topic, pos = _string(rec, 4)
+            encoding, pos = _string(rec, pos)
+            channels[cid] = (topic, schemas[sid], encoding, _string_map(rec, pos)[0])
+        elif op == 0x05:  # message
+            cid, = struct.unpack_from("<H", rec)
+            counts[channels[cid][0]] = counts.get(channels[cid][0], 0) + 1
+        elif op == 0x06:  # chunk (uncompressed): start, end, size, crc, compression, records
+            compression, pos = _string(rec, 28)
+            assert compression == ""
+            (n,) = struct.unpack_from("<Q", rec, pos)
+            for inner in _records(rec, pos + 8, pos + 8 + n):
+                visit(*inner)
+        elif op == 0x0C:  # metadata
+            name, pos = _string(rec, 0)
+            metadata[name] = _string_map(rec, pos)[0]
+
+    for op, rec in _records(data, 8, len(data) - 8):
+        if op == 0x02:  # footer: the summary is a repeat of what was seen
+            break
+        visit(op, rec)
+    return channels, counts, metadata
+
+
+def test_mcap_file_agrees_with_metadata(recording):
+    out, _, _, _ = recording
+    info = bag.read_metadata(out)
+    channels, counts, metadata = walk_mcap(out / info["relative_file_paths"][0])
+    assert counts == bag.topic_counts(out)
+    yaml = YAML(typ="safe")
+    per_topic = {t["topic_metadata"]["name"]: t["topic_metadata"]
+                 for t in info["topics_with_message_count"]}
+    for topic, schema, encoding, user in channels.values():
+        assert encoding == "cdr" and schema == per_topic[topic]["type"]
+        assert yaml.load(user["offered_qos_profiles"]) == per_topic[topic]["offered_qos_profiles"]
+    stored = yaml.load(metadata["rosbag2"]["serialized_metadata"])
+    assert stored["version"] == 9 and stored["message_count"] == info["message_count"]
+
+
+def test_request_qos_adapts_to_offers():
+    reliable, latched, best = QoSProfile(depth=1), LATCHED, BEST_EFFORT
+    q = request_qos([reliable, latched], depth=7)
+    assert (q.reliability, q.durability, q.depth) == (
+        ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE, 7)
+    q = request_qos([latched, latched], depth=1)
+    assert q.durability == DurabilityPolicy.TRANSIENT_LOCAL
+    assert request_qos([reliable, best], 1).reliability == ReliabilityPolicy.BEST_EFFORT
+
+
+def test_msg_files_give_the_same_definitions_as_the_store():
+    """Types found from installed .msg files hash like the rosbags Jazzy store (RIHS01)."""
+    from rosbags.typesys import Stores, get_typestore
+
+    empty, store = get_typestore(Stores.EMPTY), bag.jazzy_typestore()
+    for name in ("nav_msgs/msg/Odometry", "visualization_msgs/msg/MarkerArray",
+                 "diagnostic_msgs/msg/DiagnosticArray"):
+        bag.ensure_type(empty, name)
+        assert empty.hash_rihs01(name) == store.hash_rihs01(name)
+    with pytest.raises(ValueError, match="no_such_pkg/msg/Nope"):
+        bag.ensure_type(empty, "no_such_pkg/msg/Nope")
+
+
+@pytest.mark.parametrize("args, expect", [
+    (["-p", "queue_depth:=0"], "Min: 1"),
+    (["-p", "discovery_period:=100.0"], "Max: 10.0"),
+    (["-p", "storage:=rosbag"], "storage: 'rosbag' is not one of ['mcap', 'sqlite3']"),
+    (["-p", "topics:=['bad topic']"], "topics: 'bad topic' is not a valid topic name"),
+])
+def test_bad_parameters_are_refused(tmp_path, args, expect):
+    proc = Proc([executable("recorder"), "--ros-args", "-p", f"output:={tmp_path / 'b'}", *args],
+                tmp_path / "log")
+    try:
+        code = proc.popen.wait(30)
+    finally:
+        proc.stop()
+    assert code == 2 and expect in proc.output(), proc.output()
+    assert not (tmp_path / "b").exists()
+
+
+def test_existing_output_is_refused(tmp_path):
+    (tmp_path / "b").mkdir()
+    proc = Proc([executable("recorder"), "--ros-args", "-p", f"output:={tmp_path / 'b'}"],
+                tmp_path / "log")
+    try:
+        code = proc.popen.wait(30)
+    finally:
+        proc.stop()
+    assert code == 2 and "exists already" in proc.output()
+    assert list((tmp_path / "b").iterdir()) == []
