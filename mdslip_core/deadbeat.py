@@ -136,10 +136,10 @@ class DeadbeatPlanner:
             return Plan(float("nan"), {n: 0.0 for n in self.model.controls}, None, False,
                         math.inf, "no feasible stride found from this apex")
         free, fixed = self._unknowns(apex, start)
-        best = self._solve(apex, start, free, fixed)
+        best = self.solve(apex, start, free, fixed)
         note = ""
         if best[1] > self.tol and len(free) < len(self.names):
-            alt = self._solve(apex, best[0], self.names, {})
+            alt = self.solve(apex, best[0], self.names, {})
             if alt[1] < best[1]:
                 best = alt
                 note = f" (fallback: spare rule {self.spare!r} failed, all unknowns solved)"
@@ -194,8 +194,9 @@ class DeadbeatPlanner:
                 best, cost = cand, float(e @ e)
         return best
 
-    def _solve(self, apex: Apex, start: dict, free, fixed):
-        """Bounded least squares on e(u) over the ``free`` unknowns; returns (values, |e|)."""
+    def solve(self, apex: Apex, start: dict, free, fixed):
+        """Minimise |e(u)| over the unknowns named in ``free`` (others from ``fixed``, then
+        ``start``), inside ``bounds``, starting at ``start``; returns (values, |e|)."""
         free = tuple(free)
 
         def values_of(x):

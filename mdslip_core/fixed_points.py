@@ -1,0 +1,178 @@
+"""Fixed points of the apex return map on flat ground (eq 37): w* = F(w*; u).
+
+* SLIP, c = 0: energy is conserved, so z_next = z forces ydot_next = ydot and the
+  fixed point is the 1-D root of z_next(theta_td) - z (brentq).
+* TD-SLIP: (theta_td, alpha) from the 2x2 system F(w*) = w*.
+* MD-SLIP symmetric gait: C0 = C1 = 0 and theta_td from t_b = t_theta0 (eqs 34-36,
+  :meth:`MDSLIP.symmetric_theta_td`).
+* MD-SLIP asymmetric family: any two of (theta_td, C0, C1) given the third; the
+  family is parameterised by theta_td and starts at the symmetric gait.
+
+The 2x2 solves reuse :meth:`DeadbeatPlanner.solve` with the apex itself as target
+(a fixed point is a deadbeat plan from w* to w*).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+from .deadbeat import DEFAULT_BOUNDS, DeadbeatPlanner
+from .hopper import check_finite
+from .mdslip import MDSLIP
+from .model import Apex
+from .slip import SLIP, TDSLIP
+
+FP_TOL = 1e-9  #: max |F(w) - w| accepted as a fixed point
+
+
+@dataclass
+class FixedPoint:
+    """A periodic gait: ``apex`` w*, ``theta_td`` [rad], model ``controls``; ``residual`` is
+    max |F(w*) - w*| (nan if the stride fails), ``ok`` means residual <= FP_TOL;
+    ``neutral`` marks a gait inside a family of fixed points (one eigenvalue is 1)."""
+
+    apex: Apex
+    theta_td: float
+    controls: dict
+    residual: float
+    neutral: bool = False
+    message: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return bool(self.residual <= FP_TOL)
+
+
+def map_residual(model, apex: Apex, theta_td: float, controls: dict) -> float:
+    """max(|z1 - z|, |ydot1 - ydot|) of one flat-ground stride (nan if it fails)."""
+    if not math.isfinite(theta_td):
+        return math.nan
+    res = model.apex_map(apex, theta_td, **controls)
+    if not res.ok:
+        return math.nan
+    return max(abs(res.apex.z - apex.z), abs(res.apex.ydot - apex.ydot))
+
+
+def _apex(apex: Apex) -> Apex:
+    return Apex(check_finite("apex.z", apex.z, 0.0), check_finite("apex.ydot", apex.ydot, 0.0))
+
+
+def _theta_range(apex: Apex):
+    """Touchdown angles for which the toe reaches flat ground from ``apex``."""
+    lo = math.acos(apex.z) + 1e-9 if apex.z < 1.0 else DEFAULT_BOUNDS["theta_td"][0]
+    return lo, DEFAULT_BOUNDS["theta_td"][1]
+
+
+def _finish(model, apex, theta, controls, neutral, message=""):
+    return FixedPoint(apex, float(theta), controls, map_residual(model, apex, theta, controls),
+                      neutral, message)
+
+
+def slip_fixed_point(model: SLIP, apex: Apex, guess: float | None = None) -> FixedPoint:
+    """Conservative SLIP gait through ``apex``: theta_td with z_next = z (c must be 0)."""
+    if model.c != 0.0 or not isinstance(model, SLIP):
+        raise ValueError(f"slip_fixed_point needs SLIP with c = 0 (energy conservation), "
+                         f"got {model!r}")
+    apex = _apex(apex)
+
+    def gap(th):
+        res = model.apex_map(apex, th)
+        return res.apex.z - apex.z if res.ok else math.nan
+
+    lo, hi = _theta_range(apex)
+    if guess is None:
+        guess = MDSLIP(model.k).symmetric_theta_td(apex)
+    bracket = _bracket(gap, guess if math.isfinite(guess) else 0.5 * (lo + hi), lo, hi)
+    if bracket is None:
+        return FixedPoint(apex, math.nan, {}, math.nan, True, "no SLIP fixed point found")
+    th = brentq(gap, *bracket, xtol=1e-15, rtol=1e-15, maxiter=200)
+    return _finish(model, apex, th, {}, True)
+
+
+def _bracket(f, x0, lo, hi, step=0.01):
+    """Search outward from ``x0`` for a sign change of ``f`` within [lo, hi]."""
+    x0 = min(max(x0, lo), hi)
+    f0 = f(x0)
+    for direction in (1.0, -1.0):
+        a, fa = x0, f0
+        while lo <= a <= hi:
+            b = min(max(a + direction * step, lo), hi)
+            fb = f(b)
+            if math.isfinite(fa) and math.isfinite(fb) and fa * fb <= 0.0:
+                return (a, b) if a < b else (b, a)
+            if b in (lo, hi):
+                break
+            a, fa = b, fb
+    return None
+
+
+def mdslip_symmetric_fixed_point(model: MDSLIP, apex: Apex) -> FixedPoint:
+    """Symmetric MD-SLIP gait through ``apex`` (C0 = C1 = 0, eqs 34-36)."""
+    apex = _apex(apex)
+    th = model.symmetric_theta_td(apex)
+    return _finish(model, apex, th, {"C0": 0.0, "C1": 0.0}, True)
+
+
+def _solve_fixed(model, apex: Apex, start: dict, free) -> FixedPoint:
+    planner = DeadbeatPlanner(model, apex)
+    values, _ = planner.solve(apex, start, free, {})
+    ctrl = {n: values[n] for n in model.controls}
+    return _finish(model, apex, values["theta_td"], ctrl, False)
+
+
+def mdslip_fixed_point(model: MDSLIP, apex: Apex, theta_td: float | None = None,
+                       C1: float | None = None, guess: dict | None = None) -> FixedPoint:
+    """Asymmetric MD-SLIP gait through ``apex``: give ``theta_td`` (solve C0, C1) or ``C1``
+    (solve theta_td, C0).  ``guess`` seeds the unknowns (default: the symmetric gait)."""
+    if (theta_td is None) == (C1 is None):
+        raise ValueError("mdslip_fixed_point needs exactly one of theta_td or C1")
+    apex = _apex(apex)
+    start = {"theta_td": model.symmetric_theta_td(apex), "C0": 0.0, "C1": 0.0}
+    start.update(guess or {})
+    if theta_td is not None:
+        start["theta_td"] = check_finite("theta_td", theta_td, *_theta_range(apex))
+        free = ("C0", "C1")
+    else:
+        start["C1"] = check_finite("C1", C1, *DEFAULT_BOUNDS["C1"])
+        free = ("theta_td", "C0")
+    if not math.isfinite(start["theta_td"]):
+        start["theta_td"] = 0.5 * sum(_theta_range(apex))
+    return _solve_fixed(model, apex, start, free)
+
+
+def tdslip_fixed_point(model: TDSLIP, apex: Apex, guess: dict | None = None) -> FixedPoint:
+    """TD-SLIP gait through ``apex``: (theta_td, alpha) with F(w*) = w*."""
+    apex = _apex(apex)
+    start = {"theta_td": MDSLIP(model.k).symmetric_theta_td(apex), "alpha": 0.0}
+    start.update(guess or {})
+    if not math.isfinite(start["theta_td"]):
+        start["theta_td"] = 0.5 * sum(_theta_range(apex))
+    if guess is None:
+        start["alpha"] = _alpha_guess(model, apex, start["theta_td"])
+    return _solve_fixed(model, apex, start, ("theta_td", "alpha"))
+
+
+def _alpha_guess(model: TDSLIP, apex: Apex, theta_td: float) -> float:
+    """alpha replacing the passive stance's energy loss: tau theta_dot ~ alpha (1 - t/t_f)
+    (tau0 = alpha/theta_dot_td) gives hip work ~ alpha t_s / 2."""
+    passive = model.apex_map(apex, theta_td)
+    if not passive.ok:
+        return 0.0
+    loss = apex.energy - passive.apex.energy
+    return float(np.clip(2.0 * loss / passive.t_stance, *DEFAULT_BOUNDS["alpha"]))
+
+
+def fixed_point(model, apex: Apex, **kwargs) -> FixedPoint:
+    """Dispatch: SLIP (c=0), TD-SLIP, MD-SLIP (symmetric unless theta_td/C1 given)."""
+    if isinstance(model, MDSLIP):
+        if kwargs:
+            return mdslip_fixed_point(model, apex, **kwargs)
+        return mdslip_symmetric_fixed_point(model, apex)
+    if isinstance(model, TDSLIP):
+        return tdslip_fixed_point(model, apex, **kwargs)
+    if isinstance(model, SLIP):
+        return slip_fixed_point(model, apex, **kwargs)
+    raise ValueError(f"model must be SLIP, TDSLIP or MDSLIP, got {model!r}")

@@ -1,0 +1,158 @@
+"""Asymmetric MD-SLIP gaits: the eq 43 optimisation and the stable theta_td range (Figs 8-10).
+
+For a fixed apex w* the gaits through it form a one-parameter family: for each
+touchdown angle theta_td the controls (C0, C1) solve F(w*) = w*
+(:func:`mdslip_core.fixed_points.mdslip_fixed_point`).  The family is followed by
+continuation from the symmetric gait (theta_sym, C0 = C1 = 0), so eq 43,
+
+    min over (theta_td, C0, C1) of max(|lambda_1|, |lambda_2|)  s.t.  F(w*) = w*,
+
+becomes a bounded 1-D minimisation over theta_td (scan + ``minimize_scalar``).
+On the family both eigenvalues count (no neutral direction: at theta_sym one
+eigenvalue is exactly 1).  ``max_stable_theta`` is the largest theta_td of the
+connected stable interval next to theta_sym (Fig 9); Fig 10 shows the angle
+bisector (theta_td + theta_lo)/2 there (0 for a symmetric stance).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq, minimize_scalar
+
+from .fixed_points import mdslip_fixed_point, mdslip_symmetric_fixed_point
+from .model import Apex
+from .stability import GaitStability, gait_stability
+
+SPAN = 0.35    #: theta_td range searched above theta_sym [rad]
+N_SCAN = 24    #: continuation steps over SPAN
+
+
+@dataclass
+class FamilyGait:
+    """One member of the asymmetric family: stability plus the liftoff angle [rad]."""
+
+    stability: GaitStability
+    theta_lo: float
+
+    @property
+    def theta_td(self) -> float:
+        return self.stability.fixed_point.theta_td
+
+    @property
+    def controls(self) -> dict:
+        return self.stability.fixed_point.controls
+
+    @property
+    def rho(self) -> float:
+        """max |lambda| (both eigenvalues)."""
+        return float(np.max(np.abs(self.stability.eigenvalues)))
+
+    @property
+    def bisector(self) -> float:
+        """Angle bisector (theta_td + theta_lo)/2 [rad] (Fig 10)."""
+        return 0.5 * (self.theta_td + self.theta_lo)
+
+
+def family_gait(model, apex: Apex, theta_td: float, guess: dict | None = None,
+                method: str = "central") -> FamilyGait | None:
+    """The family member at ``theta_td`` (None if no fixed point or a stride fails)."""
+    fp = mdslip_fixed_point(model, apex, theta_td=theta_td, guess=guess)
+    if not fp.ok:
+        return None
+    try:
+        st = gait_stability(model, fp, method)
+    except ArithmeticError:
+        return None
+    st.neutral = False
+    lo = model.apex_map(apex, fp.theta_td, **fp.controls).liftoff
+    return FamilyGait(st, lo.theta)
+
+
+def mdslip_family(model, apex: Apex, thetas, method: str = "central") -> list:
+    """Family members at the angles ``thetas`` by continuation from the symmetric gait;
+    entries are None where the family is lost (continuation stops there)."""
+    thetas = np.asarray(thetas, float)
+    sym = mdslip_symmetric_fixed_point(model, apex)
+    out = [None] * thetas.size
+    if not sym.ok:
+        return out
+    for side in (thetas >= sym.theta_td, thetas < sym.theta_td):
+        idx = np.flatnonzero(side)
+        idx = idx[np.argsort(np.abs(thetas[idx] - sym.theta_td))]
+        guess = dict(sym.controls)
+        for i in idx:
+            g = family_gait(model, apex, float(thetas[i]), guess, method)
+            if g is None:
+                break
+            out[i], guess = g, dict(g.controls)
+    return out
+
+
+def _march(model, apex: Apex, span: float, n: int):
+    """Family members above theta_sym on an even grid, until the family is lost."""
+    sym = mdslip_symmetric_fixed_point(model, apex)
+    if not sym.ok:
+        return sym, []
+    members, guess = [], dict(sym.controls)
+    for th in sym.theta_td + span * np.arange(1, n + 1) / n:
+        if th >= 1.35:
+            break
+        g = family_gait(model, apex, float(th), guess)
+        if g is None:
+            break
+        members.append(g)
+        guess = dict(g.controls)
+    return sym, members
+
+
+def optimise_gait(model, apex: Apex, span: float = SPAN, n: int = N_SCAN) -> FamilyGait | None:
+    """eq 43: the family member with the smallest max|lambda| (None if no family)."""
+    sym, members = _march(model, apex, span, n)
+    if not members:
+        return None
+    i = int(np.argmin([m.rho for m in members]))
+    lo = members[i - 1].theta_td if i > 0 else sym.theta_td + 1e-6
+    hi = members[i + 1].theta_td if i + 1 < len(members) else members[i].theta_td
+    guess = dict(members[i].controls)
+
+    def rho(th):
+        g = family_gait(model, apex, th, guess)
+        return g.rho if g is not None else math.inf
+
+    if hi > lo:
+        res = minimize_scalar(rho, bounds=(lo, hi), method="bounded", options={"xatol": 1e-7})
+        best = family_gait(model, apex, float(res.x), guess)
+        if best is not None and best.rho < members[i].rho:
+            return best
+    return members[i]
+
+
+def max_stable_theta(model, apex: Apex, span: float = SPAN, n: int = N_SCAN):
+    """Largest theta_td of the stable interval (theta_sym, theta_max) of the family.
+
+    Returns the member just inside the boundary max|lambda| = 1 (Fig 9; its
+    ``bisector`` is Fig 10), or None if no member is stable.  If the family is lost
+    (or the scan ends) while still stable, the last stable member is returned.
+    """
+    _, members = _march(model, apex, span, n)
+    stable = [m.rho < 1.0 for m in members]
+    if not any(stable):
+        return None
+    first = stable.index(True)
+    last = first
+    while last + 1 < len(members) and stable[last + 1]:
+        last += 1
+    if last + 1 == len(members):
+        return members[last]
+    inside, outside = members[last], members[last + 1]
+    guess = dict(inside.controls)
+
+    def margin(th):
+        g = family_gait(model, apex, th, guess)
+        return (g.rho - 1.0) if g is not None else 1.0
+
+    th = brentq(margin, inside.theta_td, outside.theta_td, xtol=1e-9)
+    g = family_gait(model, apex, th, guess)
+    return g if g is not None and g.rho <= 1.0 + 1e-6 else inside

@@ -1,0 +1,119 @@
+"""Linear stability of apex fixed points: Jacobian of the apex map (eqs 38-42).
+
+The Jacobian J = d(z1, ydot1)/d(z0, ydot0) is taken on flat ground with the
+touchdown angle and the model controls *held fixed* (they are the gait's
+parameters, not feedback).  Three finite-difference schemes:
+
+* ``"forward"`` - the paper's eq 39 with step 1e-5 (error O(h) ~ 1e-5);
+* ``"central"`` - O(h^2), step 1e-5 gives ~1e-10 truncation error;
+* ``"richardson"`` - two central differences (h, h/2) combined, O(h^4).
+
+Neutral eigenvalue.  A gait that sits inside a *family* of fixed points with the
+same parameters has an eigenvalue exactly 1, the family tangent being its
+eigenvector:
+
+* MD-SLIP symmetric gait (C0 = C1 = 0): every apex whose symmetric angle
+  (eqs 34-36) equals the given theta_td is itself a fixed point, and these apexes
+  form a curve through w*; F is the identity along it.
+* conservative SLIP (c = 0): energy E = z + ydot^2/2 is invariant, so
+  grad E^T J = grad E^T (a left eigenvector with eigenvalue 1); the symmetric
+  gaits of one theta_td form the curve again.
+
+For such gaits stability is decided by the other eigenvalue (as in the paper,
+Sect. 4.1); :func:`is_stable` drops the eigenvalue nearest 1 when ``neutral``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .fixed_points import FixedPoint, fixed_point
+from .model import Apex
+
+METHODS = ("forward", "central", "richardson")
+PAPER_STEP = 1e-5
+
+
+def _next(model, z, ydot, theta_td, controls):
+    res = model.apex_map(Apex(z, ydot), theta_td, **controls)
+    if not res.ok:
+        raise ArithmeticError(f"stride failed at z={z}, ydot={ydot}: {res.failure.name}")
+    return np.array([res.apex.z, res.apex.ydot])
+
+
+def jacobian(model, apex: Apex, theta_td: float, controls: dict | None = None,
+             method: str = "central", step: float = PAPER_STEP) -> np.ndarray:
+    """2x2 Jacobian of the flat-ground apex map at ``apex`` (eqs 38-42), controls fixed.
+
+    Raises ArithmeticError if a perturbed stride fails."""
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    if not (math.isfinite(step) and step > 0.0):
+        raise ValueError(f"step must be finite and > 0, got {step!r}")
+    controls = controls or {}
+    w = np.array([apex.z, apex.ydot], float)
+    f = lambda x: _next(model, x[0], x[1], theta_td, controls)  # noqa: E731
+    if method == "forward":
+        f0 = f(w)
+        return np.column_stack([(f(w + step * e) - f0) / step for e in np.eye(2)])
+
+    def central(h):
+        return np.column_stack([(f(w + h * e) - f(w - h * e)) / (2 * h) for e in np.eye(2)])
+
+    if method == "central":
+        return central(step)
+    return (4.0 * central(0.5 * step) - central(step)) / 3.0
+
+
+@dataclass
+class GaitStability:
+    """Eigenvalues of a gait's Jacobian; ``rho`` = max|lambda| over the non-neutral ones."""
+
+    fixed_point: FixedPoint
+    jacobian: np.ndarray
+    eigenvalues: np.ndarray
+    neutral: bool
+
+    @property
+    def rho(self) -> float:
+        return spectral_measure(self.eigenvalues, self.neutral)
+
+    @property
+    def stable(self) -> bool:
+        return bool(self.rho < 1.0)
+
+
+def spectral_measure(eigenvalues, neutral: bool) -> float:
+    """max|lambda|, leaving out the eigenvalue nearest 1 when ``neutral`` (a gait family)."""
+    lam = np.asarray(eigenvalues)
+    if neutral and lam.size:
+        lam = np.delete(lam, np.argmin(np.abs(lam - 1.0)))
+    return float(np.max(np.abs(lam))) if lam.size else math.nan
+
+
+def is_stable(eigenvalues, neutral: bool = False) -> bool:
+    """Local asymptotic stability (relative to the gait family when ``neutral``)."""
+    return spectral_measure(eigenvalues, neutral) < 1.0
+
+
+def gait_stability(model, fp: FixedPoint, method: str = "central",
+                   step: float = PAPER_STEP) -> GaitStability:
+    """Jacobian and eigenvalues at the fixed point ``fp`` (must be ``fp.ok``)."""
+    if not fp.ok:
+        raise ValueError(f"fixed point not converged (residual {fp.residual}): {fp.message}")
+    jac = jacobian(model, fp.apex, fp.theta_td, fp.controls, method, step)
+    return GaitStability(fp, jac, np.linalg.eigvals(jac), fp.neutral)
+
+
+def stability_at(model, apex: Apex, method: str = "central", **kwargs) -> GaitStability | None:
+    """Fixed point of ``model`` through ``apex`` (see :func:`fixed_point`) and its stability;
+    None if there is no fixed point or a perturbed stride fails."""
+    try:
+        fp = fixed_point(model, apex, **kwargs)
+        if not fp.ok:
+            return None
+        return gait_stability(model, fp, method)
+    except ArithmeticError:
+        return None
