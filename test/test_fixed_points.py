@@ -1,0 +1,76 @@
+"""Fixed points of the flat-ground apex map (eq 37) for SLIP, TD-SLIP and MD-SLIP."""
+import pytest
+
+from mdslip_core import MDSLIP, SLIP, TDSLIP, Apex
+from mdslip_core.fixed_points import (
+    fixed_point,
+    mdslip_fixed_point,
+    mdslip_symmetric_fixed_point,
+    slip_fixed_point,
+    tdslip_fixed_point,
+)
+
+MD = MDSLIP(36.0, 0.96)
+
+
+def _energy_change(model, fp):
+    res = model.apex_map(fp.apex, fp.theta_td, **fp.controls)
+    w = res.work
+    return res, w.get("leg", 0.0) + w["hip"] - w["damping"] - w["unload"]
+
+
+@pytest.mark.parametrize("apex", [Apex(1.2, 2.0), Apex(1.05, 0.6), Apex(1.8, 3.0)])
+def test_conservative_slip_fixed_point(apex):
+    fp = slip_fixed_point(SLIP(36.0, 0.0), apex)
+    assert fp.ok and fp.residual <= 1e-9 and fp.neutral
+    assert 0.0 < fp.theta_td < 1.2
+
+
+def test_slip_fixed_point_needs_c_zero():
+    with pytest.raises(ValueError, match="c = 0"):
+        slip_fixed_point(SLIP(36.0, 0.5), Apex(1.2, 2.0))
+
+
+def test_symmetric_mdslip_gait_is_periodic_and_symmetric():
+    fp = mdslip_symmetric_fixed_point(MD, Apex(1.3, 1.8))
+    assert fp.ok and fp.controls == {"C0": 0.0, "C1": 0.0}
+    res = MD.apex_map(fp.apex, fp.theta_td)
+    assert res.liftoff.theta == pytest.approx(-fp.theta_td, abs=1e-9)  # odd theta(t)
+    assert res.liftoff.r == pytest.approx(1.0, abs=1e-9)                # even r(t)
+
+
+def test_asymmetric_mdslip_family_member_given_theta():
+    apex = Apex(1.2, 2.0)
+    sym = mdslip_symmetric_fixed_point(MD, apex)
+    fp = mdslip_fixed_point(MD, apex, theta_td=sym.theta_td + 0.05)
+    assert fp.ok and fp.theta_td == sym.theta_td + 0.05
+    assert abs(fp.controls["C0"]) > 1e-3
+    res, d_e = _energy_change(MD, fp)
+    assert abs(d_e) < 1e-8  # actuator work balances damping on a periodic gait
+    assert res.liftoff.theta != pytest.approx(-fp.theta_td, abs=1e-3)  # asymmetric stance
+
+
+def test_asymmetric_mdslip_family_member_given_c1():
+    fp = mdslip_fixed_point(MD, Apex(1.2, 2.0), C1=0.01)
+    assert fp.ok and fp.controls["C1"] == 0.01
+
+
+def test_mdslip_fixed_point_needs_one_parameter():
+    with pytest.raises(ValueError, match="exactly one"):
+        mdslip_fixed_point(MD, Apex(1.2, 2.0), theta_td=0.4, C1=0.0)
+    with pytest.raises(ValueError, match="theta_td"):
+        mdslip_fixed_point(MD, Apex(1.2, 2.0), theta_td=float("nan"))
+
+
+def test_tdslip_fixed_point_balances_damping_with_hip_work():
+    model = TDSLIP(36.0, 0.96)
+    fp = tdslip_fixed_point(model, Apex(1.2, 2.0))
+    assert fp.ok and not fp.neutral
+    res, d_e = _energy_change(model, fp)
+    assert fp.controls["alpha"] > 0.0 and res.work["hip"] > 0.0
+    assert abs(d_e) < 1e-8
+
+
+def test_dispatch_rejects_unknown_models():
+    with pytest.raises(ValueError, match="model must be"):
+        fixed_point(object(), Apex(1.2, 2.0))
