@@ -38,7 +38,7 @@ from .terrain import Flat, Terrain
 
 __all__ = ["PeriodicTerrain", "MultiSine", "Mounds", "PiecewiseLinear", "ScaledTerrain",
            "CsvTerrain", "RandomTerrain", "TerrainFileError", "TerrainStats", "terrain_stats",
-           "paper_terrain", "PAPER_TABLE3", "PAPER_PERIOD", "PAPER_SAMPLES"]
+           "paper_terrain", "terrain_psd", "PAPER_TABLE3", "PAPER_PERIOD", "PAPER_SAMPLES"]
 
 #: Table 3 of the paper, "Properties of the Terrains": (mean, variance, average power).
 PAPER_TABLE3 = {
@@ -177,8 +177,13 @@ class MultiSine(PeriodicTerrain):
     def height(self, y):
         y = _as_array(y)
         z = np.full(y.shape, self.offset)
+        tmp = np.empty(y.shape)
         for w, a, p in zip(self._w, self.amplitudes, self.phases, strict=True):
-            z += a * np.sin(w * y + p)
+            np.multiply(y, w, out=tmp)
+            tmp += p
+            np.sin(tmp, out=tmp)
+            tmp *= a
+            z += tmp
         return z
 
     def moments(self):
@@ -222,6 +227,13 @@ class Mounds(PeriodicTerrain):
         self.base = _finite("base", base)
         self.zmin = self.base + min(0.0, float(h.min()))
         self.zmax = self.base + max(0.0, float(h.max()))
+        g = int(np.argmax(gaps))  # widest gap: after mound g, before mound g + 1
+        self._origin = float(c[g] + w[g] + 0.5 * gaps[g])
+        cc = np.mod(c - self._origin, self.period)
+        o = np.argsort(cc)
+        self._c, self._w, self._h = cc[o], w[o], h[o]
+        self._starts = self._c - self._w
+        self._k = 0.5 * math.pi / self._w
         feats = np.concatenate([w, gaps[gaps > 0]])
         self.resolution = float(feats.min())
         # spectral design: mounds evenly spaced -> the spacing is the dominant wavelength
@@ -230,12 +242,14 @@ class Mounds(PeriodicTerrain):
 
     def height(self, y):
         y = _as_array(y)
+        # origin in the widest gap, so no mound straddles the seam of u in [0, period)
+        u = np.mod(y - self._origin, self.period)
+        j = np.clip(np.searchsorted(self._starts, u, side="right") - 1, 0, None)
+        d = u - self._c[j]
+        inside = np.abs(d) < self._w[j]
         z = np.full(y.shape, self.base)
-        for c, w, h in zip(self.centres, self.half_widths, self.heights,
-                           strict=True):
-            d = np.mod(y - c + 0.5 * self.period, self.period) - 0.5 * self.period
-            inside = np.abs(d) < w
-            z += np.where(inside, h * np.cos((0.5 * math.pi / w) * d) ** 2, 0.0)
+        jj, dd = j[inside], d[inside]
+        z[inside] += self._h[jj] * np.cos(self._k[jj] * dd) ** 2
         return z
 
     def moments(self):
@@ -352,6 +366,35 @@ def terrain_stats(terrain: Terrain, samples: int = PAPER_SAMPLES) -> TerrainStat
     v = max(p - m * m, 0.0)
     return TerrainStats(float(m), float(v), float(p), float(v * samples / (samples - 1)),
                         int(samples))
+
+
+def terrain_psd(terrain: Terrain, fs: float = 100.0, n_periods: int = 64,
+                seg_periods: int = 4, length: float | None = None):
+    """Welch PSD of the profile sampled at ``fs`` samples/r0 (``scipy.signal.welch``).
+
+    Periodic terrains are sampled over ``n_periods`` periods with segments of
+    ``seg_periods`` periods (so every harmonic of the period is a frequency bin);
+    others over ``length`` r0 (default 512) with 4096-sample segments.  Returns
+    ``(f [cycles/r0], S [r0^2 / (cycles/r0)])``; the mean is removed (``detrend='constant'``).
+    """
+    from scipy.signal import welch
+
+    fs = _finite("fs", fs, 0.0, lo_open=True)
+    P = getattr(terrain, "period", math.inf)
+    if length is None and math.isfinite(P):
+        ints = isinstance(n_periods, numbers.Integral) and isinstance(seg_periods,
+                                                                      numbers.Integral)
+        if not (ints and 1 <= seg_periods <= n_periods):
+            raise ValueError("need integers 1 <= seg_periods <= n_periods")
+        n, nseg = int(round(n_periods * P * fs)), int(round(seg_periods * P * fs))
+    else:
+        L = 512.0 if length is None else _finite("length", length, 0.0, lo_open=True)
+        n = int(round(L * fs))
+        nseg = min(4096, n)
+    if n < 8 or n > 2**26:
+        raise ValueError(f"PSD needs between 8 and 2**26 samples, got {n}")
+    y = np.arange(n) / fs
+    return welch(terrain.height(y), fs=fs, nperseg=nseg, detrend="constant")
 
 
 # --------------------------------------------------------------------------- paper terrains
@@ -666,8 +709,14 @@ class RandomTerrain(PeriodicTerrain):
         self.design_wavelengths = (lc,) if spectrum == "bandpass" else ()
 
     def height(self, y):
+        # uniform grid: direct indexing instead of np.interp's binary search
         y = _as_array(y)
-        return np.interp(np.mod(y, self.period), self._ky, self._kz)
+        n = self._kz.size - 1
+        u = np.mod(y, self.period) * (n / self.period)
+        i = np.minimum(u.astype(np.intp), n - 1)
+        u -= i
+        z0 = self._kz[i]
+        return z0 + u * (self._kz[i + 1] - z0)
 
     def moments(self):
         i1, i2 = pl_moments(self._ky, self._kz)

@@ -336,3 +336,49 @@ def test_random_terrain_rejects_bad_arguments():
         RandomTerrain(corner_wavelength=10.0, period=5.0)
     flat = RandomTerrain(mean=0.2, variance=0.0)
     assert terrain_stats(flat).variance == 0.0 and float(flat.height(3.0)) == 0.2
+
+
+# ----------------------------------------------------------------- CLI
+def test_cli_prints_table3_beside_paper(capsys):
+    from mdslip_core.cli import main
+
+    assert main(["terrains"]) == 0
+    out = capsys.readouterr().out
+    assert "7/7 rows match Table 3" in out
+    assert "-0.03438  -0.03438" in out and "0.02207  0.02207" in out
+
+
+def test_cli_quick_plot_writes_figures(tmp_path, capsys):
+    from mdslip_core.cli import main
+
+    assert main(["terrains", "--quick", "--plot", str(tmp_path / "figs")]) == 0
+    for name in ("fig11_terrains.png", "fig12_psd.png"):
+        p = tmp_path / "figs" / name
+        assert p.stat().st_size > 10_000 and p.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_cli_user_csv_and_errors(tmp_path, capsys):
+    from mdslip_core.cli import main
+
+    good = tmp_path / "g.csv"
+    good.write_text("y,z\n0,0\n1,0.2\n2,0\n")
+    assert main(["terrains", "--terrain", "2", "--csv", str(good), "--outside", "periodic"]) == 0
+    assert "mean 0.10000" in capsys.readouterr().out
+    bad = tmp_path / "b.csv"
+    bad.write_text("y,z\n0,0\n1,x\n")
+    assert main(["terrains", "--csv", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "mdslip terrains: error:" in err and "b.csv:3: non-numeric" in err
+    afile = tmp_path / "f"
+    afile.write_text("")
+    assert main(["terrains", "--plot", str(afile)]) == 2
+    assert main(["terrains", "--outside", "periodic"]) == 2
+    for argv in (["terrains", "--terrain", "8"], ["terrains", "--samples", "1"],
+                 ["terrains", "--bogus"]):
+        with pytest.raises(SystemExit) as e:
+            main(argv)
+        assert e.value.code == 2
+    with pytest.raises(SystemExit) as e:
+        main(["terrains", "--help"])
+    assert e.value.code == 0
+    assert "Bessel" in capsys.readouterr().out
