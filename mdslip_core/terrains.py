@@ -529,13 +529,14 @@ class CsvTerrain(PeriodicTerrain):
         """
         path = os.fspath(path)
         try:
-            with open(path, newline="") as fh:
+            with open(path, newline="", encoding="utf-8-sig") as fh:
                 lines = fh.read().splitlines()
         except OSError as exc:
             raise TerrainFileError(f"{path}: cannot read terrain file ({exc.strerror})") from None
         except UnicodeDecodeError:
             raise TerrainFileError(f"{path}: not a text file") from None
-        ys, zs, seen_data = [], [], False
+        ys, zs = [], []
+        first = _first_content_line(lines)
         for lineno, raw in enumerate(lines, start=1):
             text = raw.split("#", 1)[0].strip()
             if not text:
@@ -550,12 +551,12 @@ class CsvTerrain(PeriodicTerrain):
             try:
                 vals = [float(f) for f in fields]
             except ValueError:
-                if not seen_data and not ys and lineno == _first_content_line(lines):
-                    continue  # header line
+                header = lineno == first and not any(_is_float(f) for f in fields)
+                if header:
+                    continue  # a header line: the first content line, no numeric field
                 bad = next(f for f in fields if not _is_float(f))
                 raise TerrainFileError(f"{path}:{lineno}: non-numeric value {bad!r} "
                                        f"in line {raw.strip()!r}") from None
-            seen_data = True
             if len(vals) != 2:
                 raise TerrainFileError(f"{path}:{lineno}: expected 2 columns (y, z), got "
                                        f"{len(vals)} in line {raw.strip()!r}")

@@ -249,6 +249,9 @@ def test_csv_periodic_mode(tmp_path):
     ("y,z\n0,0\ninf,1\n", r"bad\.csv:3: NaN or infinite"),
     ("y,z\n0,0,1\n1,0\n", r"bad\.csv:2: expected 2 columns"),
     ("y,z\n0\n1,0\n", r"bad\.csv:2: expected 2 columns"),
+    ("0,abc\n1,0\n2,0\n", r"bad\.csv:1: non-numeric value 'abc'"),  # not a header
+    ("y,z\ny,z\n0,0\n1,0\n", r"bad\.csv:2: non-numeric value 'y'"),  # one header only
+    ("y,z\n0,0\n1,\n", r"bad\.csv:3: non-numeric value ''"),
 ])
 def test_csv_malformed_files_name_file_and_line(tmp_path, content, match):
     p = tmp_path / "bad.csv"
@@ -382,3 +385,14 @@ def test_cli_user_csv_and_errors(tmp_path, capsys):
         main(["terrains", "--help"])
     assert e.value.code == 0
     assert "Bessel" in capsys.readouterr().out
+
+
+def test_terrains_pickle_for_process_pools():
+    import pickle
+
+    y = np.linspace(-9, 9, 777)
+    for t in [paper_terrain(n) for n in ALL] + [RandomTerrain(seed=3),
+                                                 CsvTerrain([0.0, 1.0], [0.0, 0.1])]:
+        u = pickle.loads(pickle.dumps(t))
+        np.testing.assert_array_equal(u.height(y), t.height(y))
+        assert (u.zmin, u.zmax, u.resolution) == (t.zmin, t.zmax, t.resolution)
