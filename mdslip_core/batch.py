@@ -106,8 +106,8 @@ def batch_apex_map(model: HopperModel, z, ydot, theta_td, terrain: Terrain = FLA
     wk = {}
     sample = None
     if go.size:
-        f_st, t_st, x_lo, wk_st, sample = _stance(model, rd_td[go], th[go], thd_td[go],
-                                                  {k: a[k][go] for k in model.controls}, work)
+        f_st, t_st, x_lo, wk_st, sample, lower = _stance(
+            model, rd_td[go], th[go], thd_td[go], {k: a[k][go] for k in model.controls}, work)
         fail[go], t_lo[go], lo[:, go] = f_st, t_st, x_lo
         if work:
             wk = {key: np.full(n, np.nan) for key in wk_st}
@@ -115,7 +115,8 @@ def batch_apex_map(model: HopperModel, z, ydot, theta_td, terrain: Terrain = FLA
                 wk[key][go] = v
         if not isinstance(terrain, Flat):
             ok = np.flatnonzero(f_st == 0)
-            hit = _body_hits(sample, ok, t_st[ok], y_toe[go[ok]], z_toe[go[ok]], terrain)
+            hit = _body_hits(sample, ok, t_st[ok], y_toe[go[ok]], z_toe[go[ok]], lower[ok],
+                             terrain)
             fail[go[ok[hit]]] = Failure.BODY_HIT_GROUND
     dy, dz, yd, zd_lo = polar_to_cartesian(*lo)
     stanced = fail == 0
@@ -140,18 +141,23 @@ def batch_apex_map(model: HopperModel, z, ydot, theta_td, terrain: Terrain = FLA
 
 
 def _stance(model, rd, th, thd, ctrl, want_work):
-    """Dispatch to the model's batch stance: (failure, t_lo, liftoff (4, n), work, sample)."""
+    """The model's batch stance: (failure, t_lo, liftoff (4, n), work, sample, clear_lb).
+
+    ``sample(i, t)`` gives the stance state of hoppers ``i`` at times ``t`` (n_i, m);
+    ``clear_lb`` a lower bound of the body height above the toe during stance.
+    """
     if isinstance(model, MDSLIP):
         C0, C1 = ctrl["C0"], ctrl["C1"]
         fail, t_lo, x_lo, wk = batch_mdslip.stance(model.k, model.c, rd, th, thd, C0, C1,
-                                                   want_work)
+                                                   model.stance_horizon, want_work)
 
         def sample(i, t):
             coef = coefficients(rd[i], th[i], thd[i], model.k, C0[i], C1[i])
             col = [np.asarray(x)[:, None] for x in coef]
             return state(t, th[i, None], col, model.k, C0[i, None], C1[i, None])
 
-        return fail, t_lo, np.array(x_lo), wk, sample
+        lb = batch_mdslip.clearance_bound(model.k, rd, th, thd, C0, C1, t_lo, x_lo[1])
+        return fail, t_lo, np.array(x_lo), wk, sample, lb
     if isinstance(model, (TDSLIP, SLIP)):
         from . import batch_ode
         alpha = ctrl.get("alpha", np.zeros_like(th))
@@ -159,16 +165,18 @@ def _stance(model, rd, th, thd, ctrl, want_work):
     raise ValueError(f"batch_apex_map supports SLIP, TDSLIP and MDSLIP, got {model!r}")
 
 
-def _body_hits(sample, idx, t_lo, y_toe, z_toe, terrain: Terrain):
-    """Which hoppers ``idx`` put the body on/below the ground at a clearance sample."""
-    if idx.size == 0:
-        return np.zeros(0, bool)
-    t = t_lo[:, None] * np.linspace(0.0, 1.0, CLEARANCE_SAMPLES)
-    r, th, _, _ = sample(idx, t)
-    zb = z_toe[:, None] + r * np.cos(th)
+def _body_hits(sample, idx, t_lo, y_toe, z_toe, lower, terrain: Terrain):
+    """Which hoppers ``idx`` put the body on/below the ground at a clearance sample.
+
+    Hoppers whose body provably stays above ``terrain.zmax`` (``z_toe + lower``) are
+    clear; the others are checked at the scalar map's samples.
+    """
     hit = np.zeros(idx.size, bool)
-    near = np.flatnonzero(zb.min(axis=1) <= terrain.zmax)  # others clear every sample
+    near = np.flatnonzero(~(z_toe + lower > terrain.zmax + 1e-12))
     if near.size:
-        yb = y_toe[near, None] - r[near] * np.sin(th[near])
-        hit[near] = np.any(zb[near] <= terrain.height(yb), axis=1)
+        t = t_lo[near, None] * np.linspace(0.0, 1.0, CLEARANCE_SAMPLES)
+        r, th, _, _ = sample(idx[near], t)
+        yb = y_toe[near, None] - r * np.sin(th)
+        zb = z_toe[near, None] + r * np.cos(th)
+        hit[near] = np.any(zb <= terrain.height(yb), axis=1)
     return hit

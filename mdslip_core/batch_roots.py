@@ -6,13 +6,15 @@ import numpy as np
 EPS = np.finfo(float).eps
 
 
-def illinois(fun, a, b, fa, fb, xtol=1e-15, maxiter=200):
+def illinois(fun, a, b, fa, fb, xtol=1e-15, ftol=0.0, maxiter=200):
     """Roots of ``fun`` on brackets ``[a, b]`` (arrays, ``fa > 0 >= fb`` or the reverse).
 
     ``fun(x, idx)`` evaluates hopper(s) ``idx`` at ``x`` (1-D arrays).  Illinois-modified
     regula falsi with a bisection fallback whenever an estimate leaves the bracket;
-    stops per hopper when the bracket is narrower than ``xtol + 4 eps |x|`` or ``f = 0``
-    (the tolerance of the scalar ``brentq(xtol=1e-15, rtol=1e-15)``).
+    stops per hopper when the bracket, or the last step, is below ``xtol + 4 eps |x|``
+    or ``|f| <= ftol`` (set ``ftol`` to the rounding level of ``f``: regula falsi
+    crawls once ``f`` is noise).  The default tolerance is that of the scalar maps'
+    ``brentq(xtol=1e-15, rtol=1e-15)``.
     """
     a, b = np.array(a, float), np.array(b, float)
     fa, fb = np.array(fa, float), np.array(fb, float)
@@ -28,6 +30,7 @@ def illinois(fun, a, b, fa, fb, xtol=1e-15, maxiter=200):
         lo, hi = np.minimum(aa, bb), np.maximum(aa, bb)
         xm = np.where((xm > lo) & (xm < hi), xm, 0.5 * (aa + bb))
         fm = fun(xm, act)
+        step = np.abs(xm - x[act])
         x[act] = xm
         same_b = np.sign(fm) == np.sign(fB)
         # replace b: keep a; halve fa if a was kept twice in a row
@@ -39,7 +42,8 @@ def illinois(fun, a, b, fa, fb, xtol=1e-15, maxiter=200):
         a[ka], fa[ka] = xm[~same_b], fm[~same_b]
         fb[ka] = np.where(side[ka] == 1, 0.5 * fb[ka], fb[ka])
         side[ka] = 1
+        tol = xtol + 4.0 * EPS * np.abs(xm)
         width = np.abs(b[act] - a[act])
-        done = (fm == 0.0) | (width <= xtol + 4.0 * EPS * np.abs(xm)) | ~np.isfinite(fm)
+        done = (np.abs(fm) <= ftol) | (np.minimum(width, step) <= tol) | ~np.isfinite(fm)
         act = act[~done]
     return x
