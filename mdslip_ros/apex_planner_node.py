@@ -1,0 +1,189 @@
+"""``apex_planner``: on each apex event, the next stride's controls.
+
+``planner_mode``: ``blind`` / ``terrain`` run
+:class:`mdslip_core.deadbeat.DeadbeatPlanner` (the numeric inverse of the apex
+return map) toward the target apex; ``fixed`` publishes the ``fixed_*``
+controls (open loop).  The plan is stamped with the apex it answers; the
+predicted next apex goes to ``PREDICTED_APEX``.  A new target (parameters or
+``TARGET_APEX``) is accepted only if the model has a periodic gait there (the
+planner reaches the target from the target itself); otherwise it is rejected
+with a diagnostic and the old target is kept.
+"""
+from __future__ import annotations
+
+import math
+
+import rclpy
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+from mdslip_core.deadbeat import DeadbeatPlanner
+from mdslip_core.model import Apex
+
+from . import conversions as cv
+from . import topics
+from .diagnostics import ERROR, OK, WARN, Diagnostics
+from .params import MODEL, ROBOT, Spec, declare, make_model, robot_params
+
+SPECS = ROBOT + (
+    MODEL,
+    Spec("planner_mode", "blind", "deadbeat on flat ground, deadbeat on the terrain profile, "
+         "or fixed open-loop controls", choices=("blind", "terrain", "fixed")),
+    Spec("spare", "symmetric", "MD-SLIP spare degree of freedom rule",
+         choices=("symmetric", "C0=0", "C1=0", "min-change"), read_only=True),
+    Spec("target_z", 1.2, "target apex height above z = 0 [m]", 1e-3, 1e3),
+    Spec("target_xdot", 3.13, "target apex forward speed [m/s]", 1e-3, 1e3),
+    Spec("fixed_theta_td", 0.25, "fixed-mode touchdown angle [rad]", -1.5, 1.5),
+    Spec("fixed_C0", 0.0, "fixed-mode MD-SLIP C0 [m/s]", -1e3, 1e3),
+    Spec("fixed_C1", 0.0, "fixed-mode MD-SLIP C1 [rad]", -1.5, 1.5),
+    Spec("fixed_alpha", 0.0, "fixed-mode TD-SLIP alpha [W]", -1e6, 1e6),
+)
+
+
+class ApexPlanner(Node):
+    """The planner node; ``plans`` holds (apex, Plan) pairs of the run (dimensionless)."""
+
+    def __init__(self, name: str = "apex_planner", **kwargs):
+        super().__init__(name, **kwargs)
+        self.cfg = declare(self, SPECS)
+        self.p = robot_params(self.cfg)
+        self.model_name = self.cfg["model"]
+        self.model = make_model(self.model_name, self.p)
+        self.diag = Diagnostics(self)
+        self.terrain = None
+        self.last_ns = -1
+        self.plans = []
+        target = Apex(cv.core(self.cfg["target_z"], "length", self.p),
+                      cv.core(self.cfg["target_xdot"], "velocity", self.p))
+        error = self.check_target(target)
+        if error:
+            raise ValueError(f"target apex (target_z, target_xdot) refused: {error}")
+        self.planner = self._make_planner(target)
+        self.add_on_set_parameters_callback(self._on_set)
+        self.pub = self.create_publisher(topics.TYPES[topics.PLAN], topics.PLAN,
+                                         topics.QOS[topics.PLAN])
+        self.pred = self.create_publisher(topics.TYPES[topics.PREDICTED_APEX],
+                                          topics.PREDICTED_APEX, topics.QOS[topics.PREDICTED_APEX])
+        for name, cb in ((topics.APEX, self._on_apex), (topics.TARGET_APEX, self._on_target),
+                         (topics.TERRAIN_PROFILE, self._on_terrain)):
+            self.create_subscription(topics.TYPES[name], name, cb, topics.QOS[name])
+
+    @property
+    def target(self) -> Apex:
+        return self.planner.target
+
+    def _make_planner(self, target: Apex) -> DeadbeatPlanner:
+        mode = "terrain" if self.cfg["planner_mode"] == "terrain" else "blind"
+        return DeadbeatPlanner(self.model, target, terrain=self.terrain, mode=mode,
+                               spare=self.cfg["spare"])
+
+    def check_target(self, target: Apex) -> str:
+        """'' if ``target`` is a reachable periodic apex of the model, else the reason."""
+        if not (math.isfinite(target.z) and math.isfinite(target.ydot)) or target.ydot <= 0.0:
+            return f"needs finite z and forward speed > 0, got {target}"
+        plan = DeadbeatPlanner(self.model, target).plan(target)
+        if not plan.ok:
+            return (f"no periodic gait of {self.model_name} at z = "
+                    f"{cv.si(target.z, 'length', self.p):.4g} m, xdot = "
+                    f"{cv.si(target.ydot, 'velocity', self.p):.4g} m/s ({plan.message})")
+        return ""
+
+    def set_target(self, target: Apex, source: str) -> bool:
+        error = self.check_target(target)
+        if error:
+            self.diag.bad_input(source, ValueError(error), "previous target kept")
+            return False
+        self.planner = self._make_planner(target)
+        self.diag.report("target", OK, f"new target apex z = {target.z:.6g}, ydot = "
+                         f"{target.ydot:.6g} (dimensionless)")
+        return True
+
+    # -- callbacks ---------------------------------------------------------------------------
+    def _on_set(self, params):
+        new = {p.name: p.value for p in params}
+        if "planner_mode" in new:
+            self.cfg["planner_mode"] = new["planner_mode"]
+            self.planner = self._make_planner(self.target)
+        if {"target_z", "target_xdot"} & set(new):
+            z = new.get("target_z", self.cfg["target_z"])
+            xd = new.get("target_xdot", self.cfg["target_xdot"])
+            target = Apex(cv.core(z, "length", self.p), cv.core(xd, "velocity", self.p))
+            if not self.set_target(target, "parameters target_z/target_xdot"):
+                return SetParametersResult(successful=False,
+                                           reason=self.check_target(target))
+        self.cfg.update({k: v for k, v in new.items() if k in self.cfg})
+        return SetParametersResult(successful=True)
+
+    def _on_target(self, msg):
+        try:
+            target = cv.apex_from_msg(msg, self.p, "target apex")
+        except ValueError as e:
+            self.diag.bad_input(topics.TARGET_APEX, e, "previous target kept")
+            return
+        self.set_target(Apex(target.z, target.ydot), topics.TARGET_APEX)
+
+    def _on_terrain(self, msg):
+        try:
+            self.terrain = cv.terrain_from_profile(msg, self.p)
+        except ValueError as e:
+            self.diag.bad_input(topics.TERRAIN_PROFILE, e, "terrain unchanged")
+            return
+        self.planner = self._make_planner(self.target)
+
+    def _on_apex(self, msg):
+        ns = cv.from_stamp(msg.header.stamp)
+        if ns <= self.last_ns:
+            self.diag.bad_input(topics.APEX, ValueError(
+                f"stamp {ns} ns is not newer than {self.last_ns} ns"), "apex ignored, no plan")
+            return
+        try:
+            apex = cv.apex_from_msg(msg, self.p)
+        except ValueError as e:
+            self.diag.bad_input(topics.APEX, e, "apex ignored, no plan")
+            return
+        self.last_ns = ns
+        theta, controls = self.plan(apex, ns)
+        self.pub.publish(cv.plan_msg(self.model_name, theta, controls, ns, self.p))
+
+    def plan(self, apex: Apex, ns: int = 0):
+        """(theta_td, controls) for the stride from ``apex`` (stamp ``ns``); reports misses."""
+        if self.cfg["planner_mode"] == "fixed":
+            values = {n: cv.core(self.cfg[f"fixed_{n}"], q, self.p)
+                      for n, q in (("C0", "velocity"), ("C1", "angle"), ("alpha", "power"))
+                      if n in self.model.controls}
+            self.plans.append((apex, None))
+            return self.cfg["fixed_theta_td"], values
+        plan = self.planner.plan(apex)
+        self.plans.append((apex, plan))
+        if not math.isfinite(plan.theta_td):
+            self.diag.report("plan", ERROR, f"no feasible stride from the apex ({plan.message});"
+                             " previous plan repeated")
+            prev = next((q for _, q in reversed(self.plans[:-1])
+                         if q is not None and math.isfinite(q.theta_td)), None)
+            if prev is None:
+                return float(self.cfg["fixed_theta_td"]), {n: 0.0 for n in self.model.controls}
+            return prev.theta_td, prev.controls
+        if plan.predicted is not None:
+            self.pred.publish(cv.apex_msg(plan.predicted, ns, self.p))
+        if not plan.ok:
+            self.diag.report("plan", WARN, plan.message, residual=plan.residual, log=False)
+        return plan.theta_td, plan.controls
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = ApexPlanner()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

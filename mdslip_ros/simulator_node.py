@@ -1,0 +1,384 @@
+"""``simulator``: the hybrid hopper plant (:class:`mdslip_core.plant.Plant`) on ROS topics.
+
+Lockstep (``real_time_factor = 0``, default): the plant advances one control tick
+only when the stance controller's command stamped with the current sample has
+arrived; after an apex only when the planner's plan *and* the controller's
+answer to it (both stamped with the apex) have arrived.  A sample that gets no
+answer within ``lockstep_timeout`` wall seconds is advanced with the last command
+and reported on /diagnostics.  Real time (``real_time_factor > 0``): a wall timer
+advances one tick per ``1/(control_rate*real_time_factor)`` s with the latest
+command.  Events (touchdown, liftoff, apex) split a tick: the state at the
+event is published on the event topic and answered like a tick.
+
+Real-robot effects (default ideal): stroke and torque limits, seeded Gaussian
+noise on the published leg state, and a control delay of whole samples.
+"""
+from __future__ import annotations
+
+import math
+import time
+from collections import deque
+
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Bool
+from std_srvs.srv import Trigger
+from visualization_msgs.msg import Marker, MarkerArray
+
+from mdslip_core.model import Apex, PolarState
+from mdslip_core.plant import Command, Event, Limits, Phase, Plant
+
+from . import conversions as cv
+from . import topics
+from .diagnostics import ERROR, OK, WARN, Diagnostics
+from .params import ROBOT, Spec, declare, robot_params
+
+SPECS = ROBOT + (
+    Spec("control_rate", 1000.0, "control (sample) rate [Hz]", 1.0, 1e6, read_only=True),
+    Spec("real_time_factor", 0.0, "0 = lockstep sim time; > 0 follow the wall clock scaled "
+         "by this factor with the latest command", 0.0, 1000.0, read_only=True),
+    Spec("lockstep_timeout", 1.0, "wall time a lockstep sample waits for its answer [s]",
+         1e-3, 600.0),
+    Spec("initial_apex_z", 1.2, "initial (and reset) apex height above z = 0 [m]", 1e-3, 1e3),
+    Spec("initial_apex_xdot", 3.13, "initial (and reset) apex forward speed [m/s]", 0.0, 1e3),
+    Spec("reset_on_fall", True, "reset to the initial apex after a fall"),
+    Spec("max_strides", 0, "stop after this many apexes (0 = run forever)", 0, 10**9),
+    Spec("dr_act_stroke", 0.0, "actuator stroke limit |dr_act| [m] (0 = unlimited)", 0.0, 1e3),
+    Spec("tau_max", 0.0, "hip torque saturation |tau| [N m] (0 = unlimited)", 0.0, 1e9),
+    Spec("noise_position_std", 0.0, "std of noise on published r [m] and theta [rad]", 0.0, 10.0),
+    Spec("noise_velocity_std", 0.0, "std of noise on published rdot [m/s] and thetadot [rad/s]",
+         0.0, 100.0),
+    Spec("noise_seed", 0, "seed of the sensor noise generator", 0, 2**31 - 1),
+    Spec("control_delay", 0, "commands act this many samples late", 0, 1000),
+    Spec("terrain_timeout", 2.0, "wall time to wait for /terrain/profile before starting on "
+         "flat ground [s]", 0.0, 600.0),
+    Spec("marker_rate", 30.0, "RViz hopper marker rate in sim time [Hz] (0 = off)", 0.0, 1e3),
+)
+
+
+class Simulator(Node):
+    """The simulator node; ``apexes`` (dimensionless Apex list) and ``falls`` record the run."""
+
+    def __init__(self, name: str = "simulator", **kwargs):
+        super().__init__(name, **kwargs)
+        self.cfg = declare(self, SPECS)
+        self.p = robot_params(self.cfg)
+        self.dt = cv.core(1.0 / self.cfg["control_rate"], "time", self.p)
+        self.plant = Plant(self.p.k, self.p.c, limits=self._limits())
+        self.rng = np.random.default_rng(self.cfg["noise_seed"])
+        self.diag = Diagnostics(self)
+        self._make_publishers()
+        self._make_subscriptions()
+        self.apexes: list[Apex] = []
+        self.falls = 0
+        self.done = False
+        self.started = False
+        self.tick = 0
+        self.awaiting = None   # (ns, need_plan) of the sample waiting for its answer
+        self.answer = {}       # what arrived for the awaited sample: "command", "plan"
+        self.cmd = Command()   # last command received (held on timeout)
+        self.pending = deque() # commands in flight for the control delay
+        self.sat_count = [0, 0]
+        self.t_marker = -math.inf
+        self.created = time.monotonic()
+        self.wait_since = time.monotonic()
+        self.dr_touchdown = 0.0
+        self.terrain_ok = False
+        self.create_timer(0.01, self._watch)
+        if self.cfg["real_time_factor"] > 0.0:
+            period = 1.0 / (self.cfg["control_rate"] * self.cfg["real_time_factor"])
+            self.create_timer(period, self._real_time_tick)
+        self.create_service(Trigger, topics.RESET_SERVICE, self._reset_srv)
+
+    # -- set-up -----------------------------------------------------------------------------
+    def _limits(self) -> Limits:
+        s, t = self.cfg["dr_act_stroke"], self.cfg["tau_max"]
+        s = cv.core(s, "length", self.p) if s > 0 else math.inf
+        t = cv.core(t, "torque", self.p) if t > 0 else math.inf
+        return Limits(-s, s, t)
+
+    def _make_publishers(self):
+        def pub(name):
+            return self.create_publisher(topics.TYPES[name], name, topics.QOS[name])
+        self.pubs = {n: pub(n) for n in (topics.ODOM, topics.LEG_STATE, topics.CONTACT,
+                                         topics.TOUCHDOWN, topics.LIFTOFF, topics.APEX,
+                                         topics.CLOCK, topics.HOPPER_MARKERS)}
+
+    def _make_subscriptions(self):
+        def sub(name, cb):
+            self.create_subscription(topics.TYPES[name], name, cb, topics.QOS[name])
+        sub(topics.LEG_COMMAND, self._on_command)
+        sub(topics.PLAN, self._on_plan)
+        sub(topics.TERRAIN_PROFILE, self._on_terrain)
+        if self.cfg["real_time_factor"] > 0.0:
+            sub(topics.FORWARD_COMMAND, self._on_forward_command)
+
+    @property
+    def lockstep(self) -> bool:
+        return self.cfg["real_time_factor"] == 0.0
+
+    def initial_apex(self) -> Apex:
+        return Apex(cv.core(self.cfg["initial_apex_z"], "length", self.p),
+                    cv.core(self.cfg["initial_apex_xdot"], "velocity", self.p))
+
+    # -- inputs -----------------------------------------------------------------------------
+    def _on_terrain(self, msg):
+        try:
+            self.plant.terrain = cv.terrain_from_profile(msg, self.p)
+        except ValueError as e:
+            self.diag.bad_input(topics.TERRAIN_PROFILE, e, "terrain unchanged")
+            return
+        self.diag.report("terrain", OK, f"terrain profile received ({len(msg.poses)} samples)")
+        self.terrain_ok = True
+
+    def _on_command(self, msg):
+        ns = cv.from_stamp(msg.header.stamp)
+        try:
+            cmd = cv.command_from_msg(msg, self.p)
+        except ValueError as e:
+            cmd = self.safe_command()
+            self.diag.bad_input(topics.LEG_COMMAND, e, "safe command applied (tau = 0, "
+                                "dr_act held at its touchdown value)")
+        if not self.lockstep:
+            self.cmd = cmd
+            return
+        if self.awaiting is None or ns != self.awaiting[0]:
+            self.diag.report("stale_command", WARN, f"command stamped {ns} ns does not answer "
+                             f"the current sample; ignored", log=False, stamp_ns=ns)
+            return
+        self.cmd = cmd
+        self.answer["command"] = True
+        self._maybe_advance()
+
+    def _on_forward_command(self, msg):
+        try:
+            self.cmd = cv.forward_command_from_msg(msg, self.p)
+        except ValueError as e:
+            self.cmd = self.safe_command()
+            self.diag.bad_input(topics.FORWARD_COMMAND, e, "safe command applied")
+
+    def _on_plan(self, msg):
+        if self.awaiting is not None and cv.from_stamp(msg.header.stamp) == self.awaiting[0]:
+            self.answer["plan"] = True
+            self._maybe_advance()
+
+    def safe_command(self) -> Command:
+        """No torque, dr_act held at its value since touchdown, leg angle held."""
+        if self.plant.phase != Phase.STANCE:
+            return Command(0.0, 0.0, self.cmd.theta)
+        dr = self.plant.cmd.dr_act if self.dr_touchdown is None else self.dr_touchdown
+        return Command(dr, 0.0, self.cmd.theta)
+
+    def _reset_srv(self, request, response):
+        self.reset()
+        response.success, response.message = True, "reset to the initial apex"
+        return response
+
+    # -- lockstep -----------------------------------------------------------------------------
+    def _start(self):
+        if not self.started:
+            self.started = True
+            self.reset()
+
+    def _watch(self):
+        """Start without terrain after terrain_timeout; advance a timed-out sample."""
+        now = time.monotonic()
+        if not self.started:
+            late = now - self.created >= self.cfg["terrain_timeout"]
+            if self.terrain_ok and self._peers_ready() or late:
+                if not self.terrain_ok:
+                    self.diag.report("terrain", WARN, "no terrain profile; flat ground at z = 0")
+                self._start()
+            return
+        if self.lockstep and self.awaiting and now - self.wait_since > self.cfg["lockstep_timeout"]:
+            missing = [k for k in ("command", "plan") if k not in self.answer
+                       and (k == "command" or self.awaiting[1])]
+            self.diag.report("lockstep_timeout", WARN, f"no {' and no '.join(missing)} for the "
+                             f"sample at {self.awaiting[0]} ns; holding the last command",
+                             stamp_ns=self.awaiting[0])
+            self.answer = {"command": True, "plan": True}
+            self._maybe_advance()
+
+    def _peers_ready(self) -> bool:
+        """The planner and the controller listen (so the first apex is not lost)."""
+        return (self.pubs[topics.APEX].get_subscription_count() > 0
+                and self.pubs[topics.LEG_STATE].get_subscription_count() > 0
+                and self.count_publishers(topics.LEG_COMMAND) > 0)
+
+    def _await(self, need_plan: bool = False):
+        self.awaiting = (cv.stamp_ns(self.plant.t, self.p), need_plan)
+        self.answer = {}
+        self.wait_since = time.monotonic()
+
+    def _maybe_advance(self):
+        if "command" in self.answer and (not self.awaiting[1] or "plan" in self.answer):
+            self.awaiting = None
+            self.step()
+
+    def reset(self):
+        """Back to the initial apex (time keeps running); publishes the apex event."""
+        self.plant.reset(self.initial_apex(), self.plant.t)
+        self.cmd = Command(0.0, 0.0, self.cmd.theta)
+        self.pending.clear()
+        self.dr_touchdown = 0.0
+        self._publish_apex()
+
+    def step(self):
+        """Advance to the next tick or event, publish it and wait for its answer."""
+        if self.done:
+            return
+        self.pending.append(self.cmd)
+        while len(self.pending) > self.cfg["control_delay"] + 1:
+            self.pending.popleft()
+        applied = self.pending[0] if len(self.pending) > self.cfg["control_delay"] else Command(
+            0.0, 0.0, self.cmd.theta)
+        t_next = (self.tick + 1) * self.dt
+        event = self.plant.advance(t_next, applied)
+        self._count_saturation()
+        if event == Event.NONE:
+            self.tick += 1
+            self._publish_tick()
+        elif event == Event.TOUCHDOWN:
+            self._publish_event(topics.TOUCHDOWN, contact=True)
+        elif event == Event.LIFTOFF:
+            self._publish_event(topics.LIFTOFF, contact=False)
+            self._report_saturation()
+        elif event == Event.APEX:
+            self._publish_apex()
+        else:
+            self._on_fall()
+
+    def _real_time_tick(self):
+        if not self.started or self.done:
+            return
+        t_next = (self.tick + 1) * self.dt
+        while not self.done and self.plant.t < t_next:
+            event = self.plant.advance(t_next, self.cmd)
+            if event == Event.NONE:
+                self.tick += 1
+                self._publish_tick()
+            elif event == Event.TOUCHDOWN:
+                self.dr_touchdown = self.cmd.dr_act
+                self._publish_event(topics.TOUCHDOWN, contact=True)
+            elif event == Event.LIFTOFF:
+                self._publish_event(topics.LIFTOFF, contact=False)
+            elif event == Event.APEX:
+                self._publish_apex()
+            else:
+                self._on_fall()
+        self.awaiting = None
+
+    def _on_fall(self):
+        self.falls += 1
+        name = self.plant.failure.name
+        t = cv.si(self.plant.t, "time", self.p)
+        self.diag.report("fall", ERROR, f"fall: {name} at t = {t:.4f} s", failure=name)
+        if self.cfg["reset_on_fall"]:
+            self.reset()
+        else:
+            self.done = True
+
+    # -- outputs -------------------------------------------------------------------------------
+    def _noisy(self, x: PolarState) -> PolarState:
+        sp, sv = self.cfg["noise_position_std"], self.cfg["noise_velocity_std"]
+        if sp == 0.0 and sv == 0.0:
+            return x
+        e = self.rng.standard_normal(4)
+        return PolarState(x.r + cv.core(sp * e[0], "length", self.p), x.theta + sp * e[1],
+                          x.rdot + cv.core(sv * e[2], "velocity", self.p),
+                          x.thetadot + cv.core(sv * e[3], "angular_velocity", self.p))
+
+    def _leg_msg(self, x: PolarState, ns: int):
+        return cv.leg_state_msg(self._noisy(x), self.plant.leg_force(), self.plant.cmd.tau,
+                                ns, self.p)
+
+    def _publish_tick(self):
+        ns = cv.stamp_ns(self.plant.t, self.p)
+        self.pubs[topics.CLOCK].publish(Clock(clock=cv.to_stamp(ns)))
+        self.pubs[topics.ODOM].publish(cv.odom_msg(self.plant.body_state(), ns, self.p))
+        self.pubs[topics.CONTACT].publish(Bool(data=self.plant.phase == Phase.STANCE))
+        self._publish_markers(ns)
+        if self.lockstep:
+            self._await()
+        self.pubs[topics.LEG_STATE].publish(self._leg_msg(self.plant.leg_state(), ns))
+
+    def _publish_event(self, topic: str, contact: bool):
+        ns = cv.stamp_ns(self.plant.t, self.p)
+        self.pubs[topics.CONTACT].publish(Bool(data=contact))
+        if self.lockstep:
+            self._await()
+        if contact:
+            self.dr_touchdown = None  # set by the first stance command
+        self.pubs[topic].publish(self._leg_msg(self.plant.event_state, ns))
+
+    def _publish_apex(self):
+        apex = self.plant.apex
+        self.apexes.append(apex)
+        ns = cv.stamp_ns(self.plant.t, self.p)
+        n = self.cfg["max_strides"]
+        if n and len(self.apexes) > n:
+            self.done = True
+            self.awaiting = None
+            return
+        if self.lockstep:
+            self._await(need_plan=True)
+        self.pubs[topics.APEX].publish(cv.apex_msg(apex, ns, self.p))
+
+    def _publish_markers(self, ns: int):
+        rate = self.cfg["marker_rate"]
+        if rate <= 0.0 or self.plant.t - self.t_marker < cv.core(1.0 / rate, "time", self.p):
+            return
+        self.t_marker = self.plant.t
+        y, z, _, _ = self.plant.body_state()
+        x = self.plant.leg_state()
+        body = Marker(ns="hopper", id=0, type=Marker.SPHERE, action=Marker.ADD)
+        body.header.frame_id, body.header.stamp = topics.WORLD_FRAME, cv.to_stamp(ns)
+        body.pose.position.x, body.pose.position.z = cv.si(y, "length", self.p), cv.si(
+            z, "length", self.p)
+        body.pose.orientation.w = 1.0
+        body.scale.x = body.scale.y = body.scale.z = cv.si(0.15, "length", self.p)
+        body.color.r, body.color.a = 0.9, 1.0
+        leg = Marker(ns="hopper", id=1, type=Marker.LINE_STRIP, action=Marker.ADD)
+        leg.header = body.header
+        leg.scale.x = cv.si(0.02, "length", self.p)
+        leg.color.b, leg.color.a = 0.9, 1.0
+        toe = (y + x.r * math.sin(x.theta), z - x.r * math.cos(x.theta))
+        for py, pz in ((y, z), toe):
+            pt = type(body.pose.position)()
+            pt.x, pt.z = cv.si(py, "length", self.p), cv.si(pz, "length", self.p)
+            leg.points.append(pt)
+        self.pubs[topics.HOPPER_MARKERS].publish(MarkerArray(markers=[body, leg]))
+
+    def _count_saturation(self):
+        if self.plant.phase == Phase.STANCE and self.dr_touchdown is None:
+            self.dr_touchdown = self.plant.cmd.dr_act
+        for i, flag in enumerate(self.plant.saturated):
+            self.sat_count[i] += int(flag)
+
+    def _report_saturation(self):
+        if any(self.sat_count):
+            self.diag.report("saturation", WARN, f"actuator saturation in the last stance: "
+                             f"dr_act {self.sat_count[0]} samples, tau {self.sat_count[1]} samples",
+                             dr_act_samples=self.sat_count[0], tau_samples=self.sat_count[1])
+        self.sat_count = [0, 0]
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = Simulator()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,102 @@
+"""``terrain``: publishes the ground profile (latched) and its RViz marker.
+
+``terrain``: ``paper`` (``terrain_number`` 1-7, :func:`mdslip_core.terrains.paper_terrain`,
+sizes in leg lengths scaled by ``rest_length``), ``flat`` (``flat_height``) or
+``csv`` (``csv_path``, columns y, z in metres).  The profile is sampled every
+``profile_spacing`` over ``[profile_start, profile_start + profile_length]`` and
+published once as a TRANSIENT_LOCAL nav_msgs/Path; consumers hold the end
+heights beyond it.
+"""
+from __future__ import annotations
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import Point
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from visualization_msgs.msg import Marker, MarkerArray
+
+from mdslip_core.terrain import Flat
+from mdslip_core.terrains import CsvTerrain, paper_terrain
+
+from . import conversions as cv
+from . import topics
+from .diagnostics import OK, Diagnostics
+from .params import ROBOT, Spec, declare, robot_params
+
+SPECS = ROBOT + (
+    Spec("terrain", "paper", "terrain source", choices=("paper", "flat", "csv"), read_only=True),
+    Spec("terrain_number", 1, "paper terrain number (Fig 11)", 1, 7, read_only=True),
+    Spec("flat_height", 0.0, "height of the flat terrain [m]", -1e3, 1e3, read_only=True),
+    Spec("csv_path", "", "CSV file of (y, z) samples in metres", read_only=True),
+    Spec("profile_start", -2.0, "first profile sample [m]", -1e5, 1e5, read_only=True),
+    Spec("profile_length", 400.0, "profile length [m]", 1e-3, 1e6, read_only=True),
+    Spec("profile_spacing", 0.02, "profile sample spacing [m]", 1e-4, 10.0, read_only=True),
+)
+
+
+class TerrainNode(Node):
+    """Publishes ``TERRAIN_PROFILE`` and ``TERRAIN_MARKERS`` once (latched)."""
+
+    def __init__(self, name: str = "terrain", **kwargs):
+        super().__init__(name, **kwargs)
+        self.cfg = declare(self, SPECS)
+        self.p = robot_params(self.cfg)
+        self.terrain = self.make_terrain()
+        self.diag = Diagnostics(self)
+        y, z = self.samples()
+        self.profile = cv.profile_msg(y, z, 0, self.p)
+        self.create_publisher(topics.TYPES[topics.TERRAIN_PROFILE], topics.TERRAIN_PROFILE,
+                              topics.QOS[topics.TERRAIN_PROFILE]).publish(self.profile)
+        self.create_publisher(topics.TYPES[topics.TERRAIN_MARKERS], topics.TERRAIN_MARKERS,
+                              topics.QOS[topics.TERRAIN_MARKERS]).publish(self.marker())
+        self.diag.report("terrain", OK, f"published {self.terrain!r} ({len(y)} samples)")
+
+    def make_terrain(self):
+        """The core terrain (dimensionless) of the parameters."""
+        kind = self.cfg["terrain"]
+        if kind == "paper":
+            return paper_terrain(self.cfg["terrain_number"])
+        if kind == "flat":
+            return Flat(cv.core(self.cfg["flat_height"], "length", self.p))
+        src = CsvTerrain.from_file(self.cfg["csv_path"])
+        return CsvTerrain(cv.core(src.y, "length", self.p), cv.core(src.z, "length", self.p),
+                          source=self.cfg["csv_path"])
+
+    def samples(self):
+        """Dimensionless (y, z) samples of the profile (two for flat ground)."""
+        y0 = cv.core(self.cfg["profile_start"], "length", self.p)
+        y1 = y0 + cv.core(self.cfg["profile_length"], "length", self.p)
+        if isinstance(self.terrain, Flat):
+            y = np.array([y0, y1])
+        else:
+            n = int(np.ceil(self.cfg["profile_length"] / self.cfg["profile_spacing"]))
+            y = np.linspace(y0, y1, n + 1)
+        return y, np.asarray(self.terrain.height(y), float)
+
+    def marker(self) -> MarkerArray:
+        m = Marker(ns="terrain", id=0, type=Marker.LINE_STRIP, action=Marker.ADD)
+        m.header = self.profile.header
+        m.pose.orientation.w = 1.0
+        m.scale.x = 0.01 * self.cfg["rest_length"]
+        m.color.g = m.color.a = 1.0
+        m.points = [Point(x=q.pose.position.x, z=q.pose.position.z) for q in self.profile.poses]
+        return MarkerArray(markers=[m])
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = TerrainNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
