@@ -25,6 +25,7 @@ from .model import Failure, PolarState
 from .riccati import _cs
 
 CHUNK = 32  #: samples per pass, as in the scalar search
+NEWTON_TOL, NEWTON_ITER = 1e-13, 8  #: Newton step accepted as converged [sqrt(r0/g)]
 FORCE_TOL = 1e-14  #: leg-force residual accepted as zero, per unit stiffness (rounding level)
 
 
@@ -40,15 +41,11 @@ def stance(k, c, rd, th, thd, C0, C1, horizon, want_work=False):
     fail[bad] = Failure.INVALID_CONTROL
     with np.errstate(invalid="ignore", divide="ignore"):
         coef = np.array(coefficients(rd, th, thd, k, C0, C1))  # (4, n)
-    br = _bracket_liftoff(k, th, coef, C0, C1, fail, horizon)
+    idx, lo, hi, f_lo, f_hi, d_lo, d_hi = _bracket_liftoff(k, th, coef, C0, C1, fail, horizon)
     t_lo = np.full(n, np.nan)
-    idx, lo, hi, f_lo, f_hi = br
     if idx.size:
-        def force(t, i):
-            j = idx[i]
-            return leg_force(t, th[j], coef[:, j], k, C0[j], C1[j])
-
-        t_lo[idx] = illinois(force, lo, hi, f_lo, f_hi, ftol=FORCE_TOL * k)
+        t_lo[idx] = _refine(k, th[idx], coef[:, idx], C0[idx], C1[idx],
+                            lo, hi, f_lo, f_hi, d_lo, d_hi)
         late = idx[t_lo[idx] > horizon]  # the scalar search clips at the horizon
         fail[late], t_lo[late] = Failure.NO_LIFTOFF, np.nan
     lo_state = state(t_lo, th, coef, k, C0, C1)
@@ -59,8 +56,8 @@ def stance(k, c, rd, th, thd, C0, C1, horizon, want_work=False):
 def _bracket_liftoff(k, th, coef, C0, C1, fail, horizon):
     """Fill failure codes (in place); return the liftoff brackets of the rest.
 
-    Returns ``(idx, lo, hi, F(lo), F(hi))`` for the hoppers ``idx`` that lift off.
-    Arrays in the scan are (sample, hopper).
+    Returns ``(idx, lo, hi, F(lo), F(hi), F'(lo), F'(hi))`` for the hoppers ``idx``
+    that lift off.  Arrays in the scan are (sample, hopper).
     """
     w = math.sqrt(k)
     h = math.pi / (32.0 * w)
@@ -68,19 +65,14 @@ def _bracket_liftoff(k, th, coef, C0, C1, fail, horizon):
     flow = _Flow(coef[2, act], coef[3, act], th[act] + C1[act], h)
     par = np.array([coef[0, act], coef[1, act], coef[2, act], coef[3, act], C0[act],
                     np.cos(C1[act]), np.sin(C1[act])])
-    f_prev = np.zeros(act.size)  # F(0) = 0 (eq 14)
-    out = [[] for _ in range(5)]
+    f_prev = np.zeros(act.size)  # F(0) = 0 (eq 14); F'(0) is never needed (NO_FLIGHT)
+    d_prev = np.zeros(act.size)
+    out = [[] for _ in range(7)]
     rows = np.arange(CHUNK)[:, None]
     t0, first = 0.0, True
     while t0 < horizon and act.size:
         t = t0 + h * np.arange(1, CHUNK + 1)
-        a0, a1, b0, b1, c0, cc1, sc1 = par
-        cphi, sphi = flow.advance(CHUNK)
-        cw, sw = np.cos(w * t)[:, None], np.sin(w * t)[:, None]
-        cos_th = cphi * cc1 + sphi * sc1
-        thd_t = b0 * cphi + b1
-        r = 1.0 - a0 + a0 * cw + a1 * sw + c0 * t[:, None]
-        f = cos_th - r * thd_t**2 - k * (a0 * cw + a1 * sw)
+        f, r, cos_th, cphi, sphi, thd_t = _samples(flow, par, t, k, w)
         nf = (f[0] <= 0.0) if first else np.zeros(act.size, bool)
         fail[act[nf]] = Failure.NO_FLIGHT
         neg = f <= 0.0
@@ -94,20 +86,111 @@ def _bracket_liftoff(k, th, coef, C0, C1, fail, horizon):
         ok = np.flatnonzero(has & ~nf & ~collapse & ~horizontal)
         jo = j[ok]
         prev = np.maximum(jo - 1, 0)
+
+        def rate(row, col, t=t, cphi=cphi, sphi=sphi, r=r, thd_t=thd_t, par=par):
+            return _rate(k, w, t[row], cphi[row, col], sphi[row, col], r[row, col],
+                         thd_t[row, col], par[:, col])  # dF/dt at sample (row, col)
+
         out[0].append(act[ok])
         out[1].append(np.where(jo > 0, t[prev], t0))
         out[2].append(t[jo])
         out[3].append(np.where(jo > 0, f[prev, ok], f_prev[ok]))
         out[4].append(f[jo, ok])
-        keep = ~has & ~collapse & ~horizontal
+        out[5].append(np.where(jo > 0, rate(prev, ok), d_prev[ok]))
+        out[6].append(rate(jo, ok))
+        keep = np.flatnonzero(~has & ~collapse & ~horizontal)
+        if keep.size:
+            d_prev = rate(np.full(keep.size, CHUNK - 1), keep)
         act, f_prev, par = act[keep], f[-1, keep], par[:, keep]
         flow.keep(keep)
         first = False
         t0 = float(t[-1])
     fail[act] = Failure.NO_LIFTOFF
     if not out[0]:
-        return (np.zeros(0, int),) + (np.zeros(0),) * 4
+        return (np.zeros(0, int),) + (np.zeros(0),) * 6
     return tuple(np.concatenate(v) for v in out)
+
+
+def _rate(k, w, t, cphi, sphi, r, thd, par):
+    """dF/dt = -sin th th' - r' th'^2 - 2 r th' th'' - k (r' - C0), th'' = -B0 sin(phi) th'."""
+    a0, a1, b0, _, c0, cc1, sc1 = par
+    sin_th = sphi * cc1 - cphi * sc1
+    rd = w * (a1 * np.cos(w * t) - a0 * np.sin(w * t)) + c0
+    thdd = -b0 * sphi * thd
+    return -sin_th * thd - rd * thd * thd - 2.0 * r * thd * thdd - k * (rd - c0)
+
+
+def _force_rate(t, th_td, coef, k, C0, C1):
+    """Leg force F (the expression of :func:`mdslip.leg_force`) and dF/dt at time t."""
+    a0, a1, b0, _ = coef
+    r, th, rd, thd = state(t, th_td, coef, k, C0, C1)
+    w = math.sqrt(k)
+    f = np.cos(th) - r * thd**2 - k * (a0 * np.cos(w * t) + a1 * np.sin(w * t))
+    thdd = -b0 * np.sin(th + C1) * thd
+    return f, -np.sin(th) * thd - rd * thd * thd - 2.0 * r * thd * thdd - k * (rd - C0)
+
+
+def _refine(k, th, coef, C0, C1, lo, hi, f_lo, f_hi, d_lo, d_hi):
+    """Liftoff time in each bracket: cubic Hermite guess, then Newton on the closed form.
+
+    Newton stops once its step is below ``NEWTON_TOL`` (the error after it is then
+    ~1e-20); hoppers that leave the bracket or do not converge fall back to Illinois.
+    """
+    x = lo + _hermite_root(hi - lo, f_lo, f_hi, d_lo, d_hi) * (hi - lo)
+    done = np.zeros(x.size, bool)
+    act = np.arange(x.size)
+    for _ in range(NEWTON_ITER):
+        f, df = _force_rate(x[act], th[act], coef[:, act], k, C0[act], C1[act])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            xn = x[act] - f / df
+        conv = np.abs(xn - x[act]) <= NEWTON_TOL
+        inside = (xn >= lo[act]) & (xn <= hi[act])
+        x[act] = xn
+        done[act[conv & inside]] = True
+        act = act[~conv & inside]
+        if act.size == 0:
+            break
+    bad = np.flatnonzero(~done)
+    if bad.size:
+        def force(t, i):
+            j = bad[i]
+            return leg_force(t, th[j], coef[:, j], k, C0[j], C1[j])
+
+        x[bad] = illinois(force, lo[bad], hi[bad], f_lo[bad], f_hi[bad], ftol=FORCE_TOL * k)
+    return x
+
+
+def _hermite_root(dt, f0, f1, d0, d1, iters=4):
+    """Root s in [0, 1] of the cubic Hermite interpolant of F on the bracket."""
+    m0, m1 = d0 * dt, d1 * dt
+    s = np.clip(f0 / (f0 - f1), 0.0, 1.0)
+    for _ in range(iters):
+        s2, s3 = s * s, s * s * s
+        p = (2 * s3 - 3 * s2 + 1) * f0 + (s3 - 2 * s2 + s) * m0 + (3 * s2 - 2 * s3) * f1 \
+            + (s3 - s2) * m1
+        dp = (6 * s2 - 6 * s) * (f0 - f1) + (3 * s2 - 4 * s + 1) * m0 + (3 * s2 - 2 * s) * m1
+        with np.errstate(invalid="ignore", divide="ignore"):
+            s = np.clip(s - p / dp, 0.0, 1.0)
+    return np.where(np.isfinite(s), s, 0.5)
+
+
+def _samples(flow, par, t, k, w):
+    """F, r, cos th, cos phi, sin phi and th' at the chunk's samples, (len(t), n) each.
+
+    Row by row on (n,) arrays (cache-resident); F and r use the scalar expressions of
+    :func:`mdslip.leg_force` and :func:`mdslip.state`.
+    """
+    a0, a1, b0, b1, c0, cc1, sc1 = par
+    out = np.empty((6, t.size, a0.size))
+    f, r, cos_th, cphi, sphi, thd = out
+    for j, (cw, sw, tj) in enumerate(zip(np.cos(w * t), np.sin(w * t), t, strict=True)):
+        cphi[j], sphi[j] = flow.step()
+        cos_th[j] = cphi[j] * cc1 + sphi[j] * sc1
+        thd[j] = b0 * cphi[j] + b1
+        r[j] = 1.0 - a0 + a0 * cw + a1 * sw + c0 * tj
+        f[j] = cos_th[j] - r[j] * thd[j] ** 2 - k * (a0 * cw + a1 * sw)
+    flow.renormalise()
+    return out
 
 
 class _Flow:
@@ -120,19 +203,19 @@ class _Flow:
         self.m = np.array([ch, 0.5 * a * sh, -0.5 * b * sh])  # [[ch, m12], [m21, ch]]
         self.num, self.den = np.tan(0.5 * phi0), np.ones(a.shape)
 
-    def advance(self, m):
-        """cos phi and sin phi at the next ``m`` samples, shape (m, n)."""
+    def step(self):
+        """Advance one sample: (cos phi, sin phi) there."""
         ch, m12, m21 = self.m
-        num, den = np.empty((m, ch.size)), np.empty((m, ch.size))
         x, y = self.num, self.den
-        for j in range(m):
-            x, y = ch * x + m12 * y, m21 * x + ch * y
-            num[j], den[j] = x, y
-        scale = np.hypot(x, y)  # renormalise the carried pair (no overflow)
-        self.num, self.den = x / scale, y / scale
-        n2, d2 = num * num, den * den
+        self.num, self.den = x, y = ch * x + m12 * y, m21 * x + ch * y
+        n2, d2 = x * x, y * y
         q = 1.0 / (n2 + d2)
-        return (d2 - n2) * q, 2.0 * num * den * q
+        return (d2 - n2) * q, 2.0 * x * y * q
+
+    def renormalise(self):
+        """Rescale the projective pair (its growth is unbounded when B2 is real)."""
+        scale = np.hypot(self.num, self.den)
+        self.num, self.den = self.num / scale, self.den / scale
 
     def keep(self, mask):
         self.m = self.m[:, mask]
