@@ -366,14 +366,16 @@ def spectral_radius(jac):
     return out
 
 
-def _best_scan(model, z, ydot, fixed: dict, extra: dict | None = None):
-    """Per row, the scan angle whose stride lands closest (|e|) to its own apex."""
+def _best_scan(model, z, ydot, fixed: dict, target=None, y=None, terr=FLAT):
+    """Per row, the scan angle whose stride lands closest (|e|) to ``target``
+    (default: its own apex) with the other controls ``fixed`` (default 0)."""
+    zd, ydd = (z, ydot) if target is None else target
+    y = 0 * z if y is None else y
     best, cost = np.full(len(z), np.nan), np.full(len(z), np.inf)
+    ctrl = {n: _full(fixed.get(n, 0.0), len(z)) for n in model.controls}
     for th in THETA_SCAN:
-        ctrl = {n: _full(v, len(z)) for n, v in {**fixed, **(extra or {})}.items()}
-        ctrl = {n: ctrl.get(n, np.zeros(len(z))) for n in model.controls}
-        z1, yd1, _, f = apex_step(model, z, ydot, 0 * z, np.full(len(z), th), FLAT, ctrl)
-        e = np.hypot((z1 - z) / z, (yd1 - ydot) / ydot)
+        z1, yd1, _, f = apex_step(model, z, ydot, y, np.full(len(z), th), terr, ctrl)
+        e = np.hypot((z1 - zd) / zd, (yd1 - ydd) / ydd)
         better = (f == 0) & (e < cost)
         best[better], cost[better] = th, e[better]
     return best
@@ -431,7 +433,7 @@ def gait_controls(name: str, z, ydot, k: float = PAPER_K, c: float = PAPER_C) ->
 
 
 #: eq 43 search: touchdown-angle offsets from the symmetric gait [rad]
-EQ43_OFFSETS = np.arange(0.0, 0.2401, 0.02)
+EQ43_OFFSETS = np.arange(0.0, 0.3501, 0.025)
 
 
 def mdslip_eq43(model, z, ydot, refine: int = 3) -> dict:
@@ -511,4 +513,197 @@ def gait_controls_task(chunk: dict, k: float = PAPER_K, c: float = PAPER_C) -> d
                           np.asarray(chunk["ydot0"], float)[idx], k, c)
         for key in keys:
             out[key][idx] = g[key]
+    return out
+
+
+# -- deadbeat closed loop (Sect. 5.2) -------------------------------------------
+PLANNER_MODES = ("blind", "terrain")
+
+
+def closed_loop(model, terr, z0, ydot0, target, n_strides: int, mode: str = "blind"):
+    """Fig 13 loop for arrays of hoppers: plan with :func:`batch_plan`, step the true map.
+
+    ``mode="blind"`` plans on flat ground at height 0 from (z, ydot, y = 0) as the
+    paper's planner; ``"terrain"`` plans on ``terr`` itself at the true y.  Returns
+    a dict: apex arrays ``z``, ``ydot``, ``y`` of shape (n, n_strides + 1) (column 0
+    the start, nan after a failure), the applied unknowns (n, n_strides) per name,
+    ``failure`` and ``plan_residual`` (largest |e| of the plans).
+    """
+    if mode not in PLANNER_MODES:
+        raise ValueError(f"mode must be one of {PLANNER_MODES}, got {mode!r}")
+    n, steps = len(z0), int(n_strides)
+    zd, ydd = (np.asarray(a, float) * np.ones(n) for a in target)
+    hist = {key: np.full((n, steps + 1), np.nan) for key in ("z", "ydot", "y")}
+    hist["z"][:, 0], hist["ydot"][:, 0], hist["y"][:, 0] = z0, ydot0, 0.0
+    names = planner_unknowns(model)
+    plans = {nm: np.full((n, steps), np.nan) for nm in names}
+    fail, worst = np.zeros(n, int), np.zeros(n)
+    pred = terr if mode == "terrain" else FLAT
+    guess = None
+    for i in range(steps):
+        a = np.flatnonzero(fail == 0)
+        if a.size == 0:
+            break
+        z, yd, y = (hist[key][a, i] for key in ("z", "ydot", "y"))
+        y_pred = y if mode == "terrain" else 0 * y
+        if guess is None:
+            guess = _plan_guess(model, z, yd, y_pred, (zd[a], ydd[a]), pred)
+        u, res = batch_plan(model, z, yd, y_pred, (zd[a], ydd[a]),
+                            {nm: v[a] for nm, v in guess.items()}, pred)
+        lost = ~np.isfinite(res)
+        if lost.any():  # the warm start failed: restart those rows from a scan
+            g = _plan_guess(model, z[lost], yd[lost], y_pred[lost], (zd[a][lost], ydd[a][lost]),
+                            pred)
+            u2, res2 = batch_plan(model, z[lost], yd[lost], y_pred[lost],
+                                  (zd[a][lost], ydd[a][lost]), g, pred)
+            for nm in names:
+                u[nm][lost] = u2[nm]
+            res[lost] = res2
+        worst[a] = np.maximum(worst[a], res)
+        ctrl = {nm: u.get(nm, 0 * z) for nm in model.controls}
+        z1, yd1, y1, f = apex_step(model, z, yd, y, u["theta_td"], terr, ctrl)
+        f[~np.isfinite(res) & (f == 0)] = Failure.INVALID_CONTROL
+        fail[a] = f
+        for key, v in (("z", z1), ("ydot", yd1), ("y", y1)):
+            hist[key][a, i + 1] = np.where(f == 0, v, np.nan)
+        for nm in names:
+            plans[nm][a, i] = u[nm]
+        guess = {nm: np.full(n, np.nan) for nm in names}
+        for nm in names:
+            guess[nm][a] = u[nm]
+    return {**hist, **{f"u_{nm}": v for nm, v in plans.items()}, "failure": fail,
+            "plan_residual": worst}
+
+
+def _plan_guess(model, z, ydot, y, target, terr):
+    """Start for the first plan: best scanned angle toward the target, controls 0
+    (TD-SLIP: alpha replacing the passive damping loss)."""
+    th = _best_scan(model, z, ydot, {}, target, y, terr)
+    th = np.where(np.isfinite(th), th, 0.3)
+    guess = {"theta_td": th, **{nm: np.zeros(len(z)) for nm in model.controls}}
+    if "alpha" in guess:
+        guess["alpha"] = _alpha_guess(model, z, ydot, th)
+    return {nm: guess[nm] for nm in planner_unknowns(model)}
+
+
+def tracking_errors_rows(z, ydot, zd, ydd) -> dict:
+    """Eqs 44-46 [%] per row of apex arrays (n, m) against targets (n,), over the
+    finite entries of each row (nan where a row has none)."""
+    ez = (np.asarray(z, float) - np.asarray(zd, float)[:, None]) / np.asarray(zd, float)[:, None]
+    ey = (np.asarray(ydot, float) - np.asarray(ydd, float)[:, None]) / \
+        np.asarray(ydd, float)[:, None]
+    with np.errstate(invalid="ignore"):
+        mz, my = np.nanmean(ez**2, axis=1), np.nanmean(ey**2, axis=1)
+    return {"P_z": 100 * np.sqrt(mz), "P_ydot": 100 * np.sqrt(my), "P_a": 100 * np.sqrt(mz + my)}
+
+
+def deadbeat_task(chunk: dict, k: float = PAPER_K, c: float = PAPER_C, n_strides: int = 10,
+                  mode: str = "blind") -> dict:
+    """Chunk task of Table 7: rows ``model``, ``terrain``, start ``z0``, ``ydot0`` and
+    target ``zd``, ``ydd``.  Returns P_z, P_ydot, P_a (over apexes 1..n), failure,
+    strides completed and the worst plan residual per row."""
+    n = len(chunk["z0"])
+    out = {key: np.full(n, np.nan) for key in ("P_z", "P_ydot", "P_a", "plan_residual")}
+    out["failure"], out["strides"] = np.zeros(n, int), np.zeros(n, int)
+    for (m, t), idx in _groups(chunk):
+        model = make_model(MODELS[m], k, c)
+        col = {key: np.asarray(chunk[key], float)[idx] for key in ("z0", "ydot0", "zd", "ydd")}
+        run = closed_loop(model, paper_terrain(t), col["z0"], col["ydot0"],
+                          (col["zd"], col["ydd"]), n_strides, mode)
+        err = tracking_errors_rows(run["z"][:, 1:], run["ydot"][:, 1:], col["zd"], col["ydd"])
+        for key in ("P_z", "P_ydot", "P_a"):
+            out[key][idx] = err[key]
+        out["failure"][idx] = run["failure"]
+        out["strides"][idx] = np.isfinite(run["z"][:, 1:]).sum(axis=1)
+        out["plan_residual"][idx] = run["plan_residual"]
+    return out
+
+
+def deadbeat_table(z0, ydot0, terrains=DEADBEAT_TERRAINS, target=None) -> dict:
+    """Rows of the Table 7 campaign; the target of each IC is the IC itself unless a
+    fixed ``target`` (z_d, ydot_d) is given."""
+    parts = []
+    for m in range(len(MODELS)):
+        for t in terrains:
+            zd = z0 if target is None else np.full(len(z0), float(target[0]))
+            ydd = ydot0 if target is None else np.full(len(z0), float(target[1]))
+            parts.append({"model": np.full(len(z0), m), "terrain": np.full(len(z0), int(t)),
+                          "z0": np.asarray(z0, float), "ydot0": np.asarray(ydot0, float),
+                          "zd": np.asarray(zd, float), "ydd": np.asarray(ydd, float)})
+    return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+
+
+def deadbeat_summary(table: dict, res: dict) -> dict:
+    """Table 7: {model: {terrain: {P_z: (mean, std), ..., "failed": pct}}} over the
+    runs that completed every stride."""
+    out = {}
+    for m, name in enumerate(MODELS):
+        out[name] = {}
+        for t in np.unique(table["terrain"]):
+            sel = (table["model"] == m) & (table["terrain"] == t)
+            done = sel & (res["failure"] == 0)
+            cell = {"failed": 100.0 * float(np.mean(res["failure"][sel] != 0)),
+                    "n": int(done.sum())}
+            for key in ("P_z", "P_ydot", "P_a"):
+                v = res[key][done]
+                cell[key] = (float(np.mean(v)), float(np.std(v))) if v.size else (np.nan, np.nan)
+            out[name][int(t)] = cell
+    return out
+
+
+# -- beyond the paper: domain of attraction, energy ------------------------------
+DOA_GAIT = (1.5, 2.0)   #: default gait apex (z*, ydot*) of the DoA maps
+
+
+def doa_task(chunk: dict, model_name: str, gait: dict, k: float = PAPER_K, c: float = PAPER_C,
+             n_strides: int = 200, tol: float = GAIT_TOL) -> dict:
+    """Chunk task: open-loop strides on flat ground from apexes ``z0``, ``ydot0`` with the
+    fixed controls of ``gait`` (scalars ``z``, ``ydot``, ``theta_td``, ``alpha``, ``C0``,
+    ``C1``).  Returns ``survived`` (no failure), ``converged`` (||w_n - w*|| < tol),
+    ``dist`` and the failure code."""
+    model = make_model(model_name, k, c)
+    z0, yd0 = np.asarray(chunk["z0"], float), np.asarray(chunk["ydot0"], float)
+    n = len(z0)
+    ctrl = {nm: np.full(n, float(gait[nm])) for nm in model.controls}
+    z, yd, _, fail, _ = simulate(model, FLAT, z0, yd0, np.zeros(n), np.full(n, gait["theta_td"]),
+                                 ctrl, n_strides)
+    dist = np.hypot(z - gait["z"], yd - gait["ydot"])
+    return {"survived": fail == 0, "converged": (fail == 0) & (dist < tol), "dist": dist,
+            "failure": fail}
+
+
+def gait_at(model_name: str, apex=DOA_GAIT, k: float = PAPER_K, c: float = PAPER_C) -> dict:
+    """The campaign gait of ``model_name`` through one apex, as scalars (see doa_task)."""
+    g = gait_controls(model_name, np.array([apex[0]]), np.array([apex[1]]), k, c)
+    if not np.isfinite(g["theta_td"][0]):
+        raise ValueError(f"{model_name} has no periodic gait through apex {tuple(apex)}")
+    return {"z": float(apex[0]), "ydot": float(apex[1]),
+            **{key: float(g[key][0]) for key in CONTROL_NAMES + ("rho",)}}
+
+
+def energy_task(chunk: dict, k: float = PAPER_K, c: float = PAPER_C) -> dict:
+    """Chunk task: work terms of one stride of each row's periodic gait on flat ground.
+
+    Rows: ``model``, ``z0``, ``ydot0`` and the gait controls.  Returns ``leg``, ``hip``,
+    ``damping``, ``positive`` (actuator work per stride, mg r0), ``stride`` (distance
+    travelled, r0) and ``cot`` = positive / stride (cost of transport, W / (m g d)).
+    """
+    from .batch import batch_apex_map
+    n = len(chunk["z0"])
+    keys = ("leg", "hip", "damping", "positive", "stride", "cot")
+    out = {key: np.full(n, np.nan) for key in keys}
+    models = np.asarray(chunk["model"], int)
+    for m in np.unique(models):
+        model = make_model(MODELS[m], k, c)
+        idx = np.flatnonzero((models == m) & np.isfinite(np.asarray(chunk["theta_td"], float)))
+        if idx.size == 0:
+            continue
+        col = {key: np.asarray(chunk[key], float)[idx] for key in ("z0", "ydot0") + CONTROL_NAMES}
+        res = batch_apex_map(model, col["z0"], col["ydot0"], col["theta_td"], work=True,
+                             **{nm: col[nm] for nm in model.controls})
+        good = res.failure == 0
+        for key in ("leg", "hip", "damping", "positive"):
+            out[key][idx[good]] = np.asarray(res.work[key])[good]
+        out["stride"][idx[good]] = res.y[good]
+    out["cot"] = out["positive"] / out["stride"]
     return out

@@ -1,0 +1,450 @@
+"""``docs/reproduction.md``: our campaign numbers beside the paper's (Tables 4-7), figures.
+
+:func:`write_report` reads the JSON/NPZ results that ``mdslip campaign``, ``mdslip doa``
+and ``mdslip energy`` save, draws Figs 13-14 and the DoA maps, checks the paper's
+qualitative claims on our own numbers and writes the Markdown report.
+"""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .campaigns import DEADBEAT_TERRAINS, MODELS, NO_FIXED_POINT, TERRAINS
+from .model import Failure
+
+#: Tables 4-6 of the paper [%]: {table: {model: (terrain 1, ..., terrain 7)}}
+PAPER_OPEN_LOOP = {
+    "4": {"SLIP": (77.67, 83.35, 90.58, 90.99, 95.81, 65.44, 77.24),
+          "TD-SLIP": (35.29, 64.40, 71.20, 56.67, 68.37, 40.15, 48.19),
+          "MD-SLIP": (2.74, 21.20, 37.50, 20.50, 36.21, 10.95, 20.03)},
+    "5": {"SLIP": (78.38, 85.96, 91.70, 90.99, 95.81, 70.78, 82.69),
+          "TD-SLIP": (35.37, 64.54, 71.28, 56.67, 68.41, 41.76, 50.11),
+          "MD-SLIP": (2.79, 21.26, 37.58, 20.50, 36.21, 15.84, 26.00)},
+    "6": {"SLIP": (22.08, 14.52, 8.86, 9.07, 4.20, 15.85, 10.21),
+          "TD-SLIP": (17.80, 16.69, 15.16, 17.16, 16.21, 17.09, 16.16),
+          "MD-SLIP": (95.18, 78.74, 62.42, 79.50, 63.79, 84.16, 74.00)},
+}
+OPEN_LOOP_TITLES = {
+    "4": "Table 4: % of ICs that fail within the strides on the terrain",
+    "5": "Table 5: % of ICs that fail on the terrain or in the following flat-ground strides",
+    "6": "Table 6: % of ICs accepted as fixed-point gaits (||w_i - w_f|| < 1e-4)",
+}
+#: Table 7 of the paper: {model: {metric: ((mean, std) for terrains 2..7)}}
+PAPER_TABLE7 = {
+    "SLIP": {"P_z": ((0.694, 0.923), (1.21, 1.58), (0.724, 0.932), (1.27, 1.58), (0.409, 0.551),
+                     (0.722, 0.965)),
+             "P_ydot": ((0.229, 0.125), (0.437, 0.224), (0.267, 0.135), (0.508, 0.246),
+                        (0.138, 0.0719), (0.256, 0.127)),
+             "P_a": ((0.771, 0.899), (1.37, 1.53), (0.826, 0.894), (1.47, 1.51), (0.460, 0.533),
+                     (0.820, 0.928))},
+    "TD-SLIP": {"P_z": ((1.31, 0.948), (2.42, 1.60), (1.40, 0.921), (2.54, 1.53),
+                        (0.779, 0.551), (1.48, 0.967)),
+                "P_ydot": ((1.36, 1.36), (2.88, 2.75), (1.72, 2.13), (3.49, 4.23), (0.870, 1.04),
+                           (1.82, 2.11)),
+                "P_a": ((2.24, 1.12), (4.41, 2.20), (2.64, 1.82), (5.08, 3.63), (1.40, 0.894),
+                        (2.76, 1.80))},
+    "MD-SLIP": {"P_z": ((0.107, 0.115), (0.200, 0.166), (0.122, 0.154), (0.193, 0.204),
+                        (0.0699, 0.0874), (0.132, 0.142)),
+                "P_ydot": ((0.171, 0.0861), (0.350, 0.168), (0.178, 0.0886), (0.361, 0.151),
+                           (0.0925, 0.0484), (0.187, 0.0838)),
+                "P_a": ((0.215, 0.122), (0.414, 0.217), (0.241, 0.143), (0.438, 0.200),
+                        (0.128, 0.0835), (0.246, 0.139))},
+}
+METRICS = ("P_z", "P_ydot", "P_a")
+
+
+def _load(out: Path, name: str):
+    p = out / name
+    return json.loads(p.read_text()) if p.exists() else None
+
+
+def _cell(d: dict, t) -> float:
+    """A table cell by terrain number (JSON turns int keys into strings)."""
+    v = d.get(str(t), d.get(t))
+    return float("nan") if v is None else v
+
+
+# -- open loop ------------------------------------------------------------------
+def open_loop_section(summary: dict | None) -> list[str]:
+    if summary is None:
+        return ["*Not run yet: `mdslip campaign --table 4`.*", ""]
+    lines = []
+    tabs = summary["tables"]
+    for key, title in OPEN_LOOP_TITLES.items():
+        lines += [f"### {title}", "",
+                  "| terrain | " + " | ".join(f"{m} ours | paper | diff" for m in MODELS) + " |",
+                  "|---|" + "---:|" * (3 * len(MODELS))]
+        for t in TERRAINS:
+            cells = []
+            for m in MODELS:
+                ours, paper = _cell(tabs[key][m], t), PAPER_OPEN_LOOP[key][m][t - 1]
+                cells.append(f"{ours:.2f} | {paper:.2f} | {ours - paper:+.2f}")
+            lines.append(f"| {t} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return lines
+
+
+def ordering_check(tabs: dict, key: str, better_low: bool = True) -> tuple[bool, list[str]]:
+    """MD-SLIP < TD-SLIP < SLIP (failures) or the reverse (Table 6) on every terrain."""
+    notes, ok = [], True
+    for t in TERRAINS:
+        v = [_cell(tabs[key][m], t) for m in ("MD-SLIP", "TD-SLIP", "SLIP")]
+        holds = v[0] < v[1] < v[2] if better_low else v[0] > v[1] > v[2]
+        ok &= holds
+        if not holds:
+            notes.append(f"terrain {t}: MD-SLIP {v[0]:.2f}, TD-SLIP {v[1]:.2f}, SLIP {v[2]:.2f}")
+    return ok, notes
+
+
+def failure_breakdown(summary: dict) -> list[str]:
+    lines = ["| model | " + " | ".join(_code_name(c) for c in _all_codes(summary)) + " |",
+             "|---|" + "---:|" * len(_all_codes(summary))]
+    for m in MODELS:
+        counts = summary["failure_codes"][m]
+        total = sum(counts.values())
+        lines.append(f"| {m} | " + " | ".join(
+            f"{100.0 * counts.get(str(c), 0) / total:.1f}" for c in _all_codes(summary)) + " |")
+    return lines
+
+
+def _all_codes(summary):
+    return sorted({int(c) for m in MODELS for c in summary["failure_codes"][m]})
+
+
+def _code_name(code: int) -> str:
+    return "NO_FIXED_POINT" if code == NO_FIXED_POINT else Failure(code).name
+
+
+# -- deadbeat -------------------------------------------------------------------
+def deadbeat_section(summary: dict | None) -> list[str]:
+    if summary is None:
+        return ["*Not run yet: `mdslip campaign --table 7`.*", ""]
+    lines = []
+    for mode, title in (("blind", "blind planner (flat-ground prediction, as the paper)"),
+                        ("terrain", "terrain-aware planner (beyond the paper)")):
+        tab = summary["tables"][mode]
+        lines += [f"### Table 7, {title}: tracking error [%], mean ± std", "",
+                  "| model | metric | " + " | ".join(f"T{t} ours | T{t} paper"
+                                                    for t in DEADBEAT_TERRAINS) + " |",
+                  "|---|---|" + "---:|" * (2 * len(DEADBEAT_TERRAINS))]
+        for m in MODELS:
+            for metric in METRICS:
+                cells = []
+                for j, t in enumerate(DEADBEAT_TERRAINS):
+                    mean, std = _cell(tab[m], t)[metric]
+                    pm, ps = PAPER_TABLE7[m][metric][j]
+                    cells.append(f"{mean:.3g} ± {std:.3g} | {pm:.3g} ± {ps:.3g}")
+                lines.append(f"| {m} | {metric} | " + " | ".join(cells) + " |")
+            fails = " | ".join(f"{_cell(tab[m], t)['failed']:.1f} | " for t in DEADBEAT_TERRAINS)
+            lines.append(f"| {m} | failed runs [%] | {fails}")
+        lines.append("")
+    return lines
+
+
+def tracking_check(summary: dict, mode: str = "blind") -> tuple[bool, list[str]]:
+    """MD-SLIP has the lowest mean P_a on every terrain."""
+    tab, ok, notes = summary["tables"][mode], True, []
+    for t in DEADBEAT_TERRAINS:
+        v = {m: _cell(tab[m], t)["P_a"][0] for m in MODELS}
+        best = min(v, key=lambda m: v[m] if math.isfinite(v[m]) else math.inf)
+        if best != "MD-SLIP":
+            ok = False
+            notes.append(f"terrain {t}: " + ", ".join(f"{m} {x:.3g}" for m, x in v.items()))
+    return ok, notes
+
+
+# -- figures ----------------------------------------------------------------------
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def fig13(path: Path) -> Path:
+    """Block diagram of the deadbeat loop (Fig 13)."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(8, 2.6))
+    boxes = {"w_d": (0.02, "desired apex\n$w^d=(z_a^d,\\dot y_a^d)$"),
+             "inv": (0.30, "inverse apex map\n$(F_a^a)^{-1}(w_i, w^d)$"),
+             "plant": (0.60, "one stride of the model\non the terrain"),
+             "out": (0.86, "apex\n$w_{i+1}$")}
+    for x, text in boxes.values():
+        ax.text(x + 0.06, 0.6, text, ha="center", va="center", fontsize=9,
+                bbox={"boxstyle": "round", "fc": "w", "ec": "k"})
+    arrow = {"arrowstyle": "->", "lw": 1.2}
+    for a, b, label in ((0.155, 0.265, ""), (0.485, 0.555, "$u$"), (0.765, 0.835, "")):
+        ax.annotate("", (b, 0.6), (a, 0.6), arrowprops=arrow)
+        ax.text(0.5 * (a + b), 0.68, label, ha="center")
+    ax.annotate("", (0.36, 0.45), (0.92, 0.45), arrowprops={**arrow, "connectionstyle":
+                                                           "bar,fraction=-0.25"})
+    ax.text(0.64, 0.08, "$w_i$ (next stride: $i \\leftarrow i+1$)", ha="center", fontsize=9)
+    ax.text(0.36, 0.9, "SLIP: $u=\\theta_{td}$;  TD-SLIP: $(\\theta_{td},\\alpha)$;  "
+            "MD-SLIP: $(\\theta_{td},C_0)$, $C_1=0$", ha="left", fontsize=8)
+    ax.set_axis_off()
+    ax.set_xlim(0, 1)
+    ax.set_ylim(0, 1)
+    return _savefig(fig, path)
+
+
+def fig14(data_path: Path, path: Path) -> Path | None:
+    """Fig 14: blind deadbeat runs of the three models on terrain 3, target (1.5, 3.2)."""
+    if not data_path.exists():
+        return None
+    from .campaigns import paper_terrain
+    from .commands.campaigns import FIG14
+    plt = _plt()
+    data = np.load(data_path)
+    fig, ax = plt.subplots(figsize=(9, 3.4))
+    style = {"SLIP": ("b-.", "bD"), "TD-SLIP": ("m:", "m*"), "MD-SLIP": ("r-", "rx")}
+    y_max = 0.0
+    for m in MODELS:
+        key = m.replace("-", "")
+        path_ = data[f"{key}_path"]
+        apex = data[f"{key}_apex"]
+        ax.plot(path_[0], path_[1], style[m][0], lw=1.2, label=m)
+        ax.plot(apex[0], apex[1], style[m][1], ms=6)
+        if path_.size:
+            y_max = max(y_max, float(np.nanmax(path_[0])))
+    yy = np.linspace(0, max(y_max, 1.0), 800)
+    ax.plot(yy, paper_terrain(FIG14["terrain"]).height(yy), "k-", lw=1)
+    ax.axhline(FIG14["target"][0], color="k", ls="--", lw=0.8)
+    ax.set(xlabel="y [r0]", ylabel="z [r0]", title="Deadbeat control on terrain 3, desired "
+           f"z = {FIG14['target'][0]}, ydot = {FIG14['target'][1]} (blind planner)")
+    ax.legend(loc="lower right", fontsize=8)
+    return _savefig(fig, path)
+
+
+def doa_figure(out: Path, summary: dict, path: Path) -> Path | None:
+    """Three panels: converged / survived only / fell, per model, over the apex grid."""
+    plt = _plt()
+    files = [(m, out / f"doa_{m}.npz") for m in MODELS]
+    if not any(f.exists() for _, f in files):
+        return None
+    fig, axes = plt.subplots(1, 3, figsize=(11, 3.4), sharey=True)
+    for ax, (m, f) in zip(axes, files, strict=True):
+        ax.set_title(m)
+        ax.set_xlabel("apex speed ydot [sqrt(g r0)]")
+        if not f.exists():
+            ax.text(0.5, 0.5, "no gait", ha="center", transform=ax.transAxes)
+            continue
+        d = np.load(f)
+        cls = np.where(d["converged"], 2, np.where(d["survived"], 1, 0))
+        zs, ys = np.unique(d["z0"]), np.unique(d["ydot0"])
+        img = cls.reshape(zs.size, ys.size)
+        ax.pcolormesh(ys, zs, img, vmin=0, vmax=2, cmap="RdYlGn", shading="nearest")
+        g = summary["models"][m]["gait"]
+        ax.plot(g["ydot"], g["z"], "k*", ms=10)
+    axes[0].set_ylabel("apex height z [r0]")
+    fig.suptitle("Domain of attraction (green: converges to the gait *, yellow: keeps "
+                 "hopping without converging, red: falls)", fontsize=9)
+    return _savefig(fig, path)
+
+
+def _savefig(fig, path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    _plt().close(fig)
+    return path
+
+
+# -- the document -------------------------------------------------------------------
+def write_report(out: Path, doc: Path, figures: Path) -> Path:
+    """Write ``doc`` (Markdown) and its figures from the results in ``out``."""
+    ol, db = _load(out, "open_loop.json"), _load(out, "deadbeat.json")
+    doa, en = _load(out, "doa.json"), _load(out, "energy.json")
+    figs = {"fig13": fig13(figures / "fig13_deadbeat_loop.png"),
+            "fig14": fig14(out / "fig14.npz", figures / "fig14_deadbeat_terrain3.png"),
+            "doa": doa_figure(out, doa, figures / "doa_maps.png") if doa else None}
+    rel = {k: (Path(_relpath(v, doc.parent)) if v else None) for k, v in figs.items()}
+    lines = _header(out, ol, db)
+    lines += ["## Tables 4-6: open loop with fixed-point controls", ""]
+    if ol:
+        lines += _fixed_point_lines(ol)
+    lines += open_loop_section(ol)
+    if ol:
+        lines += _claims_open_loop(ol)
+    lines += ["## Table 7: deadbeat closed loop", ""]
+    lines += deadbeat_section(db)
+    if db:
+        lines += _claims_deadbeat(db)
+    lines += ["## Figures 13 and 14", "", f"![Fig 13]({rel['fig13']})", ""]
+    if rel["fig14"]:
+        lines += [f"![Fig 14]({rel['fig14']})", "",
+                  "Blind deadbeat runs of the three models on terrain 3 toward z = 1.5, "
+                  "ydot = 3.2 from that apex, 5 strides (paper Fig 14). Markers: apexes; "
+                  "dashed: desired height.", ""]
+    lines += _beyond(doa, en, rel["doa"])
+    lines += _deviations(ol, db)
+    doc.parent.mkdir(parents=True, exist_ok=True)
+    doc.write_text("\n".join(lines) + "\n")
+    return doc
+
+
+def _relpath(path: Path, start: Path) -> str:
+    import os
+    return os.path.relpath(path, start)
+
+
+def _header(out: Path, ol, db) -> list[str]:
+    s = (ol or db or {}).get("settings", {})
+    quick = s.get("quick", False)
+    lines = ["# Reproduction of Sect. 5 (Tables 4-7, Figs 13-14)", "",
+             "Generated by `mdslip report` from the results in "
+             f"`{out}`; regenerate everything with `make reproduce`.", ""]
+    if quick:
+        lines += ["> **QUICK MODE** - these numbers come from a reduced run "
+                  f"({s['grid'][0]} x {s['grid'][1]} ICs, {s['strides']} + {s['flat_strides']} "
+                  f"strides, {s['deadbeat_strides']} deadbeat strides), not the paper's sizes. "
+                  "They show the pipeline works; they are not the reproduction.", ""]
+    lines += ["| run | ICs | strides | wall time [s] | workers |", "|---|---|---|---:|---:|"]
+    for name, r, strides in (("Tables 4-6", ol, lambda x: f"{x['strides']} terrain + "
+                              f"{x['flat_strides']} flat"),
+                             ("Table 7", db, lambda x: f"{x['deadbeat_strides']} per run, "
+                              "2 planners")):
+        if r:
+            x = r["settings"]
+            lines.append(f"| {name} | {x['grid'][0]} x {x['grid'][1]} | {strides(x)} | "
+                         f"{r['seconds']:.0f} | {r['workers']} |")
+    lines += ["", "Wall times are measured on the development machine (2 cores, shared with "
+              "other jobs while it ran), including the fixed-point stage.", "",
+              "## How the runs are set up", "",
+              "* Models: SLIP with c = 0 (the paper needs energy conservation for its fixed "
+              "points), TD-SLIP and MD-SLIP with k = 36, c = 0.96.",
+              "* IC grid: z_a linearly spaced in [1.01, 2], ydot_a in [0.032, 3.2]. Each IC is "
+              "made a flat-ground fixed point of each model: SLIP theta_td; TD-SLIP "
+              "(theta_td, alpha); MD-SLIP the eq 43 gait, i.e. the member of the fixed-point "
+              "family theta_td = theta_sym + delta, (C0, C1) solved, with the smallest max|lambda| "
+              "(delta scanned over [0, 0.35] rad and refined). ICs for which no fixed point is "
+              "found count as failures (code NO_FIXED_POINT) in Tables 4-6.",
+              "* Schedule (Sect. 5.1): the strides on terrain n start at y = 0; survivors then "
+              "hop on flat ground at height 0 (terrain 1); Table 6 accepts an IC when "
+              "||w_f - w_i|| < 1e-4 with w = (z_a, ydot_a) at the end.",
+              "* Table 7 (Sect. 5.2): every IC is both the start and the desired apex (w_d = "
+              "w_0: the controller should hold the gait the IC defines against the terrain). "
+              "The planner is a numeric inverse of the apex map (batched Gauss-Newton, "
+              "forward-difference Jacobian, step halving) on the relative errors of eqs 44-45. "
+              "Unknowns: SLIP theta_td (least squares, 1 unknown for 2 targets), TD-SLIP "
+              "(theta_td, alpha), MD-SLIP (theta_td, C0) with C1 = 0 (the spare degree of "
+              "freedom, same rule as `mdslip_core.deadbeat`). The blind planner predicts from "
+              "(z_a, ydot_a) on flat ground at height 0 as the paper; the terrain-aware one "
+              "predicts on the true terrain at the true position. P_z, P_ydot, P_a are eqs "
+              "44-46 over apexes 1..n of a run; mean ± std are over the runs that complete all "
+              "n strides, and the failed runs are listed separately.", ""]
+    return lines
+
+
+def _fixed_point_lines(ol) -> list[str]:
+    fp = ol.get("fixed_points", {})
+    lines = ["Fixed points found / asymptotically stable (max|lambda| < 1) over the IC grid:", "",
+             "| model | fixed point found [%] | stable [%] |", "|---|---:|---:|"]
+    lines += [f"| {m} | {fp[m]['found']:.1f} | {fp[m]['stable']:.1f} |" for m in MODELS if m in fp]
+    lines += ["", "Share of ICs by outcome of the terrain phase (all terrains pooled) [%]:", ""]
+    lines += failure_breakdown(ol) + [""]
+    return lines
+
+
+def _claims_open_loop(ol) -> list[str]:
+    tabs = ol["tables"]
+    lines = ["### Qualitative claims, checked on our numbers", ""]
+    for key, low, claim in (("4", True, "MD-SLIP fails less than TD-SLIP, which fails less "
+                             "than SLIP (Table 4)"),
+                            ("5", True, "same ordering after the flat-ground strides (Table 5)"),
+                            ("6", False, "MD-SLIP returns to its gait most often, then TD-SLIP, "
+                             "then SLIP (Table 6; the paper itself has SLIP > TD-SLIP on "
+                             "terrain 1)")):
+        ok, notes = ordering_check(tabs, key, low)
+        lines.append(f"* {claim}: **{'holds on every terrain' if ok else 'does not hold'}**"
+                     + ("" if ok else " - " + "; ".join(notes)))
+    return lines + [""]
+
+
+def _claims_deadbeat(db) -> list[str]:
+    lines = ["### Qualitative claims, checked on our numbers", ""]
+    for mode in ("blind", "terrain"):
+        ok, notes = tracking_check(db, mode)
+        lines.append(f"* MD-SLIP tracks best (lowest mean P_a), {mode} planner: "
+                     f"**{'holds on every terrain' if ok else 'does not hold'}**"
+                     + ("" if ok else " - " + "; ".join(notes)))
+    return lines + [""]
+
+
+def _beyond(doa, en, doa_fig) -> list[str]:
+    lines = ["## Beyond the paper", "", "### Domain of attraction", ""]
+    if doa:
+        s = doa["settings"]
+        lines += [f"Gait apex (z*, ydot*) = {tuple(doa['gait_apex'])}; each model uses its own "
+                  f"fixed-point controls for that apex (as in Tables 4-6) from every apex of a "
+                  f"{s['grid'][0]} x {s['grid'][1]} grid, {s['strides']} flat-ground strides, "
+                  "converged if ||w_n - w*|| < 1e-4.", "",
+                  "| model | theta_td | controls | max abs(lambda) | converged [%] | "
+                  "keeps hopping [%] |", "|---|---:|---|---:|---:|---:|"]
+        for m in MODELS:
+            v = doa["models"].get(m, {})
+            if "error" in v or not v:
+                lines.append(f"| {m} | - | {v.get('error', 'not run')} | | | |")
+                continue
+            g = v["gait"]
+            ctrl = ", ".join(f"{n} = {g[n]:.4f}" for n in ("alpha", "C0", "C1") if g[n] != 0)
+            lines.append(f"| {m} | {g['theta_td']:.4f} | {ctrl or '-'} | {g['rho']:.4f} | "
+                         f"{v['converged']:.1f} | {v['survived']:.1f} |")
+        lines += ["", "The conservative SLIP gait has an eigenvalue 1 (energy is conserved), so "
+                  "only apexes with exactly its energy can converge: its basin has no area.", ""]
+        if doa_fig:
+            lines += [f"![DoA maps]({doa_fig})", ""]
+    else:
+        lines += ["*Not run yet: `mdslip doa`.*", ""]
+    lines += ["### Energy and cost of transport", ""]
+    if en:
+        lines += ["Actuator work of one stride of each IC's periodic gait on flat ground "
+                  "(units m g r0), from the leg actuator (dr_act against the leg force, "
+                  "including the spring preload at touchdown) and the hip (tau theta_dot); "
+                  "cost of transport CoT = positive actuator work / (m g * stride length). "
+                  "Median [10th - 90th percentile] over the gaits found:", "",
+                  "| model | gaits | leg work | hip work | damping loss | positive work | "
+                  "stride length | CoT |", "|---|---:|---|---|---|---|---|---|"]
+        for m in MODELS:
+            v = en["models"][m]
+            cells = " | ".join(f"{v[k]['median']:.4g} [{v[k]['p10']:.3g} - {v[k]['p90']:.3g}]"
+                               for k in ("leg", "hip", "damping", "positive", "stride", "cot"))
+            lines.append(f"| {m} | {v['gaits']} | {cells} |")
+        lines += ["", "SLIP (c = 0) is passive: no actuator work, CoT 0. TD-SLIP's hip alone "
+                  "replaces the damping loss; MD-SLIP's two actuators exchange energy within the "
+                  "stride (negative hip work, positive leg work), so its positive work exceeds "
+                  "the net loss it replaces.", ""]
+    else:
+        lines += ["*Not run yet: `mdslip energy`.*", ""]
+    return lines
+
+
+def _deviations(ol, db) -> list[str]:
+    lines = ["## Deviations from the paper and why", "",
+             "* **Terrain shapes.** Table 3 fixes only the mean, variance and average power of "
+             "terrains 2-7; the profiles are ours (see docs/terrains.md). Failure rates depend "
+             "on slopes and step heights that Table 3 does not fix, so the numbers per terrain "
+             "can differ a lot while the ordering of the models is the robust result.",
+             "* **Which fixed point.** SLIP and TD-SLIP can have several fixed points per apex; "
+             "we take the one our scan + Newton solve reaches (the paper does not say which it "
+             "used). For MD-SLIP we minimise max|lambda| along the family (eq 43); the paper's "
+             "optimiser, bounds and tolerances are not given.",
+             "* **ICs without a fixed point** count as failures in every table; if the paper "
+             "dropped them instead, its percentages have a different denominator.",
+             "* **Apex height on terrain.** Apex heights are absolute (world frame); the "
+             "phase-2 flat ground is at height 0. The paper does not state its convention for "
+             "terrains with a non-zero mean (4-7).",
+             "* **Table 7 target.** The paper does not state the desired apex of its 10,000 "
+             "runs; we use each IC itself (see above). The stride count per run is ours too.",
+             "* **Roundoff.** Neutral or unstable gaits (SLIP with c = 0) diverge from their "
+             "fixed point through rounding alone over 1000+ strides even on flat ground, as the "
+             "paper's terrain-1 column also shows; the exact numbers then depend on the "
+             "integrator's error, not only on the model.",
+             ""]
+    if ol and ol["settings"].get("quick") or db and db["settings"].get("quick"):
+        lines += ["* **Quick mode.** Fewer ICs and strides than the paper: percentages move by "
+                  "several points between grid sizes (the paper reports the same for 100 vs "
+                  "1000 strides).", ""]
+    return lines
