@@ -221,38 +221,53 @@ class DeadbeatPlanner:
         return values_of(x), float(np.linalg.norm(e))
 
 
-def _gauss_newton(fun, x0, lo, hi, max_iter=40, rel_step=1e-7):
-    """Damped Gauss-Newton on ``fun`` inside the box [lo, hi].
+def _gauss_newton(fun, x0, lo, hi, max_iter=30, rel_step=1e-7, ftol=1e-14, max_nfev=80):
+    """Damped Gauss-Newton/Broyden iteration on ``fun`` inside the box [lo, hi].
 
-    Forward-difference Jacobian; the step is the minimum-norm least-squares
-    solution (``lstsq``), so square, under- and over-determined systems all work.
-    Backtracks until |e| decreases; failed strides (FAIL_RESIDUAL) are rejected.
+    The Jacobian is a forward difference, refreshed only when a Broyden-updated
+    step fails; the step is the minimum-norm least-squares solution (``lstsq``), so
+    square, under- and over-determined systems all work.  Steps are halved (up to 8
+    times) until |e| decreases; failed strides (FAIL_RESIDUAL) are thereby rejected.
+    Stops at |e| < ``ftol`` (the noise floor of the integrated maps is ~1e-14) or after
+    about ``max_nfev`` evaluations of ``fun``.
     """
+    calls = [0]
+    raw = fun
+
+    def fun(x):
+        calls[0] += 1
+        return raw(x)
+
     x = np.asarray(x0, float)
     e = fun(x)
+    jac, fresh = _fd_jacobian(fun, x, e, hi, rel_step), True
     for _ in range(max_iter):
         norm = float(np.linalg.norm(e))
-        if norm < 1e-15:
+        if norm < ftol or calls[0] >= max_nfev:
             break
-        h = rel_step * np.maximum(1.0, np.abs(x))
-        h = np.where(x + h > hi, -h, h)
-        jac = np.column_stack([(fun(x + h[i] * np.eye(x.size)[i]) - e) / h[i]
-                               for i in range(x.size)])
         step = np.linalg.lstsq(jac, -e, rcond=None)[0]
-        t = 1.0
-        while t > 1e-6:
-            xn = np.clip(x + t * step, lo, hi)
+        for halving in range(9):
+            xn = np.clip(x + 0.5**halving * step, lo, hi)
             en = fun(xn)
             if float(np.linalg.norm(en)) < norm:
                 break
-            t *= 0.5
         else:
-            break
-        moved = float(np.linalg.norm(xn - x))
-        x, e = xn, en
-        if moved < 1e-16 * (1.0 + float(np.linalg.norm(x))):
-            break
+            if fresh:
+                break
+            jac, fresh = _fd_jacobian(fun, x, e, hi, rel_step), True
+            continue
+        s_, y_ = xn - x, en - e
+        if s_ @ s_ > 0.0:
+            jac = jac + np.outer(y_ - jac @ s_, s_) / (s_ @ s_)
+        x, e, fresh = xn, en, False
     return x
+
+
+def _fd_jacobian(fun, x, e, hi, rel_step):
+    h = rel_step * np.maximum(1.0, np.abs(x))
+    h = np.where(x + h > hi, -h, h)
+    return np.column_stack([(fun(x + h[i] * np.eye(x.size)[i]) - e) / h[i]
+                            for i in range(x.size)])
 
 
 def tracking_errors(apexes, target: Apex) -> dict:

@@ -117,3 +117,61 @@ def stability_at(model, apex: Apex, method: str = "central", **kwargs) -> GaitSt
         return gait_stability(model, fp, method)
     except ArithmeticError:
         return None
+
+
+# -- stability region maps (Figs 6, 7 and the k sweep) -------------------------------------
+MAP_MODELS = ("SLIP", "TD-SLIP", "MD-SLIP")
+
+
+def map_model(name: str, k: float, c: float = 0.96):
+    """The model of a stability map: SLIP with c = 0 (its gaits need energy conservation),
+    TD-SLIP and MD-SLIP with damping ``c`` (MD-SLIP stance cancels c, eq 13)."""
+    from .mdslip import MDSLIP
+    from .slip import SLIP, TDSLIP
+
+    makers = {"SLIP": lambda: SLIP(k, 0.0), "TD-SLIP": lambda: TDSLIP(k, c),
+              "MD-SLIP": lambda: MDSLIP(k, c)}
+    if name not in makers:
+        raise ValueError(f"model must be one of {MAP_MODELS}, got {name!r}")
+    return makers[name]()
+
+
+def _map_row(job) -> tuple[np.ndarray, np.ndarray]:
+    """One row (fixed z) of a map: rho and theta_td for each ydot (nan = no gait)."""
+    name, k, c, z, ydots, method = job
+    model = map_model(name, k, c)
+    rho, theta = np.full(len(ydots), np.nan), np.full(len(ydots), np.nan)
+    guess = None
+    for j, yd in enumerate(ydots):
+        kw = {"guess": guess} if (guess and name == "TD-SLIP") else {}
+        st = stability_at(model, Apex(float(z), float(yd)), method, **kw)
+        if st is None and kw:
+            st = stability_at(model, Apex(float(z), float(yd)), method)
+        if st is not None:
+            rho[j], theta[j] = st.rho, st.fixed_point.theta_td
+            guess = {"theta_td": st.fixed_point.theta_td, **st.fixed_point.controls}
+    return rho, theta
+
+
+def stability_map(name: str, z_values, ydot_values, k: float = 36.0, c: float = 0.96,
+                  method: str = "central", workers: int = 1, progress: bool = False) -> dict:
+    """Stability measure ``rho`` (non-neutral max|lambda|) and gait ``theta_td`` on a grid.
+
+    Arrays have shape (len(z_values), len(ydot_values)); stable where rho < 1.
+    Rows run on a ProcessPoolExecutor when ``workers > 1``.
+    """
+    from concurrent.futures import ProcessPoolExecutor
+
+    from tqdm import tqdm
+
+    map_model(name, k, c)  # validates the name and parameters early
+    ydots = [float(v) for v in ydot_values]
+    jobs = [(name, k, c, float(z), ydots, method) for z in z_values]
+    bar = dict(total=len(jobs), desc=f"{name} k={k:g}", disable=not progress)
+    if workers > 1:
+        with ProcessPoolExecutor(workers) as pool:
+            rows = list(tqdm(pool.map(_map_row, jobs), **bar))
+    else:
+        rows = [_map_row(j) for j in tqdm(jobs, **bar)]
+    return {"z": np.asarray(z_values, float), "ydot": np.asarray(ydots),
+            "rho": np.array([r[0] for r in rows]), "theta_td": np.array([r[1] for r in rows])}
