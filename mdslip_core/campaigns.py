@@ -226,10 +226,12 @@ def open_loop_tables(table: dict, res: dict, tol: float = GAIT_TOL) -> dict:
 
 # -- deadbeat closed loop: Table 7, Fig 14 -------------------------------------
 def planner_unknowns(model) -> tuple[str, ...]:
-    """Unknowns of the deadbeat inverse: theta_td plus the model's controls, with
-    MD-SLIP's spare degree of freedom fixed by C1 = 0 (the rule "C1=0" of
-    :mod:`mdslip_core.deadbeat`)."""
-    return ("theta_td",) + tuple(n for n in model.controls if n != "C1")
+    """Unknowns of the deadbeat inverse: SLIP theta_td, TD-SLIP (theta_td, alpha),
+    MD-SLIP (C0, C1) with theta_td the symmetric-gait angle of the current apex (the
+    spare-DoF rule "symmetric", default of :class:`mdslip_core.deadbeat.DeadbeatPlanner`)."""
+    if isinstance(model, MDSLIP):
+        return ("C0", "C1")
+    return ("theta_td",) + tuple(model.controls)
 
 
 def _predict_error(model, pred_terrain, z, ydot, y, u: dict, zd, ydd):
@@ -526,7 +528,7 @@ def closed_loop(model, terr, z0, ydot0, target, n_strides: int, mode: str = "bli
     ``mode="blind"`` plans on flat ground at height 0 from (z, ydot, y = 0) as the
     paper's planner; ``"terrain"`` plans on ``terr`` itself at the true y.  Returns
     a dict: apex arrays ``z``, ``ydot``, ``y`` of shape (n, n_strides + 1) (column 0
-    the start, nan after a failure), the applied unknowns (n, n_strides) per name,
+    the start, nan after a failure), the applied controls ``u_<name>`` (n, n_strides),
     ``failure`` and ``plan_residual`` (largest |e| of the plans).
     """
     if mode not in PLANNER_MODES:
@@ -535,48 +537,75 @@ def closed_loop(model, terr, z0, ydot0, target, n_strides: int, mode: str = "bli
     zd, ydd = (np.asarray(a, float) * np.ones(n) for a in target)
     hist = {key: np.full((n, steps + 1), np.nan) for key in ("z", "ydot", "y")}
     hist["z"][:, 0], hist["ydot"][:, 0], hist["y"][:, 0] = z0, ydot0, 0.0
-    names = planner_unknowns(model)
+    names = ("theta_td",) + tuple(model.controls)
     plans = {nm: np.full((n, steps), np.nan) for nm in names}
     fail, worst = np.zeros(n, int), np.zeros(n)
     pred = terr if mode == "terrain" else FLAT
-    guess = None
+    prev = None
     for i in range(steps):
         a = np.flatnonzero(fail == 0)
         if a.size == 0:
             break
         z, yd, y = (hist[key][a, i] for key in ("z", "ydot", "y"))
         y_pred = y if mode == "terrain" else 0 * y
-        if guess is None:
-            guess = _plan_guess(model, z, yd, y_pred, (zd[a], ydd[a]), pred)
-        u, res = batch_plan(model, z, yd, y_pred, (zd[a], ydd[a]),
-                            {nm: v[a] for nm, v in guess.items()}, pred)
-        lost = ~np.isfinite(res)
-        if lost.any():  # the warm start failed: restart those rows from a scan
-            g = _plan_guess(model, z[lost], yd[lost], y_pred[lost], (zd[a][lost], ydd[a][lost]),
-                            pred)
-            u2, res2 = batch_plan(model, z[lost], yd[lost], y_pred[lost],
-                                  (zd[a][lost], ydd[a][lost]), g, pred)
-            for nm in names:
-                u[nm][lost] = u2[nm]
-            res[lost] = res2
+        warm = None if prev is None else {nm: v[a] for nm, v in prev.items()}
+        u, res = plan_stride(model, z, yd, y_pred, (zd[a], ydd[a]), pred, warm)
         worst[a] = np.maximum(worst[a], res)
-        ctrl = {nm: u.get(nm, 0 * z) for nm in model.controls}
-        z1, yd1, y1, f = apex_step(model, z, yd, y, u["theta_td"], terr, ctrl)
+        z1, yd1, y1, f = apex_step(model, z, yd, y, u["theta_td"], terr,
+                                   {nm: u[nm] for nm in model.controls})
         f[~np.isfinite(res) & (f == 0)] = Failure.INVALID_CONTROL
         fail[a] = f
         for key, v in (("z", z1), ("ydot", yd1), ("y", y1)):
             hist[key][a, i + 1] = np.where(f == 0, v, np.nan)
         for nm in names:
             plans[nm][a, i] = u[nm]
-        guess = {nm: np.full(n, np.nan) for nm in names}
-        for nm in names:
-            guess[nm][a] = u[nm]
+        prev = {nm: v[:, i] for nm, v in plans.items()}
     return {**hist, **{f"u_{nm}": v for nm, v in plans.items()}, "failure": fail,
             "plan_residual": worst}
 
 
+def plan_stride(model, z, ydot, y, target, pred_terrain=FLAT, warm: dict | None = None):
+    """Deadbeat plan of one stride for arrays of apexes: all controls (theta_td first)
+    and the residual |e| (inf: no feasible stride).  ``warm`` = previous plan."""
+    n = len(z)
+    fixed = {}
+    if isinstance(model, MDSLIP):  # spare DoF: symmetric angle of the apex over its ground
+        h = pred_terrain.height(y) if pred_terrain is not FLAT else 0.0
+        fixed["theta_td"] = symmetric_angle(model, z - h, ydot,
+                                            None if warm is None else warm["theta_td"])
+    names = planner_unknowns(model)
+    guess = {nm: np.zeros(n) for nm in names}
+    if warm is not None:
+        guess = {nm: warm[nm] for nm in names}
+    elif "theta_td" in names:
+        guess = _plan_guess(model, z, ydot, y, target, pred_terrain)
+    u, res = batch_plan(model, z, ydot, y, target, guess, pred_terrain, names=names, fixed=fixed)
+    lost = ~np.isfinite(res)
+    if lost.any() and "theta_td" in names and warm is not None:  # warm start failed: rescan
+        g = _plan_guess(model, z[lost], ydot[lost], y[lost],
+                        tuple(t[lost] for t in target), pred_terrain)
+        u2, res2 = batch_plan(model, z[lost], ydot[lost], y[lost],
+                              tuple(t[lost] for t in target), g, pred_terrain)
+        for nm in names:
+            u[nm][lost] = u2[nm]
+        res[lost] = res2
+    out = {**{nm: np.zeros(n) for nm in model.controls}, **fixed, **u}
+    return {nm: out[nm] for nm in ("theta_td",) + tuple(model.controls)}, res
+
+
+def symmetric_angle(model, z, ydot, guess=None):
+    """Symmetric-gait touchdown angle (C0 = C1 = 0 fixed point, eqs 34-36) of each apex
+    (z measured from its ground); the best scanned angle where the solve fails."""
+    zero = {"C0": 0.0, "C1": 0.0}
+    if guess is None or not np.all(np.isfinite(guess)):
+        guess = _best_scan(model, z, ydot, zero)
+    guess = np.where(np.isfinite(guess), guess, 0.3)
+    u, res = solve_gait(model, z, ydot, ("theta_td",), {"theta_td": guess}, zero)
+    return u["theta_td"]
+
+
 def _plan_guess(model, z, ydot, y, target, terr):
-    """Start for the first plan: best scanned angle toward the target, controls 0
+    """Start for a first plan: best scanned angle toward the target, controls 0
     (TD-SLIP: alpha replacing the passive damping loss)."""
     th = _best_scan(model, z, ydot, {}, target, y, terr)
     th = np.where(np.isfinite(th), th, 0.3)

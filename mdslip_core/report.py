@@ -87,12 +87,15 @@ def open_loop_section(summary: dict | None) -> list[str]:
     return lines
 
 
-def ordering_check(tabs: dict, key: str, better_low: bool = True) -> tuple[bool, list[str]]:
-    """MD-SLIP < TD-SLIP < SLIP (failures) or the reverse (Table 6) on every terrain."""
+def ordering_check(tabs: dict, key: str, better_low: bool = True,
+                   strict_all: bool = True) -> tuple[bool, list[str]]:
+    """On every terrain: MD-SLIP < TD-SLIP < SLIP (``better_low``, failures) or the
+    reverse; with ``strict_all=False`` only MD-SLIP must beat both others."""
     notes, ok = [], True
     for t in TERRAINS:
         v = [_cell(tabs[key][m], t) for m in ("MD-SLIP", "TD-SLIP", "SLIP")]
-        holds = v[0] < v[1] < v[2] if better_low else v[0] > v[1] > v[2]
+        s = v if better_low else [-x for x in v]
+        holds = s[0] < s[1] < s[2] if strict_all else s[0] < min(s[1], s[2])
         ok &= holds
         if not holds:
             notes.append(f"terrain {t}: MD-SLIP {v[0]:.2f}, TD-SLIP {v[1]:.2f}, SLIP {v[2]:.2f}")
@@ -115,7 +118,9 @@ def _all_codes(summary):
 
 
 def _code_name(code: int) -> str:
-    return "NO_FIXED_POINT" if code == NO_FIXED_POINT else Failure(code).name
+    if code == NO_FIXED_POINT:
+        return "NO_FIXED_POINT"
+    return "survived" if code == 0 else Failure(code).name
 
 
 # -- deadbeat -------------------------------------------------------------------
@@ -354,10 +359,9 @@ def _claims_open_loop(ol) -> list[str]:
     for key, low, claim in (("4", True, "MD-SLIP fails less than TD-SLIP, which fails less "
                              "than SLIP (Table 4)"),
                             ("5", True, "same ordering after the flat-ground strides (Table 5)"),
-                            ("6", False, "MD-SLIP returns to its gait most often, then TD-SLIP, "
-                             "then SLIP (Table 6; the paper itself has SLIP > TD-SLIP on "
-                             "terrain 1)")):
-        ok, notes = ordering_check(tabs, key, low)
+                            ("6", False, "MD-SLIP returns to its gait most often (Table 6; "
+                             "the paper does not order SLIP and TD-SLIP there)")):
+        ok, notes = ordering_check(tabs, key, low, strict_all=key != "6")
         lines.append(f"* {claim}: **{'holds on every terrain' if ok else 'does not hold'}**"
                      + ("" if ok else " - " + "; ".join(notes)))
     return lines + [""]

@@ -251,8 +251,8 @@ def fig14_paths(k, c) -> dict:
             if not np.isfinite(run["z"][0, i + 1]):
                 break
             apex = Apex(run["z"][0, i], run["ydot"][0, i], run["y"][0, i])
-            ctrl = {nm: float(run[f"u_{nm}"][0, i]) for nm in cp.planner_unknowns(model)}
-            th = ctrl.pop("theta_td")
+            ctrl = {nm: float(run[f"u_{nm}"][0, i]) for nm in model.controls}
+            th = float(run["u_theta_td"][0, i])
             res = model.apex_map(apex, th, terrain=terr, trajectory=True, **ctrl)
             ys.append(res.trajectory["y"])
             zs.append(res.trajectory["z"])

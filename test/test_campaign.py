@@ -1,0 +1,211 @@
+"""Campaign runner (chunks, resume, executors), Sect. 5 campaign pieces and the report."""
+from __future__ import annotations
+
+import json
+import math
+from concurrent.futures import ThreadPoolExecutor
+from functools import partial
+
+import numpy as np
+import pytest
+
+from mdslip_core import campaigns as cp
+from mdslip_core.campaign import run_chunked, split
+from mdslip_core.cli import main
+from mdslip_core.deadbeat import DeadbeatPlanner, tracking_errors
+from mdslip_core.model import Apex
+from mdslip_core.report import PAPER_OPEN_LOOP, write_report
+
+
+@pytest.fixture(scope="module")
+def md_gaits():
+    """Eq 43 MD-SLIP gaits on a 4 x 4 IC grid."""
+    z, yd = cp.ic_grid(4, 4)
+    return z, yd, cp.gait_controls("MD-SLIP", z, yd)
+
+
+def _open_loop_rows(md_gaits, terrain=3):
+    z, yd, g = md_gaits
+    return {"model": np.full(z.size, 2), "terrain": np.full(z.size, terrain), "z0": z,
+            "ydot0": yd, **{k: g[k] for k in cp.CONTROL_NAMES}}
+
+
+TASK = partial(cp.open_loop_task, n_rough=15, n_flat=5)
+
+
+# -- runner ---------------------------------------------------------------------
+def test_split_rejects_ragged_tables_and_bad_chunk_size():
+    with pytest.raises(ValueError, match="one length"):
+        split({"a": np.zeros(3), "b": np.zeros(4)}, 2)
+    with pytest.raises(ValueError, match="chunk_size"):
+        split({"a": np.zeros(3)}, 0)
+    assert [len(c["a"]) for c in split({"a": np.arange(5)}, 2)] == [2, 2, 1]
+
+
+class _Interrupt(Exception):
+    pass
+
+
+def test_resume_from_saved_chunks_equals_an_uninterrupted_run(md_gaits, tmp_path):
+    table = _open_loop_rows(md_gaits)
+    whole = run_chunked(TASK, table, chunk_size=4, workers=1)
+    calls = []
+
+    def dying(chunk):
+        if len(calls) == 2:
+            raise _Interrupt
+        calls.append(chunk["z0"][0])
+        return TASK(chunk)
+
+    with pytest.raises(_Interrupt):
+        run_chunked(dying, table, chunk_size=4, out_dir=tmp_path, workers=1)
+    assert len(list(tmp_path.glob("chunk_*.npz"))) == 2
+    redo = []
+
+    def counting(chunk):
+        redo.append(chunk["z0"][0])
+        return TASK(chunk)
+
+    resumed = run_chunked(counting, table, chunk_size=4, out_dir=tmp_path, workers=1)
+    assert len(redo) == 2 and not set(redo) & set(calls)  # only the missing chunks ran
+    assert resumed.keys() == whole.keys()
+    for k in whole:
+        np.testing.assert_array_equal(resumed[k], whole[k])
+
+
+def test_resume_refuses_chunks_of_another_configuration(md_gaits, tmp_path):
+    table = _open_loop_rows(md_gaits)
+    run_chunked(TASK, table, chunk_size=8, out_dir=tmp_path, workers=1, config={"n": 15})
+    with pytest.raises(ValueError, match="different campaign configuration"):
+        run_chunked(TASK, table, chunk_size=8, out_dir=tmp_path, workers=1, config={"n": 16})
+
+
+def test_process_pool_thread_pool_and_dask_give_identical_results(md_gaits):
+    table = _open_loop_rows(md_gaits)
+    ref = run_chunked(TASK, table, chunk_size=5, workers=2)  # ProcessPoolExecutor
+    with ThreadPoolExecutor(2) as ex:
+        threads = run_chunked(TASK, table, chunk_size=3, executor=ex)
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        dask = run_chunked(TASK, table, chunk_size=3, executor=client.get_executor())
+    for k in ref:
+        np.testing.assert_array_equal(threads[k], ref[k])
+        np.testing.assert_array_equal(dask[k], ref[k])
+    assert np.any(ref["fail1"] == 0) and np.all(np.isfinite(ref["z_f"][ref["fail1"] == 0]))
+
+
+# -- gaits and eq 43 --------------------------------------------------------------
+def test_campaign_gaits_are_fixed_points_of_the_scalar_map(md_gaits):
+    z, yd, g = md_gaits
+    model = cp.make_model("MD-SLIP")
+    ok = np.flatnonzero(np.isfinite(g["theta_td"]))
+    assert ok.size >= 12
+    for i in ok:
+        res = model.apex_map(Apex(z[i], yd[i]), g["theta_td"][i], C0=g["C0"][i], C1=g["C1"][i])
+        assert res.ok
+        assert abs(res.apex.z - z[i]) < 1e-8 and abs(res.apex.ydot - yd[i]) < 1e-8
+    assert np.all(g["rho"][ok] <= 1.0 + 1e-6)  # never worse than the symmetric gait (rho = 1)
+
+
+def test_batch_eq43_agrees_with_the_scalar_optimiser():
+    from mdslip_core.optimize import optimise_gait
+    model = cp.make_model("MD-SLIP")
+    apex = Apex(1.02, 2.3)  # the paper's Fig 8 apex
+    batch = cp.mdslip_eq43(model, np.array([apex.z]), np.array([apex.ydot]))
+    scalar = optimise_gait(model, apex)
+    assert batch["rho"][0] < 1.0
+    assert scalar.rho - 1e-6 <= batch["rho"][0] <= scalar.rho + 5e-3
+    assert abs(batch["theta_td"][0] - scalar.theta_td) < 0.02
+
+
+# -- deadbeat -----------------------------------------------------------------------
+def test_tracking_errors_match_a_hand_computed_case_and_the_scalar_formula():
+    z, yd = np.array([[1.1, 0.9]]), np.array([[2.2, 2.0]])
+    e = cp.tracking_errors_rows(z, yd, np.array([1.0]), np.array([2.0]))
+    # ez = (+0.1, -0.1), ey = (0.1, 0): P_z = 10, P_ydot = 100 sqrt(0.005), P_a = 100 sqrt(0.015)
+    assert e["P_z"][0] == pytest.approx(10.0, rel=1e-12)
+    assert e["P_ydot"][0] == pytest.approx(100 * math.sqrt(0.005), rel=1e-12)
+    assert e["P_a"][0] == pytest.approx(100 * math.sqrt(0.015), rel=1e-12)
+    scalar = tracking_errors([Apex(1.1, 2.2), Apex(0.9, 2.0)], Apex(1.0, 2.0))
+    for k in ("P_z", "P_ydot", "P_a"):
+        assert e[k][0] == pytest.approx(scalar[k], rel=1e-12)
+
+
+def test_batch_deadbeat_plan_agrees_with_the_scalar_planner():
+    model = cp.make_model("MD-SLIP")
+    start, target = Apex(1.4, 2.0), Apex(1.45, 2.1)
+    plan = DeadbeatPlanner(model, target).plan(start)  # spare rule "symmetric"
+    one = np.array([1.0])
+    u, res = cp.plan_stride(model, start.z * one, start.ydot * one, 0 * one,
+                            (target.z * one, target.ydot * one))
+    assert plan.ok and res[0] < 1e-9
+    assert u["theta_td"][0] == pytest.approx(model.symmetric_theta_td(start), abs=1e-9)
+    assert u["theta_td"][0] == pytest.approx(plan.theta_td, abs=1e-9)
+    for name in ("C0", "C1"):
+        assert u[name][0] == pytest.approx(plan.controls[name], abs=1e-7)
+
+
+def test_terrain_aware_md_slip_planner_tracks_exactly_where_blind_does_not():
+    model = cp.make_model("MD-SLIP")
+    z, yd = np.array([1.5, 1.8]), np.array([2.0, 3.0])
+    terr = cp.paper_terrain(3)
+    runs = {m: cp.closed_loop(model, terr, z, yd, (z, yd), 4, m) for m in cp.PLANNER_MODES}
+    err = {m: cp.tracking_errors_rows(r["z"][:, 1:], r["ydot"][:, 1:], z, yd)
+           for m, r in runs.items()}
+    assert np.all(runs["terrain"]["failure"] == 0) and np.all(runs["blind"]["failure"] == 0)
+    assert np.all(err["terrain"]["P_a"] < 1e-6)  # exact inverse of the true map
+    assert np.all(err["blind"]["P_a"] > 1e-3)    # flat-ground prediction misses the terrain
+
+
+# -- the paper's qualitative claim on a reduced campaign -----------------------------
+def test_failure_ordering_md_td_slip_on_a_reduced_grid():
+    z, yd = cp.ic_grid(5, 5)
+    gaits = {m: {"z0": z, "ydot0": yd, **cp.gait_controls(m, z, yd)} for m in cp.MODELS}
+    terrains = (3, 5, 7)
+    table = cp.open_loop_table(gaits, terrains)
+    res = run_chunked(partial(cp.open_loop_task, n_rough=100, n_flat=20), table,
+                      chunk_size=60, workers=2)
+    tab = cp.open_loop_tables(table, res)["4"]
+    for t in terrains:
+        assert tab["MD-SLIP"][t] < tab["TD-SLIP"][t] < tab["SLIP"][t], (t, tab)
+
+
+# -- report and CLI ------------------------------------------------------------------
+def _summary(md_better: bool) -> dict:
+    tabs = {}
+    for key, paper in PAPER_OPEN_LOOP.items():
+        tabs[key] = {m: {str(t): v for t, v in enumerate(paper[m], 1)} for m in cp.MODELS}
+    if not md_better:
+        tabs["4"]["MD-SLIP"]["3"] = 99.0
+    s = {"quick": True, "grid": [2, 2], "strides": 3, "flat_strides": 2, "deadbeat_strides": 1}
+    return {"tables": tabs, "settings": s, "seconds": 1.5, "workers": 2,
+            "fixed_points": {m: {"found": 100.0, "stable": 50.0} for m in cp.MODELS},
+            "failure_codes": {m: {"0": 3, "-1": 1} for m in cp.MODELS}}
+
+
+@pytest.mark.parametrize("md_better", [True, False])
+def test_report_places_our_numbers_beside_the_paper_and_checks_the_claims(tmp_path, md_better):
+    (tmp_path / "open_loop.json").write_text(json.dumps(_summary(md_better)))
+    doc = write_report(tmp_path, tmp_path / "doc" / "reproduction.md", tmp_path / "figs")
+    text = doc.read_text()
+    assert "QUICK MODE" in text
+    assert "| 3 | 90.58 | 90.58 | +0.00 |" in text  # ours (= paper here) | paper | diff
+    claim = text.split("fails less than TD-SLIP")[1].split("\n")[0]
+    assert ("holds on every terrain" in claim) == md_better
+    if not md_better:
+        assert "terrain 3: MD-SLIP 99.00" in claim
+    assert (tmp_path / "figs" / "fig13_deadbeat_loop.png").stat().st_size > 1000
+    assert "Not run yet: `mdslip campaign --table 7`" in text
+
+
+def test_cli_rejects_bad_arguments(capsys):
+    assert main(["campaign", "--table", "4", "--grid", "0", "5"]) == 2
+    assert "--grid NZ must be in [1, 1000]" in capsys.readouterr().err
+    assert main(["campaign", "--table", "7", "--workers", "0"]) == 2
+    assert "--workers must be >= 1" in capsys.readouterr().err
+    assert main(["doa", "--strides", "0"]) == 2
+    assert "--strides must be in" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["campaign", "--table", "8"])
