@@ -1,0 +1,25 @@
+# Paper reproduction through the mdslip CLI, inside the venv that ./dev creates.
+#   make reproduce        - full Sect. 5 campaigns (Tables 4-7), DoA, energy, docs/reproduction.md
+#   make reproduce-quick  - the same at reduced size (10 x 10 ICs, 100 + 100 strides)
+# Interrupted runs resume from the chunks saved in $(OUT); WORKERS=N limits the processes.
+DEV := ./dev
+OUT ?= out/reproduction
+QUICK_OUT ?= out/reproduction-quick
+WORKERS ?=
+WFLAG := $(if $(WORKERS),--workers $(WORKERS),)
+
+.PHONY: reproduce reproduce-quick
+
+reproduce:
+	$(DEV) mdslip campaign --table 4 --out $(OUT) $(WFLAG)
+	$(DEV) mdslip campaign --table 7 --out $(OUT) $(WFLAG)
+	$(DEV) mdslip doa --out $(OUT) $(WFLAG)
+	$(DEV) mdslip energy --out $(OUT) $(WFLAG)
+	$(DEV) mdslip report --out $(OUT)
+
+reproduce-quick:
+	$(DEV) mdslip campaign --table 4 --quick --out $(QUICK_OUT) $(WFLAG)
+	$(DEV) mdslip campaign --table 7 --quick --out $(QUICK_OUT) $(WFLAG)
+	$(DEV) mdslip doa --quick --out $(QUICK_OUT) $(WFLAG)
+	$(DEV) mdslip energy --quick --out $(QUICK_OUT) $(WFLAG)
+	$(DEV) mdslip report --out $(QUICK_OUT)
