@@ -12,7 +12,6 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from . import topics
 
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
-_LOG = {OK: "info", WARN: "warn", ERROR: "error"}
 
 
 class Diagnostics:
@@ -27,8 +26,14 @@ class Diagnostics:
     def report(self, check: str, level, message: str, log: bool = True, **values):
         """Publish one status ``<node>/<check>`` at ``level`` with ``values`` as key/values."""
         self.counts[check] += 1
-        if log:
-            getattr(self.node.get_logger(), _LOG[level])(f"{check}: {message}")
+        if log:  # one call site per severity: rclpy refuses a severity change per call site
+            text, logger = f"{check}: {message}", self.node.get_logger()
+            if level == ERROR:
+                logger.error(text)
+            elif level == WARN:
+                logger.warning(text)
+            else:
+                logger.info(text)
         status = DiagnosticStatus(
             level=level, name=f"{self.node.get_name()}/{check}", message=message,
             hardware_id="mdslip", values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
