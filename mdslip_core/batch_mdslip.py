@@ -25,7 +25,7 @@ from .model import Failure, PolarState
 from .riccati import _cs
 
 CHUNK = 32  #: samples per pass, as in the scalar search
-NEWTON_TOL, NEWTON_ITER = 1e-13, 8  #: Newton step accepted as converged [sqrt(r0/g)]
+NEWTON_TOL, NEWTON_ITER = 1e-9, 8  #: last Newton step accepted; the error after it is ~1e-17
 FORCE_TOL = 1e-14  #: leg-force residual accepted as zero, per unit stiffness (rounding level)
 
 
@@ -133,8 +133,9 @@ def _force_rate(t, th_td, coef, k, C0, C1):
 def _refine(k, th, coef, C0, C1, lo, hi, f_lo, f_hi, d_lo, d_hi):
     """Liftoff time in each bracket: cubic Hermite guess, then Newton on the closed form.
 
-    Newton stops once its step is below ``NEWTON_TOL`` (the error after it is then
-    ~1e-20); hoppers that leave the bracket or do not converge fall back to Illinois.
+    Newton stops once its step is below ``NEWTON_TOL`` (quadratic convergence: the
+    error after it is then ~1e-17); hoppers that leave the bracket or do not
+    converge fall back to Illinois.
     """
     x = lo + _hermite_root(hi - lo, f_lo, f_hi, d_lo, d_hi) * (hi - lo)
     done = np.zeros(x.size, bool)
