@@ -22,8 +22,8 @@ Unknowns per model (``model.controls`` decides):
     ydot), and at the target it returns the symmetric periodic gait C0 = C1 = 0.
   - ``"C0=0"``: hold C0 = 0 and solve (theta_td, C1).
   - ``"C1=0"``: hold C1 = 0 and solve (theta_td, C0).  Poorly conditioned:
-    theta_td and C0 both mostly change the energy (condition number ~7-20 at
-    the symmetric gait against ~1.5-6 for the other rules), kept for study.
+    theta_td and C0 both mostly change the energy (condition number up to ~18
+    at the symmetric gait, against <= 6.5 for (C0, C1)); kept for study.
   - ``"min-change"``: all three unknowns, Gauss-Newton from the warm start
     (the least change of the controls from the previous plan).
 
@@ -136,6 +136,8 @@ class DeadbeatPlanner:
             return Plan(float("nan"), {n: 0.0 for n in self.model.controls}, None, False,
                         math.inf, "no feasible stride found from this apex")
         free, fixed = self._unknowns(apex, start)
+        if fixed and self.error(apex, {**start, **fixed}) is None:  # warm start unusable here
+            start = {**start, **{n: 0.0 for n in self.model.controls}, **fixed}
         best = self.solve(apex, start, free, fixed)
         note = ""
         if best[1] > self.tol and len(free) < len(self.names):
@@ -165,7 +167,8 @@ class DeadbeatPlanner:
             held = self.spare[:2]
             return tuple(n for n in self.names if n != held), {held: 0.0}
         th = self._symmetric_angle(apex)
-        if not math.isfinite(th):
+        lo, hi = self.bounds["theta_td"]
+        if not (math.isfinite(th) and lo <= th <= hi):
             return self.names, {}
         return ("C0", "C1"), {"theta_td": th}
 

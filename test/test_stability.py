@@ -89,3 +89,22 @@ def test_max_stable_theta_sits_on_the_unit_circle():
     assert abs(g.rho - 1.0) < 1e-6 and g.stability.fixed_point.ok
     assert family_gait(MD, apex, g.theta_td + 0.005, g.controls).rho > 1.0
     assert g.bisector > 0.0  # the stable asymmetric gait lifts off closer to vertical
+
+
+def test_cli_fixed_points_and_stability_map(tmp_path, capsys):
+    from mdslip_core.cli import main
+    from mdslip_core.stability import stability_at
+    out = str(tmp_path)
+    assert main(["fixed-points", "--n", "3", "--model", "MD-SLIP", "--workers", "1",
+                 "--out", out]) == 0
+    data = np.load(tmp_path / "fig05_symmetric_theta.npz")
+    assert data["theta_td"][1, 2] == MD.symmetric_theta_td(Apex(data["z"][1], data["ydot"][2]))
+    assert (tmp_path / "fig05_symmetric_theta.png").stat().st_size > 1000
+    assert "MD-SLIP" in capsys.readouterr().out
+    assert main(["stability-map", "--n", "2", "--workers", "1", "--out", out]) == 0
+    data = np.load(tmp_path / "stability_map_k36.npz")
+    st = stability_at(MD, Apex(data["z"][1], data["ydot"][1]))
+    assert data["rho_MD-SLIP"][1, 1] == pytest.approx(st.rho, abs=1e-12)
+    assert (tmp_path / "fig07_tdslip_vs_mdslip.png").stat().st_size > 1000
+    with pytest.raises(SystemExit):
+        main(["optimize", "--z", "nan"])

@@ -221,6 +221,8 @@ def run_stability_map(args) -> int:
         counts = {c.format(other=other): int(np.sum(cat == i)) for i, c in enumerate(_CATS)}
         print(f"Fig {fig_no} ({z.size}x{yd.size} grid): {counts}")
     print("stable fraction of the grid:", {n: round(f, 3) for n, f in _fractions(maps).items()})
+    print("grid points without a gait:",
+          {n: int(np.isnan(m["rho"]).sum()) for n, m in maps.items()})
     if args.k_sweep:
         _k_sweep(args)
     return 0
