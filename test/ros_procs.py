@@ -91,3 +91,72 @@ def spin_until(executor, cond, timeout: float) -> bool:
     while not cond() and time.monotonic() < end:
         executor.spin_once(timeout_sec=0.02)
     return bool(cond())
+
+
+GRAPH = ("terrain", "simulator", "stance_controller", "apex_planner")
+
+
+def graph_command(name: str, params: dict | None = None, prefix: Path | None = None) -> list:
+    """``<exe> --ros-args -p k:=v ...`` for one node of the hopper graph."""
+    args = [f"{k}:={v}" for k, v in (params or {}).items()]
+    return [executable(name, prefix), "--ros-args", *[a for kv in args for a in ("-p", kv)]]
+
+
+def start_node(procs: list, name: str, logdir: Path, params: dict | None = None,
+               prefix: Path | None = None) -> Proc:
+    """Start graph node ``name`` (log ``logdir/<name>.log``) and add it to ``procs``."""
+    proc = Proc(graph_command(name, params, prefix), Path(logdir) / f"{name}.log")
+    procs.append(proc)
+    return proc
+
+
+def start_graph(procs: list, logdir: Path, params: dict | None = None,
+                prefix: Path | None = None) -> dict:
+    """Start every GRAPH node; ``params`` maps node name -> parameters. {name: Proc}."""
+    return {n: start_node(procs, n, logdir, (params or {}).get(n), prefix) for n in GRAPH}
+
+
+def logs(nodes: dict) -> str:
+    """The tails of the nodes' logs, for assertion messages."""
+    return "\n".join(f"--- {n}\n{p.output()[-1500:]}" for n, p in nodes.items())
+
+
+class Probe:
+    """Listens to the stack's apex events, plans, diagnostics and clock (light topics only).
+
+    ``apexes``: (stamp_ns, z [m], xdot [m/s]); ``plans``: stamp_ns set;
+    ``diagnostics``: (status name, message, {key: value}); ``clock_ns``: newest /clock;
+    ``falls_at``: number of apexes received when each ``*/fall`` report arrived.
+    """
+
+    def __init__(self, node):
+        from mdslip_ros import topics
+
+        self.apexes, self.plans, self.diagnostics, self.clock_ns = [], set(), [], 0
+        self.falls_at = []
+        sub = node.create_subscription
+        sub(topics.TYPES[topics.APEX], topics.APEX, self._apex, topics.QOS[topics.APEX])
+        sub(topics.TYPES[topics.PLAN], topics.PLAN,
+            lambda m: self.plans.add(_ns(m.header.stamp)), topics.QOS[topics.PLAN])
+        sub(topics.TYPES[topics.DIAGNOSTICS], topics.DIAGNOSTICS, self._diag,
+            topics.QOS[topics.DIAGNOSTICS])
+        sub(topics.TYPES[topics.CLOCK], topics.CLOCK,
+            lambda m: setattr(self, "clock_ns", max(self.clock_ns, _ns(m.clock))),
+            topics.QOS[topics.CLOCK])
+
+    def _apex(self, m):
+        self.apexes.append((_ns(m.header.stamp), m.pose.pose.position.z, m.twist.twist.linear.x))
+
+    def _diag(self, m):
+        for s in m.status:
+            self.diagnostics.append((s.name, s.message, {v.key: v.value for v in s.values}))
+            if s.name.endswith("/fall"):
+                self.falls_at.append(len(self.apexes))
+
+    def reports(self, name: str) -> list:
+        """Diagnostics statuses called ``name`` (e.g. ``simulator/lockstep_timeout``)."""
+        return [d for d in self.diagnostics if d[0] == name]
+
+
+def _ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
