@@ -8,6 +8,7 @@ naming the bad field (the nodes turn that into a log line and a diagnostic).
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -29,18 +30,32 @@ _CONTROL_QUANTITY = {"theta_td": "angle", "C0": "velocity", "C1": "angle", "alph
 
 
 # scalars -------------------------------------------------------------------------------
+_QUANTITIES = ("time", "length", "velocity", "force", "energy", "torque", "angle",
+               "angular_velocity", "acceleration")
+
+
+@lru_cache(maxsize=32)
+def _scales(p: RobotParams) -> dict:
+    """SI value of one dimensionless unit of each quantity (from mdslip_core.units)."""
+    table = {q: to_si(1.0, q, p) for q in _QUANTITIES}
+    table["power"] = to_si(to_si(1.0, "torque", p), "angular_velocity", p)
+    return table
+
+
 def si(value, quantity: str, p: RobotParams):
     """Dimensionless -> SI; adds ``power`` (torque x angular rate, the TD-SLIP alpha)."""
-    if quantity == "power":
-        return to_si(to_si(value, "torque", p), "angular_velocity", p)
-    return to_si(value, quantity, p)
+    try:
+        return value * _scales(p)[quantity]
+    except KeyError:
+        return to_si(value, quantity, p)  # raises the ValueError naming the quantities
 
 
 def core(value, quantity: str, p: RobotParams):
     """SI -> dimensionless (inverse of :func:`si`)."""
-    if quantity == "power":
-        return to_dimensionless(to_dimensionless(value, "torque", p), "angular_velocity", p)
-    return to_dimensionless(value, quantity, p)
+    try:
+        return value / _scales(p)[quantity]
+    except KeyError:
+        return to_dimensionless(value, quantity, p)
 
 
 # time ----------------------------------------------------------------------------------
@@ -67,14 +82,16 @@ def _finite(name: str, values) -> list[float]:
 
 def _by_name(msg: JointState, names: tuple[str, ...], field: str, what: str) -> list[float]:
     """Values of ``field`` ordered as ``names``; checks names, lengths and finiteness."""
-    unknown = [n for n in msg.name if n not in names]
-    if unknown or len(set(msg.name)) != len(msg.name) or set(msg.name) != set(names):
-        raise ValueError(f"{what}: joint names must be {list(names)}, got {list(msg.name)}")
     values = getattr(msg, field)
-    if len(values) != len(msg.name):
-        raise ValueError(f"{what}: {field} needs {len(msg.name)} entries, got {len(values)}")
+    got = list(msg.name)
+    if got == list(names) and len(values) == len(names) and math.isfinite(sum(values)):
+        return list(values)  # the usual message: right order, all finite
+    if len(set(got)) != len(got) or set(got) != set(names):
+        raise ValueError(f"{what}: joint names must be {list(names)}, got {got}")
+    if len(values) != len(got):
+        raise ValueError(f"{what}: {field} needs {len(got)} entries, got {len(values)}")
     vals = _finite(f"{what}.{field}", values)
-    index = {n: i for i, n in enumerate(msg.name)}
+    index = {n: i for i, n in enumerate(got)}
     return [vals[index[n]] for n in names]
 
 

@@ -55,6 +55,8 @@ SPECS = ROBOT + (
     Spec("control_delay", 0, "commands act this many samples late", 0, 1000),
     Spec("terrain_timeout", 2.0, "wall time to wait for /terrain/profile before starting on "
          "flat ground [s]", 0.0, 600.0),
+    Spec("state_rate", 200.0, "rate of /hopper/odom, /hopper/contact and /clock in sim time "
+         "[Hz] (the leg state goes out every control tick)", 1e-3, 1e6),
     Spec("marker_rate", 30.0, "RViz hopper marker rate in sim time [Hz] (0 = off)", 0.0, 1e3),
 )
 
@@ -82,7 +84,7 @@ class Simulator(Node):
         self.cmd = Command()   # last command received (held on timeout)
         self.pending = deque() # commands in flight for the control delay
         self.sat_count = [0, 0]
-        self.t_marker = -math.inf
+        self.t_marker = self.t_state = -math.inf
         self.created = time.monotonic()
         self.wait_since = time.monotonic()
         self.dr_touchdown = 0.0
@@ -297,9 +299,11 @@ class Simulator(Node):
 
     def _publish_tick(self):
         ns = cv.stamp_ns(self.plant.t, self.p)
-        self.pubs[topics.CLOCK].publish(Clock(clock=cv.to_stamp(ns)))
-        self.pubs[topics.ODOM].publish(cv.odom_msg(self.plant.body_state(), ns, self.p))
-        self.pubs[topics.CONTACT].publish(Bool(data=self.plant.phase == Phase.STANCE))
+        if self.plant.t - self.t_state >= cv.core(1.0 / self.cfg["state_rate"], "time", self.p):
+            self.t_state = self.plant.t
+            self.pubs[topics.CLOCK].publish(Clock(clock=cv.to_stamp(ns)))
+            self.pubs[topics.ODOM].publish(cv.odom_msg(self.plant.body_state(), ns, self.p))
+            self.pubs[topics.CONTACT].publish(Bool(data=self.plant.phase == Phase.STANCE))
         self._publish_markers(ns)
         if self.lockstep:
             self._await()

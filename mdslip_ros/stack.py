@@ -17,6 +17,7 @@ import time
 import rclpy
 from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
+from rclpy.task import Future
 
 from mdslip_core.deadbeat import tracking_errors
 from mdslip_core.model import Apex
@@ -79,9 +80,17 @@ class Stack:
 
     def spin_until(self, done, timeout: float) -> bool:
         """Spin until ``done()`` or ``timeout`` wall seconds; returns done()."""
-        end = time.monotonic() + timeout
-        while not done() and time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.05)
+        future = Future()
+
+        def check():
+            if done() and not future.done():
+                future.set_result(True)
+        node = self.nodes["simulator"]
+        timer = node.create_timer(0.02, check)
+        try:
+            self.executor.spin_until_future_complete(future, timeout_sec=timeout)
+        finally:
+            node.destroy_timer(timer)
         return bool(done())
 
     def run(self, timeout: float = 600.0) -> list[Apex]:

@@ -85,7 +85,8 @@ class StanceController(Node):
 
     def send(self, cmd: Command, ns: int):
         self.pub.publish(cv.command_msg(cmd, ns, self.p))
-        self.fwd.publish(cv.forward_command_msg(cmd, self.p))
+        if self.fwd.get_subscription_count():
+            self.fwd.publish(cv.forward_command_msg(cmd, self.p))
         self.commands += 1
 
     def stance_command(self, ns: int, x) -> Command:
