@@ -56,6 +56,8 @@ class BatchResult:
 
 def _as_arrays(model: HopperModel, z, ydot, theta_td, y, controls):
     """Validate and broadcast the inputs; flat float arrays and the output shape."""
+    if not isinstance(model, (MDSLIP, SLIP, TDSLIP)):
+        raise ValueError(f"batch_apex_map supports SLIP, TDSLIP and MDSLIP, got {model!r}")
     unknown = set(controls) - set(model.controls)
     if unknown:
         raise ValueError(f"{model.name} takes controls {model.controls}, got {sorted(unknown)}")

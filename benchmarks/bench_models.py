@@ -1,0 +1,332 @@
+"""Strides per second of every model: scalar apex map, a plain solve_ivp baseline, batch engine.
+
+Usage::
+
+    .venv/bin/python benchmarks/bench_models.py            # print the table
+    .venv/bin/python benchmarks/bench_models.py --write    # also update benchmarks/RESULTS.md
+
+For each model (k = 36; c = 0 for SLIP, c = 0.96 otherwise) one set of random
+apexes and controls (z in [1.01, 2], ydot in [0.032, 3.2], near-gait touchdown
+angles) is run through
+
+(a) ``model.apex_map`` (the exact scalar map),
+(b) a plain per-stride baseline: closed-form flat-ground flight and one
+    ``scipy.integrate.solve_ivp`` stance with a terminal liftoff event, integrating
+    eqs 5-6 (SLIP), eqs 5-6 with the eq 10 torque ramp and a secant on t_f (TD-SLIP),
+    or eqs 11-12 with ``MDSLIP.stance_law`` evaluated on the state (MD-SLIP), at the
+    tolerance that meets the batch engine's accuracy target (DOP853, rtol 1e-10,
+    atol 1e-12),
+(c) :func:`mdslip_core.batch.batch_apex_map` on N = 10,000 hoppers at once.
+
+All three are timed in the same run; the baseline is also compared with the scalar
+map (max |apex difference|) so that the ratio compares equally accurate methods.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import platform
+import re
+import subprocess
+import sys
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from mdslip_core import MDSLIP, SLIP, TDSLIP, ActiveSLIP, Apex
+from mdslip_core.batch import batch_apex_map
+from mdslip_core.hopper import STANCE_HORIZON
+
+try:
+    from tqdm.auto import tqdm
+except ImportError:  # pragma: no cover
+    tqdm = None
+
+RTOL, ATOL = 1e-10, 1e-12  #: baseline tolerances (accuracy ~1e-9, inside the batch targets)
+HEADING = "## Models and batch engine"
+RESULTS = Path(__file__).with_name("RESULTS.md")
+
+
+# --- inputs --------------------------------------------------------------------------
+def make_inputs(name: str, n: int, seed: int = 0) -> dict:
+    """Random apexes and controls near each model's gaits (same for every method)."""
+    rng = np.random.default_rng(seed)
+    inp = {"z": rng.uniform(1.01, 2.0, n), "ydot": rng.uniform(0.032, 3.2, n),
+           "theta_td": rng.uniform(0.25, 0.55, n)}
+    if name == "TD-SLIP":
+        inp["alpha"] = rng.uniform(0.0, 0.4, n)
+    if name == "MD-SLIP":
+        inp["C0"] = rng.uniform(-0.05, 0.05, n)
+        inp["C1"] = rng.uniform(-0.05, 0.05, n)
+    return inp
+
+
+def models() -> dict:
+    return {"SLIP": SLIP(36.0, 0.0), "TD-SLIP": TDSLIP(36.0, 0.96),
+            "active SLIP": ActiveSLIP(36.0, 0.96), "MD-SLIP": MDSLIP(36.0, 0.96)}
+
+
+def row(inp: dict, i: int) -> tuple[Apex, dict]:
+    ctrl = {k: float(v[i]) for k, v in inp.items() if k not in ("z", "ydot")}
+    return Apex(float(inp["z"][i]), float(inp["ydot"][i])), ctrl
+
+
+# --- (b) the plain solve_ivp baseline ---------------------------------------------------
+def _touchdown(apex: Apex, theta):
+    """Flat-ground descent (eq 28) and the polar touchdown state, or None."""
+    s, c = math.sin(theta), math.cos(theta)
+    if apex.z < c:
+        return None
+    zd = -math.sqrt(2.0 * (apex.z - c))
+    return np.array([1.0, theta, -apex.ydot * s + zd * c, -apex.ydot * c - zd * s])
+
+
+def _apex_from(x, apex: Apex):
+    """Liftoff polar state -> next apex height and speed (toe at the origin height)."""
+    r, th, rd, thd = x
+    yd = -rd * math.sin(th) - r * math.cos(th) * thd
+    zd = rd * math.cos(th) - r * math.sin(th) * thd
+    if yd < 0.0 or zd <= 0.0:
+        return None
+    return r * math.cos(th) + 0.5 * zd * zd, yd
+
+
+def _solve(rhs, event, x0):
+    event.terminal, event.direction = True, -1
+    sol = solve_ivp(rhs, (0.0, STANCE_HORIZON), x0, method="DOP853", rtol=RTOL, atol=ATOL,
+                    events=event)
+    if not sol.t_events[0].size:
+        return None, None
+    return float(sol.t_events[0][0]), sol.y_events[0][0]
+
+
+def slip_stance(k, c, x0, tau0=0.0, t_f=math.inf):
+    """Eqs 5-6 with the TD-SLIP torque ramp tau0 (1 - t/t_f), t <= t_f (eq 10)."""
+    def rhs(t, x):
+        r, th, rd, thd = x
+        tau = tau0 * (1.0 - t / t_f) if t <= t_f else 0.0
+        return [rd, thd, r * thd * thd + k * (1.0 - r) - math.cos(th) - c * rd,
+                (math.sin(th) - 2.0 * rd * thd) / r + tau / (r * r)]
+
+    def liftoff(t, x):
+        return k * (1.0 - x[0]) - c * x[2]
+
+    return _solve(rhs, liftoff, x0)
+
+
+def mdslip_stance(model: MDSLIP, x0, C0, C1):
+    """Eqs 11-12 with the stance law (eqs 13, 21) evaluated on the integrated state."""
+    from mdslip_core.model import PolarState
+    law = model.stance_law(PolarState(*x0), C0, C1)
+    k, c = model.k, model.c
+
+    def rhs(t, x):
+        r, th, rd, thd = x
+        dr_act, tau = law(t, x)
+        return [rd, thd, r * thd * thd + k * (1.0 - r + dr_act) - math.cos(th) - c * rd,
+                (math.sin(th) - 2.0 * rd * thd) / r + tau / (r * r)]
+
+    def liftoff(t, x):
+        return k * (1.0 + law(t, x)[0] - x[0]) - c * x[2]
+
+    return _solve(rhs, liftoff, x0)
+
+
+def tdslip_stance(model: TDSLIP, x0, alpha):
+    """Secant on t_f = T_lo(t_f) with a solve_ivp stance per evaluation."""
+    k, c = model.k, model.c
+    t_lo, x = slip_stance(k, c, x0)
+    if alpha == 0.0:
+        return t_lo, x
+    tau0 = alpha / x0[3]
+    xa = t_lo if t_lo is not None else math.pi / model.omega
+    t_a = slip_stance(k, c, x0, tau0, xa)[0]
+    ga = math.nan if t_a is None else t_a - xa
+    xb = xa + ga if math.isfinite(ga) else 0.9 * xa
+    for _ in range(60):
+        t_lo, x = slip_stance(k, c, x0, tau0, xb)
+        if t_lo is None:
+            return None, None
+        gb = t_lo - xb
+        if abs(gb) < 1e-12:
+            return t_lo, x
+        xa, ga, xb = xb, gb, xb - gb * (xb - xa) / (gb - ga) if gb != ga else xb + gb
+    return None, None
+
+
+def baseline_stride(name: str, model, apex: Apex, ctrl: dict):
+    """One stride (z, ydot) of the plain baseline, or None on failure."""
+    td = _touchdown(apex, ctrl["theta_td"])
+    if td is None:
+        return None
+    x0 = td
+    if name == "SLIP":
+        t_lo, x = slip_stance(model.k, model.c, x0)
+    elif name == "TD-SLIP":
+        t_lo, x = tdslip_stance(model, x0, ctrl["alpha"])
+    elif name == "MD-SLIP":
+        t_lo, x = mdslip_stance(model, x0, ctrl["C0"], ctrl["C1"])
+    else:
+        return None
+    return None if x is None else _apex_from(x, apex)
+
+
+# --- timing ----------------------------------------------------------------------------
+def _loop(fn, n_inputs: int, seconds: float, min_count: int, desc: str):
+    """Call fn(i) cyclically for at least ``seconds`` and ``min_count`` calls: calls/s."""
+    bar = tqdm(desc=desc, unit="stride", leave=False,
+               disable=not sys.stderr.isatty()) if tqdm else None
+    count, t0 = 0, time.perf_counter()
+    while True:
+        fn(count % n_inputs)
+        count += 1
+        if bar is not None:
+            bar.update()
+        elapsed = time.perf_counter() - t0
+        if elapsed >= seconds and count >= min_count:
+            break
+    if bar is not None:
+        bar.close()
+    return count / elapsed
+
+
+def bench(name: str, model, n_batch: int, seconds: float, repeats: int) -> dict:
+    inp = make_inputs(name, n_batch)
+    out = {"model": name}
+
+    def scalar(i):
+        apex, ctrl = row(inp, i)
+        return model.apex_map(apex, **ctrl)
+
+    out["scalar"] = _loop(scalar, n_batch, seconds, 20, f"{name} scalar")
+    if name != "active SLIP":
+        out["baseline"] = _loop(lambda i: baseline_stride(name, model, *row(inp, i)),
+                                n_batch, seconds, 10, f"{name} baseline")
+        out["baseline_err"] = _baseline_error(name, model, inp, 30)
+        ctrl = {k: v for k, v in inp.items() if k not in ("z", "ydot", "theta_td")}
+        times = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            res = batch_apex_map(model, inp["z"], inp["ydot"], inp["theta_td"], **ctrl)
+            times.append(time.perf_counter() - t0)
+        out["batch"] = n_batch / min(times)
+        out["batch_ok"] = float(np.mean(res.failure == 0))
+        out["batch_err"] = _batch_error(model, inp, res, 30)
+    return out
+
+
+def _baseline_error(name, model, inp, m):
+    err = 0.0
+    for i in range(m):
+        apex, ctrl = row(inp, i)
+        ref, b = model.apex_map(apex, **ctrl), baseline_stride(name, model, apex, ctrl)
+        if ref.ok and b is not None:
+            err = max(err, abs(ref.apex.z - b[0]), abs(ref.apex.ydot - b[1]))
+    return err
+
+
+def _batch_error(model, inp, res, m):
+    err = 0.0
+    for i in range(m):
+        apex, ctrl = row(inp, i)
+        ref = model.apex_map(apex, **ctrl)
+        if ref.ok and res.failure[i] == 0:
+            err = max(err, abs(ref.apex.z - res.z[i]), abs(ref.apex.ydot - res.ydot[i]))
+    return err
+
+
+# --- report ----------------------------------------------------------------------------
+def machine() -> dict:
+    cpu = platform.processor() or "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    uname = subprocess.run(["uname", "-a"], capture_output=True, text=True).stdout.strip()
+    load = os.getloadavg() if hasattr(os, "getloadavg") else (math.nan,) * 3
+    return {"uname": uname, "cpu": cpu, "cores": os.cpu_count(), "load": load,
+            "python": platform.python_version(), "numpy": np.__version__,
+            "scipy": __import__("scipy").__version__,
+            "date": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")}
+
+
+def table(rows: list[dict], n_batch: int) -> str:
+    lines = ["| model | scalar apex_map [strides/s] | solve_ivp baseline [strides/s] | "
+             f"batch N={n_batch:,} [strides/s] | scalar / baseline | batch / baseline | "
+             "batch vs scalar max abs err | baseline vs scalar max abs err |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        if "batch" in r:
+            lines.append(f"| {r['model']} | {r['scalar']:,.0f} | {r['baseline']:,.1f} | "
+                         f"{r['batch']:,.0f} | {r['scalar'] / r['baseline']:.1f}x | "
+                         f"**{r['batch'] / r['baseline']:,.0f}x** | {r['batch_err']:.1e} | "
+                         f"{r['baseline_err']:.1e} |")
+        else:
+            lines.append(f"| {r['model']} | {r['scalar']:,.0f} | n/a | n/a | | | | |")
+    return "\n".join(lines)
+
+
+def write_results(text: str) -> None:
+    """Replace (or append) this script's section of RESULTS.md, keeping the others."""
+    old = RESULTS.read_text() if RESULTS.exists() else "# Benchmark results\n"
+    section = f"{HEADING}\n\n{text.strip()}\n"
+    pattern = re.compile(rf"^{re.escape(HEADING)}\n.*?(?=^## |\Z)", re.S | re.M)
+    new = pattern.sub(section + "\n", old) if pattern.search(old) else (
+        old.rstrip() + "\n\n" + section)
+    RESULTS.write_text(new)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--n", type=int, default=10_000, help="batch size (default 10000)")
+    p.add_argument("--seconds", type=float, default=3.0,
+                   help="minimum timing window per scalar/baseline measurement")
+    p.add_argument("--repeats", type=int, default=3, help="batch repeats (best is kept)")
+    p.add_argument("--models", nargs="*", default=None, help="subset of model names")
+    p.add_argument("--write", action="store_true", help="update benchmarks/RESULTS.md")
+    a = p.parse_args(argv)
+    if a.n < 1 or a.seconds <= 0 or a.repeats < 1:
+        p.error("--n and --repeats must be >= 1 and --seconds > 0")
+    mods = models()
+    names = a.models or list(mods)
+    unknown = set(names) - set(mods)
+    if unknown:
+        p.error(f"unknown model(s) {sorted(unknown)}; choose from {list(mods)}")
+    info = machine()
+    rows = [bench(nm, mods[nm], a.n, a.seconds, a.repeats) for nm in names]
+    text = table(rows, a.n)
+    print(text)
+    print({k: info[k] for k in ("cpu", "cores", "load", "date")})
+    if a.write:
+        write_results(_section(text, info, a))
+    return 0
+
+
+def _section(text, info, a) -> str:
+    load = ", ".join(f"{x:.2f}" for x in info["load"])
+    return f"""Measured by `benchmarks/bench_models.py --write` on {info['date']}.
+
+* Machine: `{info['uname']}`
+* CPU: {info['cpu']}, {info['cores']} cores; load average at the start {load} (the
+  machine is shared, so absolute rates vary; the ratios are measured in the same run)
+* Python {info['python']}, numpy {info['numpy']}, scipy {info['scipy']}
+* Inputs: random apexes z in [1.01, 2], ydot in [0.032, 3.2], theta_td in [0.25, 0.55];
+  TD-SLIP alpha in [0, 0.4]; MD-SLIP C0, C1 in [-0.05, 0.05]; k = 36, c = 0 (SLIP) or
+  0.96; flat ground.  Scalar and baseline timed for >= {a.seconds:g} s each, batch the
+  best of {a.repeats} runs at N = {a.n:,}.
+* Baseline: plain per-stride `solve_ivp` (DOP853, rtol {RTOL:g}, atol {ATOL:g}) with a
+  terminal liftoff event, closed-form flight.
+
+{text}
+"""
+
+
+if __name__ == "__main__":
+    sys.exit(main())
