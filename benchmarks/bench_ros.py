@@ -1,0 +1,122 @@
+"""Sim-time over wall-time of the ROS stack in lockstep (not a test; figures go to RESULTS.md).
+
+    .venv/bin/python benchmarks/bench_ros.py [--strides 10] [--rate 1000] [--modes ...]
+
+Modes: ``in_process`` (mdslip_ros.stack.Stack on one EventsExecutor), ``in_process_bag``
+(the same plus the recorder), ``cross_process`` (the four installed executables as
+subprocesses, watched by a probe node) and ``cross_process_bag`` (plus the recorder
+executable). The factor is measured in steady hopping, between the first and the last
+apex: (sim time between them) / (wall time between them). Goals: >= 10x in one process,
+>= 2x across processes. DDS stays on loopback in a private domain (test/conftest.py).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
+import conftest  # noqa: E402,F401  (ROS env: loopback discovery, private domain, log dir)
+import rclpy  # noqa: E402
+from ros_procs import (  # noqa: E402
+    Probe,
+    Proc,
+    executable,
+    processes,
+    ros_context,
+    spin_until,
+    start_graph,
+)
+
+from mdslip_ros import conversions as cv  # noqa: E402
+from mdslip_ros.stack import Stack, job_params, parse_args  # noqa: E402
+
+NS = 1e9
+
+
+def _job(strides: int, rate: float):
+    return job_params(parse_args(["--strides", str(strides), "--rate", str(rate)]))
+
+
+def in_process(strides: int, rate: float, bag: str | None = None) -> dict:
+    """Stack in this process; apex times read from the simulator node after each event."""
+    with ros_context() as (ctx, _):
+        stack = Stack(_job(strides, rate), context=ctx, bag=bag)
+        try:
+            sim, marks = stack.simulator, []
+            end = time.monotonic() + 600.0
+            while not sim.done and time.monotonic() < end:
+                stack.executor.spin_once(timeout_sec=0.05)
+                if len(sim.apexes) > len(marks):
+                    marks.append((time.monotonic(), cv.si(sim.plant.t, "time", sim.p)))
+        finally:
+            stack.close()
+    return _factor(marks, sim.falls)
+
+
+def cross_process(strides: int, rate: float, bag: str | None = None) -> dict:
+    """The installed executables as subprocesses; apex stamps (sim time) seen by a probe."""
+    job = _job(0, rate)  # the simulator runs until stopped; the probe counts strides
+    with tempfile.TemporaryDirectory() as tmp, ros_context() as (ctx, executor), \
+            processes() as procs:
+        node = rclpy.create_node("bench_probe", context=ctx)
+        executor.add_node(node)
+        probe, marks = Probe(node), []
+        if bag:
+            procs.append(Proc([executable("recorder"), "--ros-args", "-p", f"output:={bag}"],
+                              Path(tmp) / "recorder.log"))
+        start_graph(procs, tmp, job)
+        while len(marks) <= strides and spin_until(
+                executor, lambda: len(probe.apexes) > len(marks), 120.0):
+            marks.append((time.monotonic(), probe.apexes[len(marks)][0] / NS))
+        node.destroy_node()
+        falls = len(probe.reports("simulator/fall"))
+    return _factor(marks, falls)
+
+
+def _factor(marks, falls) -> dict:
+    (w0, s0), (w1, s1) = marks[0], marks[-1]
+    return {"strides": len(marks) - 1, "sim_s": s1 - s0, "wall_s": w1 - w0,
+            "factor": (s1 - s0) / (w1 - w0), "falls": falls}
+
+
+def machine() -> str:
+    cpu = next((ln.split(":", 1)[1].strip() for ln in open("/proc/cpuinfo")
+                if ln.startswith("model name")), platform.processor())
+    rmw = os.environ.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp (default)")
+    return (f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}, "
+            f"Python {platform.python_version()}, rclpy (PyPI Jazzy wheels), {rmw}")
+
+
+MODES = {"in_process": lambda n, r, bag: in_process(n, r),
+         "in_process_bag": lambda n, r, bag: in_process(n, r, bag),
+         "cross_process": lambda n, r, bag: cross_process(n, r),
+         "cross_process_bag": lambda n, r, bag: cross_process(n, r, bag)}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--strides", type=int, default=10, help="strides measured per mode")
+    ap.add_argument("--rate", type=float, default=1000.0, help="control rate [Hz]")
+    ap.add_argument("--modes", nargs="+", choices=sorted(MODES), default=list(MODES))
+    a = ap.parse_args(argv)
+    if a.strides < 2:
+        ap.error("--strides must be >= 2")
+    print(f"machine: {machine()}\ndate: {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
+    print(f"lockstep, control {a.rate:g} Hz, README main job (paper terrain 3, deadbeat)\n")
+    print("| mode | strides | sim time [s] | wall time [s] | sim/wall | falls |")
+    print("|---|---|---|---|---|---|")
+    with tempfile.TemporaryDirectory() as tmp:
+        for mode in a.modes:
+            r = MODES[mode](a.strides, a.rate, os.path.join(tmp, f"{mode}_bag"))
+            print(f"| {mode} | {r['strides']} | {r['sim_s']:.3f} | {r['wall_s']:.2f} | "
+                  f"{r['factor']:.3f}x | {r['falls']} |", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
