@@ -50,14 +50,17 @@ class Spec:
 
 
 #: physical robot (SI); read-only because the core models are built from them
+_DEFAULT = RobotParams()
 ROBOT = (
-    Spec("mass", 10.0, "body mass m [kg]", 1e-3, 1e4, read_only=True),
-    Spec("rest_length", 1.0, "leg rest length r0 [m]", 1e-3, 100.0, read_only=True),
-    Spec("stiffness", 3531.6, "leg spring stiffness k_bar [N/m] (k = 36 by default)",
-         1e-3, 1e9, read_only=True),
-    Spec("damping", 30.0681, "leg damping c_bar [N s/m] (c = 0.96 by default)", 0.0, 1e7,
+    Spec("mass", _DEFAULT.mass, "body mass m [kg]", 1e-3, 1e4, read_only=True),
+    Spec("rest_length", _DEFAULT.rest_length, "leg rest length r0 [m]", 1e-3, 100.0,
          read_only=True),
-    Spec("gravity", 9.81, "gravitational acceleration g [m/s^2]", 1e-3, 100.0, read_only=True),
+    Spec("stiffness", _DEFAULT.stiffness, "leg spring stiffness k_bar [N/m] (default: k = 36)",
+         1e-3, 1e9, read_only=True),
+    Spec("damping", _DEFAULT.damping, "leg damping c_bar [N s/m] (default: c = 0.96)",
+         0.0, 1e7, read_only=True),
+    Spec("gravity", _DEFAULT.gravity, "gravitational acceleration g [m/s^2]", 1e-3, 100.0,
+         read_only=True),
 )
 MODEL = Spec("model", "MDSLIP", "hopper model", choices=("MDSLIP", "TDSLIP", "SLIP"),
              read_only=True)

@@ -17,6 +17,7 @@ last leg state in stance is older than ``watchdog_timeout``.
 from __future__ import annotations
 
 import math
+from collections import deque
 
 import rclpy
 from rclpy.clock import Clock, ClockType
@@ -40,7 +41,7 @@ SPECS = ROBOT + (
 
 
 class StanceController(Node):
-    """The stance controller node; ``commands`` counts the commands sent."""
+    """The stance controller node; ``sent`` keeps the last commands sent."""
 
     def __init__(self, name: str = "stance_controller", **kwargs):
         super().__init__(name, **kwargs)
@@ -58,7 +59,7 @@ class StanceController(Node):
         self.watchdog_tripped = False
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.last_rx = self.steady.now()
-        self.commands = 0
+        self.sent = deque(maxlen=100)  # the last commands sent (dimensionless)
         self.pub = self.create_publisher(topics.TYPES[topics.LEG_COMMAND], topics.LEG_COMMAND,
                                          topics.QOS[topics.LEG_COMMAND])
         self.fwd = self.create_publisher(topics.TYPES[topics.FORWARD_COMMAND],
@@ -87,7 +88,7 @@ class StanceController(Node):
         self.pub.publish(cv.command_msg(cmd, ns, self.p))
         if self.fwd.get_subscription_count():
             self.fwd.publish(cv.forward_command_msg(cmd, self.p))
-        self.commands += 1
+        self.sent.append(cmd)
 
     def stance_command(self, ns: int, x) -> Command:
         """The stance law's (dr_act, tau) at the sample ``ns`` for leg state ``x``."""

@@ -1,0 +1,415 @@
+"""In-process integration tests: the real nodes on an EventsExecutor, checked against physics
+and against mdslip_core's own closed loop (``run_closed_loop``)."""
+import math
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+
+from rclpy.exceptions import InvalidParameterValueException  # noqa: E402
+from rclpy.experimental import EventsExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+
+from mdslip_core import MDSLIP, TDSLIP, Apex  # noqa: E402
+from mdslip_core.deadbeat import DeadbeatPlanner, run_closed_loop, tracking_errors  # noqa: E402
+from mdslip_core.model import PolarState  # noqa: E402
+from mdslip_core.plant import Command, Phase  # noqa: E402
+from mdslip_core.terrains import paper_terrain  # noqa: E402
+from mdslip_core.units import RobotParams  # noqa: E402
+from mdslip_ros import conversions as cv  # noqa: E402
+from mdslip_ros import topics  # noqa: E402
+from mdslip_ros.apex_planner_node import ApexPlanner  # noqa: E402
+from mdslip_ros.simulator_node import Simulator  # noqa: E402
+from mdslip_ros.stack import Stack  # noqa: E402
+from mdslip_ros.stance_controller_node import StanceController  # noqa: E402
+
+P = RobotParams()                                    # k = 36, c = 0.96, r0 = 1 m
+SMALL = RobotParams.from_dimensionless(36.0, 0.96, rest_length=0.5)  # shorter strides in SI
+TARGET, APEX0 = Apex(1.1, 1.0), Apex(1.15, 0.9)      # dimensionless
+
+
+@pytest.fixture
+def ctx():
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    yield context
+    rclpy.shutdown(context=context)
+
+
+def robot(p: RobotParams) -> dict:
+    return {"mass": p.mass, "rest_length": p.rest_length, "stiffness": p.stiffness,
+            "damping": p.damping, "gravity": p.gravity}
+
+
+def stack_params(p, rate, strides, terrain=None, target=TARGET, apex0=APEX0, **sim):
+    terrain = {"terrain": "flat"} if terrain is None else {"terrain": "paper",
+                                                           "terrain_number": terrain}
+    return {"terrain": terrain,
+            "apex_planner": {"target_z": cv.si(target.z, "length", p),
+                             "target_xdot": cv.si(target.ydot, "velocity", p)},
+            "simulator": {"control_rate": rate, "max_strides": strides,
+                          "initial_apex_z": cv.si(apex0.z, "length", p),
+                          "initial_apex_xdot": cv.si(apex0.ydot, "velocity", p), **sim}}
+
+
+def run_stack(ctx, p, rate, strides, model="MDSLIP", planner=None, **kw):
+    params = stack_params(p, rate, strides, **kw)
+    params["apex_planner"].update(planner or {})
+    st = Stack(params, robot=robot(p), model=model, context=ctx)
+    try:
+        apexes = st.run(timeout=600.0)
+        return apexes, st.simulator.falls, dict(st.simulator.diag.counts)
+    finally:
+        st.close()
+
+
+def rel_dev(ros, core):
+    """Largest relative deviation of apex z and ydot between two apex sequences."""
+    assert len(ros) == len(core)
+    return max(max(abs(a.z - b.z) / b.z, abs(a.ydot - b.ydot) / b.ydot)
+               for a, b in zip(ros, core, strict=True))
+
+
+# -- agreement with the core closed loop -----------------------------------------------------
+@pytest.fixture(scope="module")
+def core_run():
+    m = MDSLIP(SMALL.k, SMALL.c)
+    run = run_closed_loop(m, DeadbeatPlanner(m, TARGET), APEX0, 20)
+    assert run.ok
+    return run
+
+
+def test_lockstep_10khz_matches_core_closed_loop(ctx, core_run):
+    apexes, falls, _ = run_stack(ctx, SMALL, 10000.0, 20)
+    assert falls == 0 and len(apexes) == 21
+    assert rel_dev(apexes, core_run.apexes) <= 1e-3
+
+
+def test_lockstep_1khz_deviation_is_first_order(ctx, core_run):
+    """Zero-order hold at 1 kHz: measured deviation ~1.3e-3 (10x the 10 kHz one)."""
+    apexes, falls, _ = run_stack(ctx, SMALL, 1000.0, 20)
+    assert falls == 0
+    dev = rel_dev(apexes, core_run.apexes)
+    assert 2e-4 < dev < 5e-3
+
+
+def test_lockstep_is_deterministic_with_seeded_noise(ctx):
+    runs = [run_stack(ctx, P, 1000.0, 4, noise_position_std=1e-4, noise_velocity_std=1e-3,
+                      noise_seed=7)[0] for _ in range(2)]
+    assert [(a.z, a.ydot, a.y) for a in runs[0]] == [(a.z, a.ydot, a.y) for a in runs[1]]
+    clean = run_stack(ctx, P, 1000.0, 4)[0]
+    assert runs[0][-1].z != clean[-1].z  # the noise is really there
+
+
+# -- hopping on the paper terrains ---------------------------------------------------------
+@pytest.mark.parametrize("terrain", [3, 6])
+def test_deadbeat_keeps_hopping_on_paper_terrain(ctx, terrain):
+    """Blind planner: no falls, apex error within 3 % (P_a); terrain-aware: within 0.5 %."""
+    target = Apex(1.5, 3.2)
+    errs = {}
+    for mode in ("blind", "terrain"):
+        apexes, falls, _ = run_stack(ctx, P, 1000.0, 12, terrain=terrain, target=target,
+                                     apex0=target, planner={"planner_mode": mode})
+        assert falls == 0 and len(apexes) == 13
+        errs[mode] = tracking_errors(apexes[1:], target)["P_a"]
+    assert errs["blind"] < 3.0
+    assert errs["terrain"] < 0.5
+    assert errs["terrain"] < errs["blind"]
+
+
+def test_tdslip_stack_matches_core(ctx):
+    """TD-SLIP torque profile and its deadbeat (theta_td, alpha) through ROS, 1 kHz."""
+    m = TDSLIP(P.k, P.c)
+    core = run_closed_loop(m, DeadbeatPlanner(m, TARGET), APEX0, 3)
+    assert core.ok
+    apexes, falls, _ = run_stack(ctx, P, 1000.0, 3, model="TDSLIP")
+    assert falls == 0
+    assert rel_dev(apexes, core.apexes) < 1e-2
+
+
+# -- faults: falls, reset, saturation ---------------------------------------------------------
+def test_fall_is_detected_and_reset(ctx):
+    """Open loop with a touchdown angle that cannot support the body: falls, resets, goes on."""
+    _, falls, counts = run_stack(ctx, P, 500.0, 3, planner={"planner_mode": "fixed",
+                                                            "fixed_theta_td": 1.2})
+    assert falls == 3 and counts["fall"] == 3
+
+
+def test_torque_saturation_is_reported(ctx):
+    apexes, _, counts = run_stack(ctx, P, 1000.0, 2, apex0=Apex(1.2, 0.6), tau_max=0.5)
+    assert counts.get("saturation", 0) >= 1
+
+
+def test_reset_service(ctx):
+    sim = Simulator(context=ctx, parameter_overrides=[Parameter("terrain_timeout", value=0.0)])
+    client_node = Node("client", context=ctx)
+    ex = EventsExecutor(context=ctx)
+    for n in (sim, client_node):
+        ex.add_node(n)
+    try:
+        cli = client_node.create_client(Trigger, topics.RESET_SERVICE)
+        assert cli.wait_for_service(timeout_sec=5.0)
+        future = cli.call_async(Trigger.Request())
+        ex.spin_until_future_complete(future, timeout_sec=5.0)
+        assert future.result().success
+        assert sim.apexes[-1] == sim.initial_apex()
+    finally:
+        ex.shutdown()
+        sim.destroy_node()
+        client_node.destroy_node()
+
+
+# -- bad input: the stance controller ------------------------------------------------------------
+class Probe(Node):
+    """Publishes leg states / events / plans and records the controller's answers."""
+
+    def __init__(self, context):
+        super().__init__("probe", context=context)
+        self.got = []
+        self.pubs = {t: self.create_publisher(topics.TYPES[t], t, topics.QOS[t])
+                     for t in (topics.LEG_STATE, topics.TOUCHDOWN, topics.LIFTOFF, topics.PLAN)}
+        self.create_subscription(JointState, topics.LEG_COMMAND,
+                                 lambda m: self.got.append(m), topics.COMMAND_QOS)
+
+
+@pytest.fixture
+def controller(ctx):
+    ctrl = StanceController(context=ctx, parameter_overrides=[
+        Parameter("watchdog_timeout", value=0.05)])
+    probe = Probe(ctx)
+    ex = EventsExecutor(context=ctx)
+    ex.add_node(ctrl)
+    ex.add_node(probe)
+    ex.spin_once(timeout_sec=0.2)
+
+    def send(topic, msg, answers=1):
+        n = len(probe.got)
+        probe.pubs[topic].publish(msg)
+        for _ in range(200):
+            if len(probe.got) >= n + answers:
+                break
+            ex.spin_once(timeout_sec=0.01)
+        for _ in range(5):
+            ex.spin_once(timeout_sec=0.005)
+        return probe.got[n:]
+
+    yield ctrl, send, ex
+    ex.shutdown()
+    ctrl.destroy_node()
+    probe.destroy_node()
+
+
+TD = PolarState(1.0, 0.25, -0.6, -1.1)
+
+
+def leg(x, t_ns, force=0.0):
+    return cv.leg_state_msg(x, force, 0.0, t_ns, P)
+
+
+def command(msg):
+    return cv.command_from_msg(msg, P)
+
+
+def in_stance(send):
+    """Touchdown then one good stance sample; returns the law and dr_act at touchdown."""
+    law = MDSLIP(P.k, P.c).stance_law(TD)
+    (ans,) = send(topics.TOUCHDOWN, leg(TD, 1_000_000))
+    assert cv.from_stamp(ans.header.stamp) == 1_000_000
+    dr_td = command(ans).dr_act
+    assert dr_td == pytest.approx(float(law(0.0, TD.as_array())[0]), abs=1e-12)
+    x = PolarState(0.99, 0.2, -0.5, -1.1)
+    (ans,) = send(topics.LEG_STATE, leg(x, 2_000_000))
+    t = cv.core(1e-3, "time", P)
+    dr, tau = law(t, x.as_array())
+    assert (command(ans).dr_act, command(ans).tau) == pytest.approx((dr, tau), abs=1e-9)
+    assert command(ans).tau != 0.0
+    return dr_td
+
+
+def _bad_leg_messages():
+    good = leg(PolarState(0.98, 0.1, -0.3, -1.1), 3_000_000)
+    nan = leg(PolarState(0.98, 0.1, -0.3, -1.1), 3_000_000)
+    nan.velocity = [math.nan, 1.0]
+    inf = leg(PolarState(0.98, 0.1, -0.3, -1.1), 3_000_000)
+    inf.position = [math.inf, 0.1]
+    short = leg(PolarState(0.98, 0.1, -0.3, -1.1), 3_000_000)
+    short.effort, short.velocity = [1.0, 2.0], [1.0]
+    names = leg(PolarState(0.98, 0.1, -0.3, -1.1), 3_000_000)
+    names.name = ["knee", "hip"]
+    return {"nan": nan, "inf": inf, "wrong_length": short, "unknown_joint": names}, good
+
+
+@pytest.mark.parametrize("case", ["nan", "inf", "wrong_length", "unknown_joint"])
+def test_controller_bad_leg_state_gives_safe_command(controller, case):
+    """Rejected leg state in stance: tau = 0, dr_act held at its touchdown value."""
+    ctrl, send, _ = controller
+    dr_td = in_stance(send)
+    bad, good = _bad_leg_messages()
+    (ans,) = send(topics.LEG_STATE, bad[case])
+    cmd = command(ans)
+    assert (cmd.tau, cmd.dr_act) == (0.0, pytest.approx(dr_td, abs=1e-12))
+    assert ctrl.diag.counts["bad_input"] == 1
+    (ans,) = send(topics.LEG_STATE, good)  # still alive and back to the law
+    assert command(ans).tau != 0.0
+
+
+def test_controller_drops_out_of_order_stamps(controller):
+    ctrl, send, _ = controller
+    in_stance(send)
+    old = leg(PolarState(0.99, 0.2, -0.5, -1.1), 1_500_000)
+    assert send(topics.LEG_STATE, old, answers=0) == []
+    assert ctrl.diag.counts["bad_input"] == 1
+
+
+def test_controller_bad_plan_keeps_previous(controller):
+    ctrl, send, _ = controller
+    (ans,) = send(topics.PLAN, cv.plan_msg("MDSLIP", 0.3, {"C0": 0.1, "C1": 0.0}, 10, P))
+    assert command(ans).theta == pytest.approx(0.3)
+    bad = cv.plan_msg("MDSLIP", 0.3, {"C0": 0.1, "C1": 0.0}, 20, P)
+    bad.position = [math.nan, 0.0, 0.0]
+    (ans,) = send(topics.PLAN, bad)
+    assert command(ans).theta == pytest.approx(0.3) and command(ans).tau == 0.0
+    assert ctrl.controls == {"C0": pytest.approx(0.1), "C1": 0.0}
+    assert ctrl.diag.counts["bad_input"] == 1
+
+
+def test_controller_watchdog(controller):
+    """No leg state for longer than watchdog_timeout in stance: one safe command."""
+    ctrl, send, ex = controller
+    dr_td = in_stance(send)
+    n = len(ctrl.sent)
+    for _ in range(60):
+        ex.spin_once(timeout_sec=0.01)
+    assert ctrl.diag.counts["watchdog"] == 1 and len(ctrl.sent) == n + 1
+    cmd = ctrl.sent[-1]
+    assert (cmd.tau, cmd.dr_act) == (0.0, pytest.approx(dr_td, abs=1e-12))
+
+
+# -- bad input: the simulator -----------------------------------------------------------------
+def drive_to_stance(sim, ticks=5):
+    """Answer the simulator's samples by direct callback calls (the core law standing in
+    for the controller) until ``ticks`` stance samples have been answered."""
+    m = MDSLIP(sim.p.k, sim.p.c)
+    theta = m.symmetric_theta_td(sim.initial_apex())
+    sim._start()
+    sim._on_plan(cv.plan_msg("MDSLIP", theta, {"C0": 0.0, "C1": 0.0}, sim.awaiting[0], sim.p))
+    law, n = None, 0
+    while law is None or n < ticks:
+        cmd = Command(0.0, 0.0, theta)
+        if sim.plant.phase == Phase.STANCE:
+            if law is None:
+                law, t0 = m.stance_law(sim.plant.event_state), sim.plant.t
+            dr, tau = law(sim.plant.t - t0, sim.plant.x)
+            cmd, n = Command(float(dr), float(tau), theta), n + 1
+        sim._on_command(cv.command_msg(cmd, sim.awaiting[0], sim.p))
+
+
+@pytest.mark.parametrize("case", ["nan", "wrong_length", "unknown_joint"])
+def test_simulator_bad_command_holds_actuators_safe(ctx, case):
+    sim = Simulator(context=ctx, parameter_overrides=[Parameter("terrain_timeout", value=0.0)])
+    try:
+        drive_to_stance(sim)
+        dr_td = sim.dr_touchdown
+        assert sim.plant.cmd.tau != 0.0
+        bad = cv.command_msg(Command(0.01, 0.2, 0.25), sim.awaiting[0], sim.p)
+        if case == "nan":
+            bad.effort = [0.0, math.nan]
+        elif case == "wrong_length":
+            bad.position = [0.01]
+        else:
+            bad.name = ["leg_actuator", "elbow"]
+        tick = sim.tick
+        sim._on_command(bad)
+        assert sim.tick == tick + 1  # the sample was answered (safely) and the plant advanced
+        assert sim.plant.cmd.tau == 0.0 and sim.plant.cmd.dr_act == dr_td
+        assert sim.diag.counts["bad_input"] == 1
+    finally:
+        sim.destroy_node()
+
+
+def test_simulator_ignores_commands_for_other_samples(ctx):
+    sim = Simulator(context=ctx, parameter_overrides=[Parameter("terrain_timeout", value=0.0)])
+    try:
+        drive_to_stance(sim)
+        tick = sim.tick
+        sim._on_command(cv.command_msg(Command(0.0, 0.3, 0.2), sim.awaiting[0] - 1, sim.p))
+        assert sim.tick == tick and sim.diag.counts["stale_command"] == 1
+    finally:
+        sim.destroy_node()
+
+
+def test_simulator_lockstep_timeout_holds_and_advances(ctx):
+    sim = Simulator(context=ctx, parameter_overrides=[
+        Parameter("terrain_timeout", value=0.0), Parameter("lockstep_timeout", value=0.02)])
+    ex = EventsExecutor(context=ctx)
+    ex.add_node(sim)
+    try:
+        for _ in range(100):  # nobody answers: the simulator must keep going on its own
+            ex.spin_once(timeout_sec=0.01)
+            if sim.tick >= 3:
+                break
+        assert sim.tick >= 3 and sim.diag.counts["lockstep_timeout"] >= 3
+    finally:
+        ex.shutdown()
+        sim.destroy_node()
+
+
+# -- bad input: the planner, and parameter ranges ------------------------------------------------
+def test_planner_rejects_unreachable_target(ctx):
+    planner = ApexPlanner(context=ctx)
+    try:
+        old = planner.target
+        far = cv.apex_msg(Apex(0.3, 1.0), 0, P)  # apex below the leg length: no gait
+        planner._on_target(far)
+        assert planner.target == old and planner.diag.counts["bad_input"] == 1
+        res = planner.set_parameters([Parameter("target_z", value=0.3)])[0]
+        assert not res.successful and "no periodic gait" in res.reason
+        assert planner.target == old
+        ok = planner.set_parameters([Parameter("target_z", value=1.25)])[0]
+        assert ok.successful and planner.target.z == pytest.approx(1.25)
+    finally:
+        planner.destroy_node()
+
+
+def test_planner_rejects_bad_and_old_apexes(ctx):
+    planner = ApexPlanner(context=ctx)
+    try:
+        planner._on_apex(cv.apex_msg(Apex(1.2, 1.0), 5_000, P))
+        assert len(planner.plans) == 1
+        nan = cv.apex_msg(Apex(1.2, 1.0), 6_000, P)
+        nan.twist.twist.linear.x = math.nan
+        planner._on_apex(nan)
+        planner._on_apex(cv.apex_msg(Apex(1.2, 1.0), 4_000, P))  # out of order
+        assert len(planner.plans) == 1 and planner.diag.counts["bad_input"] == 2
+    finally:
+        planner.destroy_node()
+
+
+def test_parameter_ranges_refused_at_startup_and_on_set(ctx):
+    with pytest.raises(InvalidParameterValueException, match="Min: 1.0"):
+        Simulator(context=ctx, parameter_overrides=[Parameter("control_rate", value=-5.0)])
+    with pytest.raises(ValueError, match="one of"):
+        StanceController(context=ctx, parameter_overrides=[Parameter("model", value="FOO")])
+    sim = Simulator("sim2", context=ctx)
+    try:
+        res = sim.set_parameters([Parameter("lockstep_timeout", value=1e4)])[0]
+        assert not res.successful and "Max: 600.0" in res.reason
+        assert not sim.set_parameters([Parameter("mass", value=3.0)])[0].successful  # read-only
+    finally:
+        sim.destroy_node()
+
+
+def test_profile_terrain_equals_core_terrain(ctx):
+    """The terrain the nodes rebuild from /terrain/profile matches the core terrain."""
+    from mdslip_ros.terrain_node import TerrainNode
+    node = TerrainNode(context=ctx, parameter_overrides=[Parameter("terrain_number", value=2)])
+    try:
+        terrain = cv.terrain_from_profile(node.profile, P)
+        y = [0.013 * i for i in range(2000)]
+        exact = paper_terrain(2).height(y)
+        assert max(abs(a - b) for a, b in zip(terrain.height(y), exact, strict=True)) < 1e-3
+    finally:
+        node.destroy_node()
