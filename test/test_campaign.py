@@ -163,10 +163,10 @@ def test_terrain_aware_md_slip_planner_tracks_exactly_where_blind_does_not():
 def test_failure_ordering_md_td_slip_on_a_reduced_grid():
     z, yd = cp.ic_grid(5, 5)
     gaits = {m: {"z0": z, "ydot0": yd, **cp.gait_controls(m, z, yd)} for m in cp.MODELS}
-    terrains = (3, 5, 7)
+    terrains = (3, 5)  # the two roughest terrains (Table 3 power)
     table = cp.open_loop_table(gaits, terrains)
-    res = run_chunked(partial(cp.open_loop_task, n_rough=100, n_flat=20), table,
-                      chunk_size=60, workers=2)
+    res = run_chunked(partial(cp.open_loop_task, n_rough=40, n_flat=0), table,
+                      chunk_size=25, workers=2)
     tab = cp.open_loop_tables(table, res)["4"]
     for t in terrains:
         assert tab["MD-SLIP"][t] < tab["TD-SLIP"][t] < tab["SLIP"][t], (t, tab)

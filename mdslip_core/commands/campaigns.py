@@ -78,7 +78,7 @@ def _common(p) -> None:
                    help="worker processes (default: all cores; 1 = in this process)")
     p.add_argument("--scheduler", default=None,
                    help="address of a Dask scheduler to run the chunks on (needs the dask extra)")
-    p.add_argument("--chunk", type=int, default=None, help="rows per chunk (default 400)")
+    p.add_argument("--chunk", type=int, default=None, help="rows per chunk (default 1000)")
     p.add_argument("--resume", action=argparse.BooleanOptionalAction, default=True,
                    help="reuse finished chunks of an interrupted run in --out")
 
@@ -135,7 +135,7 @@ def executor(args):
 
 
 def _run(args, name, task, table, config, desc, ex):
-    return run_chunked(task, table, chunk_size=args.chunk or 400, out_dir=out_dir(args) / name,
+    return run_chunked(task, table, chunk_size=args.chunk or 1000, out_dir=out_dir(args) / name,
                        config=config, executor=ex, workers=args.workers, resume=args.resume,
                        desc=desc)
 
