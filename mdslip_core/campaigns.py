@@ -714,12 +714,13 @@ def energy_task(chunk: dict, k: float = PAPER_K, c: float = PAPER_C) -> dict:
     """Chunk task: work terms of one stride of each row's periodic gait on flat ground.
 
     Rows: ``model``, ``z0``, ``ydot0`` and the gait controls.  Returns ``leg``, ``hip``,
-    ``damping``, ``positive`` (actuator work per stride, mg r0), ``stride`` (distance
-    travelled, r0) and ``cot`` = positive / stride (cost of transport, W / (m g d)).
+    ``damping``, ``unload``, ``positive`` (work per stride, m g r0), ``stride`` (distance
+    travelled, r0), ``cot`` = positive / stride (cost of transport, W / (m g d)) and
+    ``balance`` = leg + hip - damping - unload - (E_next - E), zero up to rounding.
     """
     from .batch import batch_apex_map
     n = len(chunk["z0"])
-    keys = ("leg", "hip", "damping", "positive", "stride", "cot")
+    keys = ("leg", "hip", "damping", "unload", "positive", "stride", "cot", "balance")
     out = {key: np.full(n, np.nan) for key in keys}
     models = np.asarray(chunk["model"], int)
     for m in np.unique(models):
@@ -731,8 +732,11 @@ def energy_task(chunk: dict, k: float = PAPER_K, c: float = PAPER_C) -> dict:
         res = batch_apex_map(model, col["z0"], col["ydot0"], col["theta_td"], work=True,
                              **{nm: col[nm] for nm in model.controls})
         good = res.failure == 0
-        for key in ("leg", "hip", "damping", "positive"):
+        for key in ("leg", "hip", "damping", "unload", "positive"):
             out[key][idx[good]] = np.asarray(res.work[key])[good]
         out["stride"][idx[good]] = res.y[good]
+        gain = (res.z + 0.5 * res.ydot**2) - (col["z0"] + 0.5 * col["ydot0"]**2)
+        out["balance"][idx[good]] = gain[good]
+    out["balance"] = out["leg"] + out["hip"] - out["damping"] - out["unload"] - out["balance"]
     out["cot"] = out["positive"] / out["stride"]
     return out

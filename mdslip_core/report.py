@@ -220,7 +220,7 @@ def fig14(data_path: Path, path: Path) -> Path | None:
     ax.axhline(FIG14["target"][0], color="k", ls="--", lw=0.8)
     ax.set(xlabel="y [r0]", ylabel="z [r0]", title="Deadbeat control on terrain 3, desired "
            f"z = {FIG14['target'][0]}, ydot = {FIG14['target'][1]} (blind planner)")
-    ax.legend(loc="lower right", fontsize=8)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8)
     return _savefig(fig, path)
 
 
@@ -422,10 +422,11 @@ def _beyond(doa, en, doa_fig) -> list[str]:
             cells = " | ".join(f"{v[k]['median']:.4g} [{v[k]['p10']:.3g} - {v[k]['p90']:.3g}]"
                                for k in ("leg", "hip", "damping", "positive", "stride", "cot"))
             lines.append(f"| {m} | {v['gaits']} | {cells} |")
-        lines += ["", "SLIP (c = 0) is passive: no actuator work, CoT 0. TD-SLIP's hip alone "
-                  "replaces the damping loss; MD-SLIP's two actuators exchange energy within the "
-                  "stride (negative hip work, positive leg work), so its positive work exceeds "
-                  "the net loss it replaces.", ""]
+        worst = max(en["models"][m].get("balance_max", float("nan")) for m in MODELS)
+        lines += ["", "Energy balance check: at a periodic gait the net actuator work equals "
+                  "the damping loss plus the spring energy lost at liftoff; the largest "
+                  f"|leg + hip - damping - unload - dE| over all gaits is {worst:.2g}. SLIP "
+                  "(c = 0) is passive and does no actuator work.", ""]
     else:
         lines += ["*Not run yet: `mdslip energy`.*", ""]
     return lines

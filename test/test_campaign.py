@@ -209,3 +209,21 @@ def test_cli_rejects_bad_arguments(capsys):
     assert "--strides must be in" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["campaign", "--table", "8"])
+
+
+def test_energy_of_periodic_gaits_balances_and_the_passive_slip_does_no_work(md_gaits):
+    z, yd, g = md_gaits
+    slip = cp.gait_controls("SLIP", z[:4], yd[:4])
+    rows = {"model": np.r_[np.full(z.size, 2), np.zeros(4, int)], "z0": np.r_[z, z[:4]],
+            "ydot0": np.r_[yd, yd[:4]],
+            **{k: np.r_[g[k], slip[k]] for k in cp.CONTROL_NAMES}}
+    e = cp.energy_task(rows)
+    md = np.isfinite(e["cot"][:z.size])
+    assert md.sum() >= 12
+    np.testing.assert_allclose(e["balance"][:z.size][md], 0.0, atol=1e-9)
+    # the actuators replace the losses of a periodic gait: net work = damping + unload > 0
+    assert np.all(e["leg"][:z.size][md] + e["hip"][:z.size][md] > 0)
+    assert np.all(e["cot"][:z.size][md] > 0)
+    sl = np.isfinite(e["stride"][z.size:])
+    assert sl.any()
+    np.testing.assert_array_equal(e["positive"][z.size:][sl], 0.0)

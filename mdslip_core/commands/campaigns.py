@@ -311,6 +311,7 @@ def run_energy(args) -> int:
         sel = (table["model"] == m) & np.isfinite(res["cot"])
         summary["models"][name] = {
             "gaits": int(sel.sum()),
+            "balance_max": float(np.max(np.abs(res["balance"][sel]), initial=0.0)),
             **{key: _stats(res[key][sel]) for key in ("leg", "hip", "damping", "positive",
                                                       "stride", "cot")}}
     _save(out_dir(args) / "energy.json", summary)
