@@ -294,3 +294,35 @@ def test_existing_output_is_refused(tmp_path):
         proc.stop()
     assert code == 2 and "exists already" in proc.output()
     assert list((tmp_path / "b").iterdir()) == []
+
+
+def test_records_the_real_stack(tmp_path):
+    """Bag of a lockstep stack run: every sample and event the simulator published is in it,
+    each answered by exactly one leg command, and the apex events equal the simulator's."""
+    from mdslip_ros import conversions as cv
+    from mdslip_ros import topics
+    from mdslip_ros.stack import Stack, job_params, parse_args
+
+    out = tmp_path / "bag"
+    with ros_context() as (ctx, _):
+        stack = Stack(job_params(parse_args(["--strides", "3"])), context=ctx, bag=str(out))
+        try:
+            assert stack.run(timeout=120.0)
+            sim = stack.simulator
+            ticks, apexes, p = sim.tick, list(sim.apexes), sim.p
+        finally:
+            stack.close()
+    counts = bag.topic_counts(out)
+    assert counts[topics.LEG_STATE] == ticks > 0  # every lockstep sample
+    msgs = bag.read_bag(out, [topics.APEX, topics.DIAGNOSTICS])
+    watchdog = sum(s.name == "stance_controller/watchdog" for m in msgs
+                   if m.topic == topics.DIAGNOSTICS for s in m.msg.status)
+    assert counts[topics.LEG_COMMAND] == watchdog + sum(
+        counts[t] for t in (topics.LEG_STATE, topics.TOUCHDOWN, topics.LIFTOFF, topics.PLAN))
+    assert counts[topics.PLAN] == counts[topics.APEX] == len(apexes) - 1  # last one ends the run
+    got = [v for m in msgs if m.topic == topics.APEX
+           for v in (m.msg.pose.pose.position.z, m.msg.twist.twist.linear.x)]
+    want = [float(v) for a in apexes[:-1]
+            for v in (cv.si(a.z, "length", p), cv.si(a.ydot, "velocity", p))]
+    assert got == pytest.approx(want, rel=1e-12)
+    assert counts[topics.TERRAIN_PROFILE] == 1  # latched, recorded once
