@@ -354,6 +354,11 @@ def _fixed_point_lines(ol) -> list[str]:
     lines = ["Fixed points found / asymptotically stable (max|lambda| < 1) over the IC grid:", "",
              "| model | fixed point found [%] | stable [%] |", "|---|---:|---:|"]
     lines += [f"| {m} | {fp[m]['found']:.1f} | {fp[m]['stable']:.1f} |" for m in MODELS if m in fp]
+    lines += ["", "SLIP with c = 0 conserves energy, so one eigenvalue is always 1 and max|lambda| "
+              "< 1 never holds (the paper judges SLIP by its other eigenvalue). Its apex stays "
+              "on its energy level z + ydot^2/2 (the terrain cannot change it either) and can "
+              "return to w_i along that level when the other eigenvalue is inside the unit "
+              "circle."]
     lines += ["", "Share of ICs by outcome of the terrain phase (all terrains pooled) [%]:", ""]
     lines += failure_breakdown(ol) + [""]
     return lines

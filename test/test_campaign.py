@@ -200,7 +200,9 @@ def test_report_places_our_numbers_beside_the_paper_and_checks_the_claims(tmp_pa
     assert "Not run yet: `mdslip campaign --table 7`" in text
 
 
-def test_cli_rejects_bad_arguments(capsys):
+def test_cli_rejects_bad_arguments(capsys, tmp_path):
+    assert main(["report", "--out", str(tmp_path / "missing")]) == 2
+    assert "no such results folder" in capsys.readouterr().err
     assert main(["campaign", "--table", "4", "--grid", "0", "5"]) == 2
     assert "--grid NZ must be in [1, 1000]" in capsys.readouterr().err
     assert main(["campaign", "--table", "7", "--workers", "0"]) == 2
