@@ -15,7 +15,6 @@ import threading
 import time
 
 import rclpy
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
@@ -24,30 +23,25 @@ from rclpy.signals import SignalHandlerOptions
 
 from mdslip_ros import topics
 from mdslip_ros.bag import STORAGES, BagWriter, qos_from_rclpy
+from mdslip_ros.params import Spec, declare
 
-# parameter name -> (default, description, (min, max) or None)
-PARAMETERS = {
-    "output": ("", "bag directory to create (must not exist); empty: mdslip_<UTC time>", None),
-    "storage": ("mcap", f"rosbag2 storage plugin, one of {sorted(STORAGES)}", None),
-    "topics": (list(topics.RECORDED), "topics to record (relative names are resolved)", None),
-    "all_topics": (False, "record every topic in the graph instead of 'topics'", None),
-    "discovery_period": (0.1, "graph poll period for late topics [s]", (0.01, 10.0)),
-    "queue_depth": (1000, "subscription history depth per topic [messages]", (1, 100000)),
-    "drain_quiet": (0.3, "on shutdown, stop after this long with no new message [s]",
-                    (0.0, 10.0)),
-}
+SPECS = (
+    Spec("output", "", "bag directory to create (must not exist); empty: mdslip_<UTC time>",
+         read_only=True),
+    Spec("storage", "mcap", "rosbag2 storage plugin", choices=tuple(sorted(STORAGES)),
+         read_only=True),
+    Spec("topics", list(topics.RECORDED), "topics to record (relative names are resolved)",
+         read_only=True),
+    Spec("all_topics", False, "record every topic in the graph instead of 'topics'",
+         read_only=True),
+    Spec("discovery_period", 0.1, "graph poll period for late topics [s]", 0.01, 10.0,
+         read_only=True),
+    Spec("queue_depth", 1000, "subscription history depth per topic [messages]", 1, 100000,
+         read_only=True),
+    Spec("drain_quiet", 0.3, "on shutdown, stop after this long with no new message [s]",
+         0.0, 10.0, read_only=True),
+)
 _SKIPPED = ("/rosout", "/parameter_events")  # per-node infrastructure, never bagged
-
-
-def _descriptor(name: str) -> ParameterDescriptor:
-    default, text, bounds = PARAMETERS[name]
-    desc = ParameterDescriptor(description=text, read_only=True)
-    if bounds is not None and isinstance(default, float):
-        desc.floating_point_range = [FloatingPointRange(
-            from_value=bounds[0], to_value=bounds[1], step=0.0)]
-    elif bounds is not None:
-        desc.integer_range = [IntegerRange(from_value=bounds[0], to_value=bounds[1], step=1)]
-    return desc
 
 
 def message_class(msgtype: str):
@@ -73,9 +67,7 @@ class RecorderNode(Node):
 
     def __init__(self, name: str = "recorder", **kwargs):
         super().__init__(name, **kwargs)
-        for pname in PARAMETERS:
-            self.declare_parameter(pname, PARAMETERS[pname][0], _descriptor(pname))
-        p = {n: self.get_parameter(n).value for n in PARAMETERS}
+        p = declare(self, SPECS)
         self._wanted = self._resolve_topics(p["topics"], p["all_topics"])
         self._all = bool(p["all_topics"])
         self._depth = int(p["queue_depth"])
