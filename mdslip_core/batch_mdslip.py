@@ -19,13 +19,12 @@ import math
 
 import numpy as np
 
-from .batch_roots import illinois
-from .mdslip import _GL_W, _GL_X, StanceLaw, coefficients, leg_force, state
+from .mdslip import _GL_W, _GL_X, StanceLaw, coefficients, state
 from .model import Failure, PolarState
 from .riccati import _cs
 
 CHUNK = 32  #: samples per pass, as in the scalar search
-NEWTON_TOL, NEWTON_ITER = 1e-9, 8  #: last Newton step accepted; the error after it is ~1e-17
+NEWTON_TOL, NEWTON_ITER = 1e-9, 60  #: last Newton step accepted; the error after it is ~1e-17
 FORCE_TOL = 1e-14  #: leg-force residual accepted as zero, per unit stiffness (rounding level)
 
 
@@ -131,33 +130,32 @@ def _force_rate(t, th_td, coef, k, C0, C1):
 
 
 def _refine(k, th, coef, C0, C1, lo, hi, f_lo, f_hi, d_lo, d_hi):
-    """Liftoff time in each bracket: cubic Hermite guess, then Newton on the closed form.
+    """Liftoff time in each bracket: cubic Hermite guess, then safeguarded Newton.
 
-    Newton stops once its step is below ``NEWTON_TOL`` (quadratic convergence: the
-    error after it is then ~1e-17); hoppers that leave the bracket or do not
-    converge fall back to Illinois.
+    Newton on the closed-form force stops once its step is below ``NEWTON_TOL``
+    (quadratic convergence: the error after it is ~1e-17); a step leaving the
+    bracket, which shrinks with the sign of F, is replaced by bisection.
     """
     x = lo + _hermite_root(hi - lo, f_lo, f_hi, d_lo, d_hi) * (hi - lo)
-    done = np.zeros(x.size, bool)
+    lo, hi = lo.copy(), hi.copy()
     act = np.arange(x.size)
+    sub = (th, coef, C0, C1)
     for _ in range(NEWTON_ITER):
-        f, df = _force_rate(x[act], th[act], coef[:, act], k, C0[act], C1[act])
+        xa = x[act]
+        f, df = _force_rate(xa, sub[0], sub[1], k, sub[2], sub[3])
+        pos = f > 0.0
+        lo[act] = np.where(pos, xa, lo[act])
+        hi[act] = np.where(pos, hi[act], xa)
         with np.errstate(invalid="ignore", divide="ignore"):
-            xn = x[act] - f / df
-        conv = np.abs(xn - x[act]) <= NEWTON_TOL
-        inside = (xn >= lo[act]) & (xn <= hi[act])
+            xn = xa - f / df
+        out = ~((xn >= lo[act]) & (xn <= hi[act]))
+        xn = np.where(out, 0.5 * (lo[act] + hi[act]), xn)
         x[act] = xn
-        done[act[conv & inside]] = True
-        act = act[~conv & inside]
-        if act.size == 0:
+        more = ~((f == 0.0) | (~out & (np.abs(xn - xa) <= NEWTON_TOL)))
+        if not more.any():
             break
-    bad = np.flatnonzero(~done)
-    if bad.size:
-        def force(t, i):
-            j = bad[i]
-            return leg_force(t, th[j], coef[:, j], k, C0[j], C1[j])
-
-        x[bad] = illinois(force, lo[bad], hi[bad], f_lo[bad], f_hi[bad], ftol=FORCE_TOL * k)
+        act = act[more]
+        sub = (sub[0][more], sub[1][:, more], sub[2][more], sub[3][more])
     return x
 
 
@@ -178,18 +176,47 @@ def _hermite_root(dt, f0, f1, d0, d1, iters=4):
 def _samples(flow, par, t, k, w):
     """F, r, cos th, cos phi, sin phi and th' at the chunk's samples, (len(t), n) each.
 
-    Row by row on (n,) arrays (cache-resident); F and r use the scalar expressions of
-    :func:`mdslip.leg_force` and :func:`mdslip.state`.
+    Row by row on (n,) arrays, in place (cache-resident, no temporaries); F and r are
+    the expressions of :func:`mdslip.leg_force` and :func:`mdslip.state`.
     """
     a0, a1, b0, b1, c0, cc1, sc1 = par
-    out = np.empty((6, t.size, a0.size))
+    n = a0.size
+    out = np.empty((6, t.size, n))
     f, r, cos_th, cphi, sphi, thd = out
+    ch, m12, m21 = flow.m
+    x, y = flow.num.copy(), flow.den.copy()
+    base = 1.0 - a0
+    u, v, q, spring = (np.empty(n) for _ in range(4))
+    mul, add, sub = np.multiply, np.add, np.subtract
     for j, (cw, sw, tj) in enumerate(zip(np.cos(w * t), np.sin(w * t), t, strict=True)):
-        cphi[j], sphi[j] = flow.step()
-        cos_th[j] = cphi[j] * cc1 + sphi[j] * sc1
-        thd[j] = b0 * cphi[j] + b1
-        r[j] = 1.0 - a0 + a0 * cw + a1 * sw + c0 * tj
-        f[j] = cos_th[j] - r[j] * thd[j] ** 2 - k * (a0 * cw + a1 * sw)
+        mul(ch, x, out=u)  # (x, y) <- M_h (x, y): the Moebius step
+        u += mul(m12, y, out=v)
+        mul(m21, x, out=v)
+        y *= ch
+        y += v
+        x, u = u, x
+        mul(x, x, out=v)  # cos phi = (y^2 - x^2)/(x^2 + y^2), sin phi = 2xy/(x^2 + y^2)
+        mul(y, y, out=q)
+        sub(q, v, out=cphi[j])
+        q += v
+        np.divide(1.0, q, out=q)
+        cphi[j] *= q
+        mul(x, y, out=sphi[j])
+        sphi[j] *= q
+        sphi[j] *= 2.0
+        mul(cphi[j], cc1, out=cos_th[j])  # theta = phi - C1
+        cos_th[j] += mul(sphi[j], sc1, out=v)
+        mul(b0, cphi[j], out=thd[j])  # eq 20
+        thd[j] += b1
+        mul(a0, cw, out=spring)  # r - (1 - A0 + C0 t), eq 19
+        spring += mul(a1, sw, out=v)
+        add(base, spring, out=r[j])
+        r[j] += mul(c0, tj, out=v)
+        mul(thd[j], thd[j], out=v)  # F = cos th - r th'^2 - k (A0 cos wt + A1 sin wt)
+        v *= r[j]
+        sub(cos_th[j], v, out=f[j])
+        f[j] -= mul(spring, k, out=v)
+    flow.num, flow.den = x, y
     flow.renormalise()
     return out
 
@@ -203,15 +230,6 @@ class _Flow:
             ch, sh = _cs(0.25 * a * b, np.full(a.shape, h))
         self.m = np.array([ch, 0.5 * a * sh, -0.5 * b * sh])  # [[ch, m12], [m21, ch]]
         self.num, self.den = np.tan(0.5 * phi0), np.ones(a.shape)
-
-    def step(self):
-        """Advance one sample: (cos phi, sin phi) there."""
-        ch, m12, m21 = self.m
-        x, y = self.num, self.den
-        self.num, self.den = x, y = ch * x + m12 * y, m21 * x + ch * y
-        n2, d2 = x * x, y * y
-        q = 1.0 / (n2 + d2)
-        return (d2 - n2) * q, 2.0 * x * y * q
 
     def renormalise(self):
         """Rescale the projective pair (its growth is unbounded when B2 is real)."""
