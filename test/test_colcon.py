@@ -132,3 +132,29 @@ def test_installed_recorder_runs_like_ros2_run(workspace, tmp_path):
         node.destroy_node()
     assert bag.topic_counts(out) == {"/colcon_probe": sent}
     assert [m.msg.data for m in bag.read_bag(out)] == [i % 2 == 0 for i in range(sent)]
+
+
+def test_installed_terrain_publishes_like_ros2_run(workspace, tmp_path):
+    """``ros2 run mdslip_ros terrain``: the executable is found through the ament index of
+    the sourced workspace and publishes the latched terrain profile on the private domain."""
+    from mdslip_ros import topics
+
+    env = sourced_env(workspace)
+    find = ("from ament_index_python.packages import get_package_prefix as g;"
+            f"print(g('{PKG}'))")
+    prefix = Path(subprocess.run([sys.executable, "-c", find], env=env, cwd=workspace,
+                                 capture_output=True, text=True, check=True,
+                                 timeout=60).stdout.strip())
+    exe = prefix / "lib" / PKG / "terrain"
+    profiles = []
+    with ros_context() as (ctx, executor), processes() as procs:
+        node = rclpy.create_node("colcon_terrain_probe", context=ctx)
+        executor.add_node(node)
+        node.create_subscription(topics.TYPES[topics.TERRAIN_PROFILE], topics.TERRAIN_PROFILE,
+                                 profiles.append, topics.QOS[topics.TERRAIN_PROFILE])
+        procs.append(Proc([exe, "--ros-args", "-p", "terrain:=flat", "-p", "flat_height:=0.25"],
+                          tmp_path / "log", env=env))
+        assert spin_until(executor, lambda: profiles, 30), procs[0].output()
+        node.destroy_node()
+    heights = {p.pose.position.z for p in profiles[0].poses}
+    assert heights == {0.25} and profiles[0].header.frame_id == topics.WORLD_FRAME
