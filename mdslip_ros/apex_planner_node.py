@@ -79,11 +79,18 @@ class ApexPlanner(Node):
                                spare=self.cfg["spare"])
 
     def check_target(self, target: Apex) -> str:
-        """'' if ``target`` is a reachable periodic apex of the model, else the reason."""
+        """'' if ``target`` is a reachable periodic apex of the model, else the reason.
+
+        Reachable: the planner returns to the target from the target itself, exactly for
+        models with two or more controls (MD-SLIP, TD-SLIP), with a feasible stride for
+        SLIP (one control: least squares only).  Not checked in fixed mode."""
         if not (math.isfinite(target.z) and math.isfinite(target.ydot)) or target.ydot <= 0.0:
             return f"needs finite z and forward speed > 0, got {target}"
+        if self.cfg["planner_mode"] == "fixed":
+            return ""
         plan = DeadbeatPlanner(self.model, target).plan(target)
-        if not plan.ok:
+        exact = len(self.model.controls) >= 1
+        if plan.predicted is None or (exact and not plan.ok):
             return (f"no periodic gait of {self.model_name} at z = "
                     f"{cv.si(target.z, 'length', self.p):.4g} m, xdot = "
                     f"{cv.si(target.ydot, 'velocity', self.p):.4g} m/s ({plan.message})")

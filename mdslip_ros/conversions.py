@@ -8,7 +8,6 @@ naming the bad field (the nodes turn that into a log line and a diagnostic).
 from __future__ import annotations
 
 import math
-from functools import lru_cache
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -34,12 +33,17 @@ _QUANTITIES = ("time", "length", "velocity", "force", "energy", "torque", "angle
                "angular_velocity", "acceleration")
 
 
-@lru_cache(maxsize=32)
+_SCALES: dict = {}  # id(params) -> (params, table); identity lookup is cheaper than hashing
+
+
 def _scales(p: RobotParams) -> dict:
     """SI value of one dimensionless unit of each quantity (from mdslip_core.units)."""
-    table = {q: to_si(1.0, q, p) for q in _QUANTITIES}
-    table["power"] = to_si(to_si(1.0, "torque", p), "angular_velocity", p)
-    return table
+    entry = _SCALES.get(id(p))
+    if entry is None or entry[0] is not p:
+        table = {q: to_si(1.0, q, p) for q in _QUANTITIES}
+        table["power"] = to_si(to_si(1.0, "torque", p), "angular_velocity", p)
+        entry = _SCALES[id(p)] = (p, table)
+    return entry[1]
 
 
 def si(value, quantity: str, p: RobotParams):
@@ -66,6 +70,10 @@ def stamp_ns(t_core: float, p: RobotParams) -> int:
 
 def to_stamp(ns: int) -> Time:
     return Time(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
+
+
+def _set_stamp(stamp: Time, ns: int):
+    stamp.sec, stamp.nanosec = divmod(int(ns), 1_000_000_000)
 
 
 def from_stamp(stamp: Time) -> int:
@@ -96,13 +104,19 @@ def _by_name(msg: JointState, names: tuple[str, ...], field: str, what: str) -> 
 
 
 # leg state (JointState [leg, hip]) -------------------------------------------------------
-def leg_state_msg(x: PolarState, force: float, tau: float, ns: int, p: RobotParams) -> JointState:
-    """Leg state in SI: position (r m, theta rad), velocity (m/s, rad/s), effort (N, N m)."""
-    return JointState(
-        header=_header(ns, topics.BODY_FRAME), name=list(topics.STATE_JOINTS),
-        position=[si(x.r, "length", p), x.theta],
-        velocity=[si(x.rdot, "velocity", p), si(x.thetadot, "angular_velocity", p)],
-        effort=[si(force, "force", p), si(tau, "torque", p)])
+def leg_state_msg(x: PolarState, force: float, tau: float, ns: int, p: RobotParams,
+                  out: JointState | None = None) -> JointState:
+    """Leg state in SI: position (r m, theta rad), velocity (m/s, rad/s), effort (N, N m).
+
+    ``out``: a message from an earlier call to refill (cheaper than a new one)."""
+    s = _scales(p)
+    msg = out or JointState(header=Header(frame_id=topics.BODY_FRAME),
+                            name=list(topics.STATE_JOINTS))
+    _set_stamp(msg.header.stamp, ns)
+    msg.position = [x.r * s["length"], x.theta]
+    msg.velocity = [x.rdot * s["velocity"], x.thetadot * s["angular_velocity"]]
+    msg.effort = [force * s["force"], tau * s["torque"]]
+    return msg
 
 
 def leg_state_from_msg(msg: JointState, p: RobotParams) -> PolarState:
@@ -116,12 +130,15 @@ def leg_state_from_msg(msg: JointState, p: RobotParams) -> PolarState:
 
 
 # commands --------------------------------------------------------------------------------
-def command_msg(cmd: Command, ns: int, p: RobotParams) -> JointState:
+def command_msg(cmd: Command, ns: int, p: RobotParams,
+                out: JointState | None = None) -> JointState:
     """Stamped command: position (dr_act m, theta_ref rad), effort (0, tau N m)."""
-    return JointState(
-        header=_header(ns, topics.BODY_FRAME), name=list(topics.COMMAND_JOINTS),
-        position=[si(cmd.dr_act, "length", p), cmd.theta],
-        effort=[0.0, si(cmd.tau, "torque", p)])
+    msg = out or JointState(header=Header(frame_id=topics.BODY_FRAME),
+                            name=list(topics.COMMAND_JOINTS))
+    _set_stamp(msg.header.stamp, ns)
+    msg.position = [si(cmd.dr_act, "length", p), cmd.theta]
+    msg.effort = [0.0, si(cmd.tau, "torque", p)]
+    return msg
 
 
 def command_from_msg(msg: JointState, p: RobotParams) -> Command:

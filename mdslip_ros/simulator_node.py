@@ -89,6 +89,8 @@ class Simulator(Node):
         self.wait_since = time.monotonic()
         self.dr_touchdown = 0.0
         self.terrain_ok = False
+        self._leg_out = None  # reused leg-state message
+        self.state_period = cv.core(1.0 / self.cfg["state_rate"], "time", self.p)
         self.create_timer(0.01, self._watch)
         if self.cfg["real_time_factor"] > 0.0:
             period = 1.0 / (self.cfg["control_rate"] * self.cfg["real_time_factor"])
@@ -294,12 +296,13 @@ class Simulator(Node):
                           x.thetadot + cv.core(sv * e[3], "angular_velocity", self.p))
 
     def _leg_msg(self, x: PolarState, ns: int):
-        return cv.leg_state_msg(self._noisy(x), self.plant.leg_force(), self.plant.cmd.tau,
-                                ns, self.p)
+        self._leg_out = cv.leg_state_msg(self._noisy(x), self.plant.leg_force(),
+                                         self.plant.cmd.tau, ns, self.p, self._leg_out)
+        return self._leg_out
 
     def _publish_tick(self):
         ns = cv.stamp_ns(self.plant.t, self.p)
-        if self.plant.t - self.t_state >= cv.core(1.0 / self.cfg["state_rate"], "time", self.p):
+        if self.plant.t - self.t_state >= self.state_period:
             self.t_state = self.plant.t
             self.pubs[topics.CLOCK].publish(Clock(clock=cv.to_stamp(ns)))
             self.pubs[topics.ODOM].publish(cv.odom_msg(self.plant.body_state(), ns, self.p))

@@ -17,6 +17,7 @@ last leg state in stance is older than ``watchdog_timeout``.
 from __future__ import annotations
 
 import math
+import time
 from collections import deque
 
 import rclpy
@@ -58,7 +59,8 @@ class StanceController(Node):
         self.last_ns = -1         # newest leg-state stamp answered
         self.watchdog_tripped = False
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.last_rx = self.steady.now()
+        self.last_rx = time.monotonic()
+        self._out = None  # reused command message
         self.sent = deque(maxlen=100)  # the last commands sent (dimensionless)
         self.pub = self.create_publisher(topics.TYPES[topics.LEG_COMMAND], topics.LEG_COMMAND,
                                          topics.QOS[topics.LEG_COMMAND])
@@ -85,7 +87,8 @@ class StanceController(Node):
         return self.flight_command()
 
     def send(self, cmd: Command, ns: int):
-        self.pub.publish(cv.command_msg(cmd, ns, self.p))
+        self._out = cv.command_msg(cmd, ns, self.p, self._out)
+        self.pub.publish(self._out)
         if self.fwd.get_subscription_count():
             self.fwd.publish(cv.forward_command_msg(cmd, self.p))
         self.sent.append(cmd)
@@ -114,7 +117,7 @@ class StanceController(Node):
         ns = self._stamp(msg, topics.LEG_STATE)
         if ns is None:
             return
-        self.last_rx, self.watchdog_tripped = self.steady.now(), False
+        self.last_rx, self.watchdog_tripped = time.monotonic(), False
         try:
             x = cv.leg_state_from_msg(msg, self.p)
             cmd = self.stance_command(ns, x) if self.in_stance else self.flight_command()
@@ -127,7 +130,7 @@ class StanceController(Node):
         ns = self._stamp(msg, topics.TOUCHDOWN)
         if ns is None:
             return
-        self.last_rx, self.watchdog_tripped = self.steady.now(), False
+        self.last_rx, self.watchdog_tripped = time.monotonic(), False
         try:
             td = cv.leg_state_from_msg(msg, self.p)
             law = self.model.stance_law(td, **self.controls)
@@ -164,7 +167,7 @@ class StanceController(Node):
     def _watchdog(self):
         if not self.in_stance or self.watchdog_tripped:
             return
-        age = (self.steady.now() - self.last_rx).nanoseconds * 1e-9
+        age = time.monotonic() - self.last_rx
         if age > self.cfg["watchdog_timeout"]:
             self.watchdog_tripped = True
             self.diag.report("watchdog", ERROR, f"leg state is {age:.3f} s old in stance; safe "

@@ -13,7 +13,7 @@ from rclpy.parameter import Parameter  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
-from mdslip_core import MDSLIP, TDSLIP, Apex  # noqa: E402
+from mdslip_core import MDSLIP, SLIP, TDSLIP, Apex  # noqa: E402
 from mdslip_core.deadbeat import DeadbeatPlanner, run_closed_loop, tracking_errors  # noqa: E402
 from mdslip_core.model import PolarState  # noqa: E402
 from mdslip_core.plant import Command, Phase  # noqa: E402
@@ -45,8 +45,8 @@ def robot(p: RobotParams) -> dict:
 
 
 def stack_params(p, rate, strides, terrain=None, target=TARGET, apex0=APEX0, **sim):
-    terrain = {"terrain": "flat"} if terrain is None else {"terrain": "paper",
-                                                           "terrain_number": terrain}
+    terrain = {"terrain": "flat"} if terrain is None else {
+        "terrain": "paper", "terrain_number": terrain, "profile_length": 40.0}
     return {"terrain": terrain,
             "apex_planner": {"target_z": cv.si(target.z, "length", p),
                              "target_xdot": cv.si(target.ydot, "velocity", p)},
@@ -107,27 +107,44 @@ def test_lockstep_is_deterministic_with_seeded_noise(ctx):
 # -- hopping on the paper terrains ---------------------------------------------------------
 @pytest.mark.parametrize("terrain", [3, 6])
 def test_deadbeat_keeps_hopping_on_paper_terrain(ctx, terrain):
-    """Blind planner: no falls, apex error within 3 % (P_a); terrain-aware: within 0.5 %."""
-    target = Apex(1.5, 3.2)
+    """12 strides at 1 kHz, no falls.  Blind planner: P_a within 0.3 points of the core's own
+    closed loop on the exact terrain (0.41 % / 0.17 % on terrains 3 / 6) and below 1 %;
+    terrain-aware planner: P_a below 0.3 % (0 in the core; what is left is the 1 kHz ZOH
+    error, ~0.1-0.2 %, which on these mild terrains is as large as the blind planner's)."""
+    target = Apex(1.3, 1.5)
+    m = MDSLIP(SMALL.k, SMALL.c)
+    exact = paper_terrain(terrain)
+    core = run_closed_loop(m, DeadbeatPlanner(m, target), target, 12, terrain=exact)
     errs = {}
     for mode in ("blind", "terrain"):
-        apexes, falls, _ = run_stack(ctx, P, 1000.0, 12, terrain=terrain, target=target,
+        apexes, falls, _ = run_stack(ctx, SMALL, 1000.0, 12, terrain=terrain, target=target,
                                      apex0=target, planner={"planner_mode": mode})
         assert falls == 0 and len(apexes) == 13
         errs[mode] = tracking_errors(apexes[1:], target)["P_a"]
-    assert errs["blind"] < 3.0
-    assert errs["terrain"] < 0.5
-    assert errs["terrain"] < errs["blind"]
+    assert abs(errs["blind"] - core.P_a) < 0.3 and errs["blind"] < 1.0
+    assert errs["terrain"] < 0.3
 
 
-def test_tdslip_stack_matches_core(ctx):
-    """TD-SLIP torque profile and its deadbeat (theta_td, alpha) through ROS, 1 kHz."""
-    m = TDSLIP(P.k, P.c)
-    core = run_closed_loop(m, DeadbeatPlanner(m, TARGET), APEX0, 3)
-    assert core.ok
-    apexes, falls, _ = run_stack(ctx, P, 1000.0, 3, model="TDSLIP")
+@pytest.mark.parametrize("model, controls", [("TDSLIP", {"fixed_alpha": 0.2}),
+                                             ("SLIP", {}), ("MDSLIP", {"fixed_C0": 0.05})])
+def test_open_loop_models_match_core_apex_map(ctx, model, controls):
+    """Fixed-controls (open-loop) mode for each model: the ROS apexes follow the core's
+    apex map iterated with the same controls (1 kHz ZOH; TD-SLIP ramp, passive SLIP)."""
+    apex0 = Apex(1.5, 1.2)
+    theta = MDSLIP(P.k, P.c).symmetric_theta_td(apex0)
+    m = {"TDSLIP": TDSLIP, "SLIP": SLIP, "MDSLIP": MDSLIP}[model](P.k, P.c)
+    si_q = {"fixed_alpha": ("alpha", "power"), "fixed_C0": ("C0", "velocity")}
+    core_ctrl = {si_q[k][0]: v for k, v in controls.items()}
+    ros_ctrl = {k: cv.si(v, si_q[k][1], P) for k, v in controls.items()}
+    apexes = [apex0]
+    for _ in range(3):
+        res = m.apex_map(apexes[-1], theta, **core_ctrl)
+        assert res.ok
+        apexes.append(res.apex)
+    ros, falls, _ = run_stack(ctx, P, 1000.0, 3, model=model, apex0=apex0, planner={
+        "planner_mode": "fixed", "fixed_theta_td": theta, **ros_ctrl})
     assert falls == 0
-    assert rel_dev(apexes, core.apexes) < 1e-2
+    assert rel_dev(ros, apexes) < 3e-3
 
 
 # -- faults: falls, reset, saturation ---------------------------------------------------------
