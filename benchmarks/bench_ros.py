@@ -107,6 +107,7 @@ def main(argv=None) -> int:
     if a.strides < 2:
         ap.error("--strides must be >= 2")
     print(f"machine: {machine()}\ndate: {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
+    print("load average before (1, 5, 15 min): " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
     print(f"lockstep, control {a.rate:g} Hz, README main job (paper terrain 3, deadbeat)\n")
     print("| mode | strides | sim time [s] | wall time [s] | sim/wall | falls |")
     print("|---|---|---|---|---|---|")
@@ -115,6 +116,7 @@ def main(argv=None) -> int:
             r = MODES[mode](a.strides, a.rate, os.path.join(tmp, f"{mode}_bag"))
             print(f"| {mode} | {r['strides']} | {r['sim_s']:.3f} | {r['wall_s']:.2f} | "
                   f"{r['factor']:.3f}x | {r['falls']} |", flush=True)
+    print("load average after: " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
     return 0
 
 
