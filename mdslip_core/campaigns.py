@@ -16,8 +16,9 @@ import math
 
 import numpy as np
 
+from .batch import batch_apex_map
 from .mdslip import MDSLIP
-from .model import Apex, Failure
+from .model import Failure
 from .slip import SLIP, TDSLIP
 from .terrain import FLAT
 from .terrains import paper_terrain
@@ -54,25 +55,6 @@ def ic_grid(nz: int = 100, nydot: int = 100, z_range=Z_RANGE, ydot_range=YDOT_RA
     return zz.ravel(), yy.ravel()
 
 
-def scalar_batch_map(model, z, ydot, theta_td, terrain=FLAT, y=None, **controls):
-    """Reference batch map: a loop over ``model.apex_map`` (same outputs as batch.py)."""
-    z, ydot, theta_td = np.broadcast_arrays(*(np.asarray(a, float) for a in (z, ydot, theta_td)))
-    y = np.zeros_like(z) if y is None else np.broadcast_to(np.asarray(y, float), z.shape)
-    ctrl = {k: np.broadcast_to(np.asarray(v, float), z.shape) for k, v in controls.items()}
-    out = np.full((3,) + z.shape, np.nan)
-    fail = np.zeros(z.shape, int)
-    for i in np.ndindex(z.shape):
-        if not math.isfinite(theta_td[i]) or abs(theta_td[i]) > math.pi / 2:
-            fail[i] = Failure.INVALID_CONTROL
-            continue
-        res = model.apex_map(Apex(z[i], max(ydot[i], 0.0), y[i]), theta_td[i], terrain=terrain,
-                             **{k: v[i] for k, v in ctrl.items()})
-        fail[i] = res.failure
-        if res.ok:
-            out[(slice(None),) + i] = res.apex.z, res.apex.ydot, res.apex.y
-    return out[0], out[1], out[2], fail
-
-
 def apex_step(model, z, ydot, y, theta_td, terr, controls):
     """One stride for arrays of hoppers: (z, ydot, y, failure) via the batch engine.
 
@@ -88,24 +70,11 @@ def apex_step(model, z, ydot, y, theta_td, terr, controls):
     out = np.full((3,) + z.shape, np.nan)
     fail = np.full(z.shape, int(Failure.INVALID_CONTROL))
     if ok.any():
-        res = _batch_map(model)(model, z[ok], ydot[ok], theta_td[ok], terrain=terr, y=y[ok],
-                           **{n: v[ok] for n, v in ctrl.items()})
-        if not isinstance(res, tuple):
-            res = (res.z, res.ydot, res.y, res.failure)
-        out[:, ok] = res[0], res[1], res[2]
-        fail[ok] = np.asarray(res[3]).astype(int)
+        res = batch_apex_map(model, z[ok], ydot[ok], theta_td[ok], terrain=terr, y=y[ok],
+                             **{n: v[ok] for n, v in ctrl.items()})
+        out[:, ok] = res.z, res.ydot, res.y
+        fail[ok] = np.asarray(res.failure).astype(int)
     return out[0], out[1], out[2], fail
-
-
-def _batch_map(model):
-    """The batch engine for ``model``, or :func:`scalar_batch_map` if it is not installed."""
-    try:
-        from .batch import batch_apex_map
-        if not isinstance(model, MDSLIP):
-            from . import batch_ode  # noqa: F401  (integrated models)
-    except ImportError:  # no batch engine: the scalar loop gives the same numbers, slower
-        return scalar_batch_map
-    return batch_apex_map
 
 
 def model_controls(model, row_controls: dict) -> dict:
@@ -232,14 +201,6 @@ def planner_unknowns(model) -> tuple[str, ...]:
     if isinstance(model, MDSLIP):
         return ("C0", "C1")
     return ("theta_td",) + tuple(model.controls)
-
-
-def _predict_error(model, pred_terrain, z, ydot, y, u: dict, zd, ydd):
-    ctrl = {n: u.get(n, np.zeros_like(z)) for n in model.controls}
-    z1, yd1, _, f = apex_step(model, z, ydot, y, u["theta_td"], pred_terrain, ctrl)
-    e = np.stack([(z1 - zd) / zd, (yd1 - ydd) / ydd], axis=-1)
-    e[f != 0] = np.nan
-    return e
 
 
 def batch_plan(model, z, ydot, y, target, guess: dict, pred_terrain=FLAT, iters: int = 10,
@@ -718,7 +679,6 @@ def energy_task(chunk: dict, k: float = PAPER_K, c: float = PAPER_C) -> dict:
     travelled, r0), ``cot`` = positive / stride (cost of transport, W / (m g d)) and
     ``balance`` = leg + hip - damping - unload - (E_next - E), zero up to rounding.
     """
-    from .batch import batch_apex_map
     n = len(chunk["z0"])
     keys = ("leg", "hip", "damping", "unload", "positive", "stride", "cot", "balance")
     out = {key: np.full(n, np.nan) for key in keys}
