@@ -69,6 +69,7 @@ class StanceController(Node):
         for name, cb in ((topics.LEG_STATE, self._on_leg_state), (topics.TOUCHDOWN, self._on_td),
                          (topics.LIFTOFF, self._on_liftoff), (topics.PLAN, self._on_plan)):
             self.create_subscription(topics.TYPES[name], name, cb, topics.QOS[name])
+        self.fwd_listened = False  # forward commands go out only when someone listens
         period = min(self.cfg["watchdog_timeout"] / 4.0, 0.05)
         self.create_timer(period, self._watchdog, clock=self.steady)
 
@@ -89,7 +90,7 @@ class StanceController(Node):
     def send(self, cmd: Command, ns: int):
         self._out = cv.command_msg(cmd, ns, self.p, self._out)
         self.pub.publish(self._out)
-        if self.fwd.get_subscription_count():
+        if self.fwd_listened:
             self.fwd.publish(cv.forward_command_msg(cmd, self.p))
         self.sent.append(cmd)
 
@@ -165,6 +166,7 @@ class StanceController(Node):
             self.send(self.flight_command(), ns)
 
     def _watchdog(self):
+        self.fwd_listened = self.fwd.get_subscription_count() > 0  # graph query, not per sample
         if not self.in_stance or self.watchdog_tripped:
             return
         age = time.monotonic() - self.last_rx

@@ -28,6 +28,7 @@ from mdslip_ros.stance_controller_node import StanceController  # noqa: E402
 
 P = RobotParams()                                    # k = 36, c = 0.96, r0 = 1 m
 SMALL = RobotParams.from_dimensionless(36.0, 0.96, rest_length=0.5)  # shorter strides in SI
+TINY = RobotParams.from_dimensionless(36.0, 0.96, mass=2.0, rest_length=0.25)
 TARGET, APEX0 = Apex(1.1, 1.0), Apex(1.15, 0.9)      # dimensionless
 
 
@@ -76,21 +77,21 @@ def rel_dev(ros, core):
 # -- agreement with the core closed loop -----------------------------------------------------
 @pytest.fixture(scope="module")
 def core_run():
-    m = MDSLIP(SMALL.k, SMALL.c)
+    m = MDSLIP(TINY.k, TINY.c)
     run = run_closed_loop(m, DeadbeatPlanner(m, TARGET), APEX0, 20)
     assert run.ok
     return run
 
 
 def test_lockstep_10khz_matches_core_closed_loop(ctx, core_run):
-    apexes, falls, _ = run_stack(ctx, SMALL, 10000.0, 20)
+    apexes, falls, _ = run_stack(ctx, TINY, 10000.0, 20)
     assert falls == 0 and len(apexes) == 21
     assert rel_dev(apexes, core_run.apexes) <= 1e-3
 
 
 def test_lockstep_1khz_deviation_is_first_order(ctx, core_run):
-    """Zero-order hold at 1 kHz: measured deviation ~1.3e-3 (10x the 10 kHz one)."""
-    apexes, falls, _ = run_stack(ctx, SMALL, 1000.0, 20)
+    """Zero-order hold at 1 kHz: the deviation grows ~10x from 10 kHz (measured 1.9e-3)."""
+    apexes, falls, _ = run_stack(ctx, TINY, 1000.0, 20)
     assert falls == 0
     dev = rel_dev(apexes, core_run.apexes)
     assert 2e-4 < dev < 5e-3
