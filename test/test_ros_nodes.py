@@ -431,3 +431,11 @@ def test_profile_terrain_equals_core_terrain(ctx):
         assert max(abs(a - b) for a, b in zip(terrain.height(y), exact, strict=True)) < 1e-3
     finally:
         node.destroy_node()
+
+
+def test_real_time_mode_hops_with_latest_commands(ctx):
+    """real_time_factor > 0: no lockstep waits, the latest command is applied each tick."""
+    apexes, falls, counts = run_stack(ctx, SMALL, 500.0, 2, real_time_factor=4.0)
+    assert falls == 0 and len(apexes) == 3
+    assert "lockstep_timeout" not in counts
+    assert tracking_errors(apexes[1:], TARGET)["P_a"] < 5.0
