@@ -109,7 +109,8 @@ def batch_apex_map(model: HopperModel, z, ydot, theta_td, terrain: Terrain = FLA
     sample = None
     if go.size:
         f_st, t_st, x_lo, wk_st, sample, lower = _stance(
-            model, rd_td[go], th[go], thd_td[go], {k: a[k][go] for k in model.controls}, work)
+            model, rd_td[go], th[go], thd_td[go], {k: a[k][go] for k in model.controls}, work,
+            not isinstance(terrain, Flat))
         fail[go], t_lo[go], lo[:, go] = f_st, t_st, x_lo
         if work:
             wk = {key: np.full(n, np.nan) for key in wk_st}
@@ -142,7 +143,7 @@ def batch_apex_map(model: HopperModel, z, ydot, theta_td, terrain: Terrain = FLA
         toe=(out(y_toe), out(z_toe)), work={k: out(v) for k, v in wk.items()})
 
 
-def _stance(model, rd, th, thd, ctrl, want_work):
+def _stance(model, rd, th, thd, ctrl, want_work, rough):
     """The model's batch stance: (failure, t_lo, liftoff (4, n), work, sample, clear_lb).
 
     ``sample(i, t)`` gives the stance state of hoppers ``i`` at times ``t`` (n_i, m);
@@ -158,12 +159,13 @@ def _stance(model, rd, th, thd, ctrl, want_work):
             col = [np.asarray(x)[:, None] for x in coef]
             return state(t, th[i, None], col, model.k, C0[i, None], C1[i, None])
 
-        lb = batch_mdslip.clearance_bound(model.k, rd, th, thd, C0, C1, t_lo, x_lo[1])
+        lb = (batch_mdslip.clearance_bound(model.k, rd, th, thd, C0, C1, t_lo, x_lo[1])
+              if rough else None)
         return fail, t_lo, np.array(x_lo), wk, sample, lb
     if isinstance(model, (TDSLIP, SLIP)):
         from . import batch_ode
         alpha = ctrl.get("alpha", np.zeros_like(th))
-        return batch_ode.stance(model, rd, th, thd, alpha, want_work)
+        return batch_ode.stance(model, rd, th, thd, alpha, want_work, rough)
     raise ValueError(f"batch_apex_map supports SLIP, TDSLIP and MDSLIP, got {model!r}")
 
 

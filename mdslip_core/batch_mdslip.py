@@ -2,8 +2,8 @@
 
 Replays the scalar liftoff search of ``mdslip._find_liftoff`` on arrays: the same
 samples ``t = t0 + h (1..32)``, ``h = pi/(32 w)``, the same leg checks up to the first
-non-compressive sample, then the bracketed root of :func:`mdslip.leg_force` refined
-by :func:`batch_roots.illinois`.
+non-compressive sample, then the bracketed root of the leg force (the expression
+of :func:`mdslip.leg_force`) refined by a cubic Hermite guess and safeguarded Newton.
 
 Fast sampling: on a uniform grid the angular flow of :mod:`riccati` is a fixed
 Moebius map per step, so the projective pair ``(num, den)`` with
@@ -24,8 +24,7 @@ from .model import Failure, PolarState
 from .riccati import _cs
 
 CHUNK = 32  #: samples per pass, as in the scalar search
-NEWTON_TOL, NEWTON_ITER = 1e-9, 60  #: last Newton step accepted; the error after it is ~1e-17
-FORCE_TOL = 1e-14  #: leg-force residual accepted as zero, per unit stiffness (rounding level)
+NEWTON_TOL, NEWTON_ITER = 1e-7, 60  #: last Newton step accepted; error after it ~ (w/2) 1e-14
 
 
 def stance(k, c, rd, th, thd, C0, C1, horizon, want_work=False):
@@ -133,7 +132,7 @@ def _refine(k, th, coef, C0, C1, lo, hi, f_lo, f_hi, d_lo, d_hi):
     """Liftoff time in each bracket: cubic Hermite guess, then safeguarded Newton.
 
     Newton on the closed-form force stops once its step is below ``NEWTON_TOL``
-    (quadratic convergence: the error after it is ~1e-17); a step leaving the
+    (quadratic convergence: the error after it is ~(w/2) tol^2 ~ 1e-13); a step leaving the
     bracket, which shrinks with the sign of F, is replaced by bisection.
     """
     x = lo + _hermite_root(hi - lo, f_lo, f_hi, d_lo, d_hi) * (hi - lo)

@@ -26,7 +26,7 @@ from .slip import TDSLIP
 
 STEP = 0.3  #: fixed step [1/rate], rate = max(sqrt(k), 1.5|thetadot_td|, 1.5 sqrt|tau0|)
 _A, _B, _C = DOP853.A, DOP853.B, DOP853.C
-EVENT_TOL = 1e-9  #: last Newton step on an event time; the error after it is ~1e-17
+EVENT_TOL = 1e-6  #: last Newton step on an event time; error after it ~ (w/2) 1e-12
 LIFTOFF, HORIZONTAL, COLLAPSE = 0, 1, 2
 _EVENT_FAIL = {HORIZONTAL: Failure.LEG_HORIZONTAL, COLLAPSE: Failure.BODY_HIT_GROUND}
 
@@ -85,11 +85,12 @@ def step_sizes(k, thd, tau0):
     return STEP / rate
 
 
-def integrate(k, c, x0, tau0, t_f, horizon, work=False):
+def integrate(k, c, x0, tau0, t_f, horizon, work=False, bound=True):
     """Integrate every stance from x0 (4, n) to its first event or the horizon.
 
     Returns ``(failure, t_event, x_event (4 or 7, n), node_lb)`` where ``node_lb`` is
-    a lower bound of the body height above the toe along the stance.
+    a lower bound of the body height above the toe along the stance (-inf unless
+    ``bound``; only rough terrain needs it).
     """
     n = x0.shape[1]
     ode = _Stance(k, c, tau0, t_f, work)
@@ -99,7 +100,7 @@ def integrate(k, c, x0, tau0, t_f, horizon, work=False):
     fail = np.full(n, int(Failure.NO_LIFTOFF))
     t_ev = np.full(n, np.nan)
     x_ev = np.full(x.shape, np.nan)
-    lb = np.full(n, np.inf)
+    lb = np.full(n, np.inf if bound else -np.inf)
     no_comp = x0[2] >= 0.0  # the leg would not compress: no stance (as the scalar map)
     fail[no_comp] = Failure.NO_FLIGHT
     act = np.flatnonzero(~no_comp)
@@ -110,7 +111,8 @@ def integrate(k, c, x0, tau0, t_f, horizon, work=False):
         s = np.minimum(h, horizon - t)
         x_new, f = ode.step(t, x, s, act)
         g_new = ode.events(x_new)
-        lb[act] = np.minimum(lb[act], _height_lb(ode, x, x_new, s, act))
+        if bound:
+            lb[act] = np.minimum(lb[act], _height_lb(ode, x, x_new, s, act))
         hit = np.any((g >= 0.0) & (g_new <= 0.0), axis=0)  # downward crossing (solve_ivp)
         if hit.any():
             hi = np.flatnonzero(hit)
@@ -189,7 +191,7 @@ def _event_time(ode, t, x, g0, g1, d0, d1, s, i, e):
     return sig
 
 
-def stance(model, rd, th, thd, alpha, want_work):
+def stance(model, rd, th, thd, alpha, want_work, bound=True):
     """Batch stance of a SLIP or TD-SLIP model from touchdown (r = 1, th, rd, thd).
 
     Returns ``(failure, t_lo, liftoff (4, n), work or None, sample, clear_lb)`` as
@@ -199,10 +201,10 @@ def stance(model, rd, th, thd, alpha, want_work):
     n = th.size
     x0 = np.array([np.ones(n), th, rd, thd])
     zero = np.zeros(n)
-    res = integrate(k, c, x0, zero, np.full(n, np.inf), horizon, want_work)
+    res = integrate(k, c, x0, zero, np.full(n, np.inf), horizon, want_work, bound)
     tau0, t_f = zero.copy(), np.full(n, np.inf)
     if isinstance(model, TDSLIP):
-        res, tau0, t_f = _tdslip(model, x0, alpha, res, want_work)
+        res, tau0, t_f = _tdslip(model, x0, alpha, res, want_work, bound)
     fail, t_lo, x_lo, lb = res
     ok = fail == 0
     t_lo = np.where(ok, t_lo, np.nan)
@@ -219,7 +221,7 @@ def stance(model, rd, th, thd, alpha, want_work):
     return fail, t_lo, x_lo[:4], work, sample, lb
 
 
-def _tdslip(model: TDSLIP, x0, alpha, passive, want_work):
+def _tdslip(model: TDSLIP, x0, alpha, passive, want_work, bound):
     """Secant on g(t_f) = T_lo(t_f) - t_f on arrays, as ``TDSLIP._consistent_tf``."""
     k, c, horizon = model.k, model.c, model.stance_horizon
     n = x0.shape[1]
@@ -238,7 +240,7 @@ def _tdslip(model: TDSLIP, x0, alpha, passive, want_work):
 
     def g(i, tf):  # T_lo(t_f) - t_f and the run, for hoppers idx[i]
         j = idx[i]
-        r = integrate(k, c, x0[:, j], tau0[j], tf, horizon, want_work)
+        r = integrate(k, c, x0[:, j], tau0[j], tf, horizon, want_work, bound)
         t_lo = np.where(r[0] == 0, r[1], np.nan)
         return t_lo - tf, r
 
