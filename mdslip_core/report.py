@@ -143,8 +143,8 @@ def deadbeat_section(summary: dict | None) -> list[str]:
                     pm, ps = PAPER_TABLE7[m][metric][j]
                     cells.append(f"{mean:.3g} ± {std:.3g} | {pm:.3g} ± {ps:.3g}")
                 lines.append(f"| {m} | {metric} | " + " | ".join(cells) + " |")
-            fails = " | ".join(f"{_cell(tab[m], t)['failed']:.1f} | " for t in DEADBEAT_TERRAINS)
-            lines.append(f"| {m} | failed runs [%] | {fails}")
+            fails = " | ".join(f"{_cell(tab[m], t)['failed']:.1f} | -" for t in DEADBEAT_TERRAINS)
+            lines.append(f"| {m} | failed runs [%] | {fails} |")
         lines.append("")
     return lines
 

@@ -200,6 +200,24 @@ def test_report_places_our_numbers_beside_the_paper_and_checks_the_claims(tmp_pa
     assert "Not run yet: `mdslip campaign --table 7`" in text
 
 
+def test_report_table7_beside_the_paper_and_tracking_claim(tmp_path):
+    from mdslip_core.report import PAPER_TABLE7
+    tab = {m: {str(t): {**{k: list(PAPER_TABLE7[m][k][j]) for k in ("P_z", "P_ydot", "P_a")},
+                        "failed": 1.0, "n": 3}
+               for j, t in enumerate(cp.DEADBEAT_TERRAINS)} for m in cp.MODELS}
+    worse = json.loads(json.dumps(tab))
+    worse["MD-SLIP"]["5"]["P_a"] = [9.0, 1.0]
+    s = _summary(True)["settings"]
+    (tmp_path / "deadbeat.json").write_text(json.dumps(
+        {"tables": {"blind": tab, "terrain": worse}, "settings": s, "seconds": 2.0,
+         "workers": 1}))
+    text = write_report(tmp_path, tmp_path / "r.md", tmp_path / "figs").read_text()
+    assert "| MD-SLIP | P_a | 0.215 ± 0.122 | 0.215 ± 0.122 |" in text
+    blind = text.split("blind planner: **")[1].split("**")[0]
+    aware = text.split("terrain planner: **")[1].split("**")[0]
+    assert blind == "holds on every terrain" and aware == "does not hold"
+
+
 def test_cli_rejects_bad_arguments(capsys, tmp_path):
     assert main(["report", "--out", str(tmp_path / "missing")]) == 2
     assert "no such results folder" in capsys.readouterr().err
