@@ -175,14 +175,15 @@ def run_campaign(args) -> int:
     s = settings(args)
     t0 = time.perf_counter()
     with executor(args) as ex:
-        g = gaits(args, s, ex)
-        t_gaits = time.perf_counter() - t0
-        if args.table == 7:
+        if args.table == 7:  # the planner needs no gait: it solves every stride itself
             summary = _deadbeat(args, s, ex)
         else:
+            g = gaits(args, s, ex)
+            t_gaits = time.perf_counter() - t0
             summary = _open_loop(args, s, ex, g)
-    summary.update(settings=s, gait_seconds=t_gaits, seconds=time.perf_counter() - t0,
-                   workers=args.workers or os.cpu_count(), fixed_points=_fp_summary(g))
+            summary.update(gait_seconds=t_gaits, fixed_points=_fp_summary(g))
+    summary.update(settings=s, seconds=time.perf_counter() - t0,
+                   workers=args.workers or os.cpu_count())
     name = "deadbeat.json" if args.table == 7 else "open_loop.json"
     _save(out_dir(args) / name, summary)
     _print_tables(summary, args.table)
