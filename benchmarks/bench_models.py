@@ -46,7 +46,10 @@ try:
 except ImportError:  # pragma: no cover
     tqdm = None
 
-RTOL, ATOL = 1e-10, 1e-12  #: baseline tolerances (accuracy ~1e-9, inside the batch targets)
+RTOL = 1e-10  #: baseline rtol (atol = rtol/100): error ~1e-9, that of the batch SLIP path
+#: loosest rtol (of 1e-8, 1e-9, 1e-10) whose baseline still meets the batch agreement target
+LOOSE = {"SLIP": 1e-8, "TD-SLIP": 1e-8, "MD-SLIP": 1e-9}
+TARGET = {"SLIP": 1e-7, "TD-SLIP": 1e-7, "MD-SLIP": 1e-8}
 HEADING = "## Models and batch engine"
 RESULTS = Path(__file__).with_name("RESULTS.md")
 
@@ -95,16 +98,16 @@ def _apex_from(x, apex: Apex):
     return r * math.cos(th) + 0.5 * zd * zd, yd
 
 
-def _solve(rhs, event, x0):
+def _solve(rhs, event, x0, rtol):
     event.terminal, event.direction = True, -1
-    sol = solve_ivp(rhs, (0.0, STANCE_HORIZON), x0, method="DOP853", rtol=RTOL, atol=ATOL,
-                    events=event)
+    sol = solve_ivp(rhs, (0.0, STANCE_HORIZON), x0, method="DOP853", rtol=rtol,
+                    atol=rtol * 1e-2, events=event)
     if not sol.t_events[0].size:
         return None, None
     return float(sol.t_events[0][0]), sol.y_events[0][0]
 
 
-def slip_stance(k, c, x0, tau0=0.0, t_f=math.inf):
+def slip_stance(k, c, x0, rtol, tau0=0.0, t_f=math.inf):
     """Eqs 5-6 with the TD-SLIP torque ramp tau0 (1 - t/t_f), t <= t_f (eq 10)."""
     def rhs(t, x):
         r, th, rd, thd = x
@@ -115,10 +118,10 @@ def slip_stance(k, c, x0, tau0=0.0, t_f=math.inf):
     def liftoff(t, x):
         return k * (1.0 - x[0]) - c * x[2]
 
-    return _solve(rhs, liftoff, x0)
+    return _solve(rhs, liftoff, x0, rtol)
 
 
-def mdslip_stance(model: MDSLIP, x0, C0, C1):
+def mdslip_stance(model: MDSLIP, x0, C0, C1, rtol):
     """Eqs 11-12 with the stance law (eqs 13, 21) evaluated on the integrated state."""
     from mdslip_core.model import PolarState
     law = model.stance_law(PolarState(*x0), C0, C1)
@@ -133,22 +136,22 @@ def mdslip_stance(model: MDSLIP, x0, C0, C1):
     def liftoff(t, x):
         return k * (1.0 + law(t, x)[0] - x[0]) - c * x[2]
 
-    return _solve(rhs, liftoff, x0)
+    return _solve(rhs, liftoff, x0, rtol)
 
 
-def tdslip_stance(model: TDSLIP, x0, alpha):
+def tdslip_stance(model: TDSLIP, x0, alpha, rtol):
     """Secant on t_f = T_lo(t_f) with a solve_ivp stance per evaluation."""
     k, c = model.k, model.c
-    t_lo, x = slip_stance(k, c, x0)
+    t_lo, x = slip_stance(k, c, x0, rtol)
     if alpha == 0.0:
         return t_lo, x
     tau0 = alpha / x0[3]
     xa = t_lo if t_lo is not None else math.pi / model.omega
-    t_a = slip_stance(k, c, x0, tau0, xa)[0]
+    t_a = slip_stance(k, c, x0, rtol, tau0, xa)[0]
     ga = math.nan if t_a is None else t_a - xa
     xb = xa + ga if math.isfinite(ga) else 0.9 * xa
     for _ in range(60):
-        t_lo, x = slip_stance(k, c, x0, tau0, xb)
+        t_lo, x = slip_stance(k, c, x0, rtol, tau0, xb)
         if t_lo is None:
             return None, None
         gb = t_lo - xb
@@ -158,18 +161,18 @@ def tdslip_stance(model: TDSLIP, x0, alpha):
     return None, None
 
 
-def baseline_stride(name: str, model, apex: Apex, ctrl: dict):
+def baseline_stride(name: str, model, apex: Apex, ctrl: dict, rtol: float = RTOL):
     """One stride (z, ydot) of the plain baseline, or None on failure."""
     td = _touchdown(apex, ctrl["theta_td"])
     if td is None:
         return None
     x0 = td
     if name == "SLIP":
-        t_lo, x = slip_stance(model.k, model.c, x0)
+        t_lo, x = slip_stance(model.k, model.c, x0, rtol)
     elif name == "TD-SLIP":
-        t_lo, x = tdslip_stance(model, x0, ctrl["alpha"])
+        t_lo, x = tdslip_stance(model, x0, ctrl["alpha"], rtol)
     elif name == "MD-SLIP":
-        t_lo, x = mdslip_stance(model, x0, ctrl["C0"], ctrl["C1"])
+        t_lo, x = mdslip_stance(model, x0, ctrl["C0"], ctrl["C1"], rtol)
     else:
         return None
     return None if x is None else _apex_from(x, apex)
@@ -204,9 +207,11 @@ def bench(name: str, model, n_batch: int, seconds: float, repeats: int) -> dict:
 
     out["scalar"] = _loop(scalar, n_batch, seconds, 20, f"{name} scalar")
     if name != "active SLIP":
-        out["baseline"] = _loop(lambda i: baseline_stride(name, model, *row(inp, i)),
-                                n_batch, seconds, 10, f"{name} baseline")
-        out["baseline_err"] = _baseline_error(name, model, inp, 30)
+        for key, rtol in (("baseline", RTOL), ("loose", LOOSE[name])):
+            out[key] = _loop(lambda i, rtol=rtol: baseline_stride(name, model, *row(inp, i),
+                                                                  rtol=rtol),
+                             n_batch, seconds, 10, f"{name} baseline rtol {rtol:g}")
+            out[key + "_err"] = _baseline_error(name, model, inp, 30, rtol)
         ctrl = {k: v for k, v in inp.items() if k not in ("z", "ydot", "theta_td")}
         times = []
         for _ in range(repeats):
@@ -219,11 +224,12 @@ def bench(name: str, model, n_batch: int, seconds: float, repeats: int) -> dict:
     return out
 
 
-def _baseline_error(name, model, inp, m):
+def _baseline_error(name, model, inp, m, rtol):
     err = 0.0
     for i in range(m):
         apex, ctrl = row(inp, i)
-        ref, b = model.apex_map(apex, **ctrl), baseline_stride(name, model, apex, ctrl)
+        ref = model.apex_map(apex, **ctrl)
+        b = baseline_stride(name, model, apex, ctrl, rtol)
         if ref.ok and b is not None:
             err = max(err, abs(ref.apex.z - b[0]), abs(ref.apex.ydot - b[1]))
     return err
@@ -258,19 +264,26 @@ def machine() -> dict:
 
 
 def table(rows: list[dict], n_batch: int) -> str:
-    lines = ["| model | scalar apex_map [strides/s] | solve_ivp baseline [strides/s] | "
-             f"batch N={n_batch:,} [strides/s] | scalar / baseline | batch / baseline | "
-             "batch vs scalar max abs err | baseline vs scalar max abs err |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = [f"| model | scalar apex_map | baseline rtol {RTOL:g} | batch N={n_batch:,} | "
+             "scalar / baseline | **batch / baseline** (target) | batch err | baseline err "
+             "| loose baseline (rtol) | batch / loose | loose err |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    target = {"SLIP": 200, "TD-SLIP": 200, "MD-SLIP": 2000}
     for r in rows:
-        if "batch" in r:
-            lines.append(f"| {r['model']} | {r['scalar']:,.0f} | {r['baseline']:,.1f} | "
-                         f"{r['batch']:,.0f} | {r['scalar'] / r['baseline']:.1f}x | "
-                         f"**{r['batch'] / r['baseline']:,.0f}x** | {r['batch_err']:.1e} | "
-                         f"{r['baseline_err']:.1e} |")
-        else:
-            lines.append(f"| {r['model']} | {r['scalar']:,.0f} | n/a | n/a | | | | |")
-    return "\n".join(lines)
+        m = r["model"]
+        if "batch" not in r:
+            lines.append(f"| {m} | {r['scalar']:,.0f} | n/a | n/a | | | | | | | |")
+            continue
+        lines.append(
+            f"| {m} | {r['scalar']:,.0f} | {r['baseline']:,.1f} | {r['batch']:,.0f} | "
+            f"{r['scalar'] / r['baseline']:.1f}x | **{r['batch'] / r['baseline']:,.0f}x** "
+            f"(>= {target[m]}x) | {r['batch_err']:.1e} | {r['baseline_err']:.1e} | "
+            f"{r['loose']:,.1f} ({LOOSE[m]:g}) | {r['batch'] / r['loose']:,.0f}x | "
+            f"{r['loose_err']:.1e} |")
+    return "\n".join(lines) + (
+        "\n\nRates in strides/s.  Errors: max |apex z, ydot difference| against the scalar "
+        f"map over 30 strides (targets {TARGET['MD-SLIP']:g} MD-SLIP, {TARGET['SLIP']:g} "
+        "SLIP / TD-SLIP).")
 
 
 def write_results(text: str) -> None:
@@ -321,8 +334,10 @@ def _section(text, info, a) -> str:
   TD-SLIP alpha in [0, 0.4]; MD-SLIP C0, C1 in [-0.05, 0.05]; k = 36, c = 0 (SLIP) or
   0.96; flat ground.  Scalar and baseline timed for >= {a.seconds:g} s each, batch the
   best of {a.repeats} runs at N = {a.n:,}.
-* Baseline: plain per-stride `solve_ivp` (DOP853, rtol {RTOL:g}, atol {ATOL:g}) with a
-  terminal liftoff event, closed-form flight.
+* Baseline: plain per-stride `solve_ivp` (DOP853, atol = rtol/100) with a terminal
+  liftoff event and closed-form flight.  Main column: rtol {RTOL:g}, about as accurate
+  as the batch SLIP path (~1e-9).  "Loose": the loosest rtol that still meets the
+  batch agreement target, for a strict comparison.
 
 {text}
 """
