@@ -129,7 +129,9 @@ def parse_args(argv=None):
 def job_params(a) -> dict:
     """Per-node parameters of the main job from the CLI arguments."""
     return {
-        "terrain": {"terrain": "paper", "terrain_number": a.terrain},
+        "terrain": {"terrain": "paper", "terrain_number": a.terrain,
+                    "profile_length": 20.0 + a.strides * a.target_ydot * (
+                        2.0 * math.sqrt(2.0 * a.target_z / 9.81) + 0.5)},
         "apex_planner": {"planner_mode": a.planner, "target_z": a.target_z,
                          "target_xdot": a.target_ydot},
         "simulator": {"control_rate": a.rate, "max_strides": a.strides,

@@ -439,3 +439,25 @@ def test_real_time_mode_hops_with_latest_commands(ctx):
     assert falls == 0 and len(apexes) == 3
     assert "lockstep_timeout" not in counts
     assert tracking_errors(apexes[1:], TARGET)["P_a"] < 5.0
+
+
+def test_config_yaml_matches_declared_parameters(ctx):
+    """config/hopper.yaml sets exactly the declared parameters, all accepted by the nodes."""
+    import pathlib
+
+    import yaml
+
+    from mdslip_ros.params import ROBOT
+    from mdslip_ros.stack import NODES
+    cfg = yaml.safe_load((pathlib.Path(__file__).parents[1] / "config/hopper.yaml").read_text())
+    common = cfg["/**"]["ros__parameters"]
+    assert set(common) == {s.name for s in ROBOT}
+    for name, cls in NODES.items():
+        own = cfg[name]["ros__parameters"]
+        node = cls(name, context=ctx, parameter_overrides=[
+            Parameter(k, value=v) for k, v in {**common, **own}.items()])
+        try:
+            declared = set(node._parameters) - {"use_sim_time", "start_type_description_service"}
+            assert declared == set(common) | set(own)
+        finally:
+            node.destroy_node()

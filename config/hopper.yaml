@@ -1,0 +1,57 @@
+# mdslip ROS 2 stack parameters (ros__parameters per node).  SI units, REP 103/105.
+# Robot: 10 kg, 1 m leg, k = 36 and c = 0.96 dimensionless (paper Table 1).  Every node that
+# models the robot must get the same robot block; write floats with a decimal point.
+/**:
+  ros__parameters:
+    mass: 10.0
+    rest_length: 1.0
+    stiffness: 3531.6            # N/m   -> k = stiffness * rest_length / (mass * gravity) = 36
+    damping: 30.068082745662384  # N s/m -> c = damping * sqrt(rest_length / gravity) / mass = 0.96
+    gravity: 9.81
+
+simulator:
+  ros__parameters:
+    control_rate: 1000.0         # Hz; one lockstep sample per tick (plus events)
+    real_time_factor: 0.0        # 0 = lockstep sim time (deterministic)
+    lockstep_timeout: 1.0        # s of wall time before a sample is advanced with the held command
+    initial_apex_z: 1.5          # m
+    initial_apex_xdot: 10.02     # m/s (3.2 sqrt(g r0))
+    reset_on_fall: true
+    max_strides: 0               # 0 = run until stopped
+    dr_act_stroke: 0.0           # m, 0 = ideal actuator
+    tau_max: 0.0                 # N m, 0 = ideal motor
+    noise_position_std: 0.0
+    noise_velocity_std: 0.0
+    noise_seed: 0
+    control_delay: 0             # samples
+    terrain_timeout: 2.0
+    state_rate: 200.0
+    marker_rate: 30.0
+
+stance_controller:
+  ros__parameters:
+    model: MDSLIP
+    theta_td_default: 0.25
+    watchdog_timeout: 0.25
+
+apex_planner:
+  ros__parameters:
+    model: MDSLIP
+    planner_mode: blind          # blind | terrain | fixed
+    spare: symmetric
+    target_z: 1.5
+    target_xdot: 10.02
+    fixed_theta_td: 0.25
+    fixed_C0: 0.0
+    fixed_C1: 0.0
+    fixed_alpha: 0.0
+
+terrain:
+  ros__parameters:
+    terrain: paper               # paper | flat | csv
+    terrain_number: 3
+    flat_height: 0.0
+    csv_path: ""
+    profile_start: -2.0
+    profile_length: 400.0
+    profile_spacing: 0.02
