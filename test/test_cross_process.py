@@ -25,7 +25,6 @@ from ros_procs import (  # noqa: E402
 TARGET_Z, TARGET_XDOT = 1.2, 3.13  # the planner's default target = the initial apex [m, m/s]
 TOL = 0.02                         # relative apex tolerance once hopping has resumed
 WAIT = 45.0                        # wall-time limit of any one wait (a failure if reached)
-NS = 1_000_000_000
 
 
 def graph_params(timeout: float) -> dict:
@@ -54,6 +53,12 @@ def strides_clean(probe, since: int, n: int = 3) -> bool:
     fell = any(i >= first for i in probe.falls_at)
     return all(a[0] in probe.plans and on_target(a) for a in recent) and (
         len(timeouts) <= n and not fell)
+
+
+def held(probe, missing: str) -> list:
+    """Stamps [ns] of the samples the simulator advanced without ``missing`` (its report)."""
+    return sorted({int(d[2]["stamp_ns"]) for d in probe.reports("simulator/lockstep_timeout")
+                   if missing in d[1]})
 
 
 @pytest.fixture
@@ -86,9 +91,7 @@ def test_planner_killed_and_restarted(hopping):
     # apexes the simulator has already moved past (the newest may still be waiting)
     unplanned = [a[0] for a in probe.apexes[killed_at:-1] if a[0] not in probe.plans]
     assert len(unplanned) >= 2
-    held = {int(d[2]["stamp_ns"]) for d in probe.reports("simulator/lockstep_timeout")
-            if "no plan" in d[1]}
-    assert set(unplanned) <= held  # each unanswered apex was reported, then advanced
+    assert set(unplanned) <= set(held(probe, "no plan"))  # reported, then advanced
 
     nodes["apex_planner"] = start_node(procs, "apex_planner", logdir,
                                        graph_params(0.1)["apex_planner"])
@@ -102,13 +105,11 @@ def test_controller_killed_and_restarted(hopping):
     executor, probe, procs, start, logdir = hopping
     nodes = start(0.05)
     nodes["stance_controller"].kill()
-    clock_at_kill = probe.clock_ns
-    # the simulator keeps advancing, one held-command sample per timeout
-    assert spin_until(executor, lambda: probe.clock_ns > clock_at_kill + NS // 100, WAIT), \
-        logs(nodes)
+    # the simulator keeps advancing, one held-command sample per timeout, each reported
+    assert spin_until(executor, lambda: len(held(probe, "no command")) >= 10, WAIT), logs(nodes)
+    tenth = held(probe, "no command")[9]
+    assert spin_until(executor, lambda: probe.clock_ns > tenth, WAIT)  # sim time moved on
     assert nodes["simulator"].alive() and nodes["apex_planner"].alive()
-    held = [d for d in probe.reports("simulator/lockstep_timeout") if "no command" in d[1]]
-    assert len(held) >= 10
 
     nodes["stance_controller"] = start_node(procs, "stance_controller", logdir)
     back = len(probe.apexes)
