@@ -326,3 +326,20 @@ def test_records_the_real_stack(tmp_path):
             for v in (cv.si(a.z, "length", p), cv.si(a.ydot, "velocity", p))]
     assert got == pytest.approx(want, rel=1e-12)
     assert counts[topics.TERRAIN_PROFILE] == 1  # latched, recorded once
+
+
+def test_all_topics_mode_skips_infrastructure(tmp_path):
+    """``all_topics:=true`` records whatever appears, but never /rosout or /parameter_events."""
+    out = tmp_path / "bag"
+    with ros_context() as (ctx, executor), processes() as procs:
+        node = rclpy.create_node("all_topics_publisher", context=ctx)
+        executor.add_node(node)
+        matched = {}
+        pubs = _publish_all(node, LATE, matched)
+        procs.append(Proc([executable("recorder"), "--ros-args", "-p", f"output:={out}",
+                           "-p", "all_topics:=true"], tmp_path / "log"))
+        assert spin_until(executor, lambda: matched.get(LATE_TOPIC), 30), procs[0].output()
+        sent = _send(pubs, LATE)
+        assert procs[0].stop() == 0
+        node.destroy_node()
+    assert bag.topic_counts(out) == {LATE_TOPIC: len(sent[LATE_TOPIC])}
