@@ -8,7 +8,9 @@ proves the check catches the fallback.
 """
 from __future__ import annotations
 
+import ast
 import os
+import py_compile
 import re
 import shutil
 import subprocess
@@ -21,6 +23,7 @@ rclpy = pytest.importorskip("rclpy")
 
 from rclpy.event_handler import PublisherEventCallbacks  # noqa: E402
 from ros_procs import Proc, processes, ros_context, spin_until  # noqa: E402
+from ruamel.yaml import YAML  # noqa: E402
 from std_msgs.msg import Bool  # noqa: E402
 
 from mdslip_ros import bag  # noqa: E402
@@ -158,3 +161,36 @@ def test_installed_terrain_publishes_like_ros2_run(workspace, tmp_path):
         node.destroy_node()
     heights = {p.pose.position.z for p in profiles[0].poses}
     assert heights == {0.25} and profiles[0].header.frame_id == topics.WORLD_FRAME
+
+
+def launch_references(path: Path) -> tuple[set, list]:
+    """Executables (GRAPH and ``executable=`` literals) and path parts a launch file names."""
+    tree = ast.parse(path.read_text())
+    exes, parts = set(), []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Assign) and any(
+                getattr(t, "id", "") == "GRAPH" for t in node.targets):
+            exes |= {e.value for e in node.value.elts}
+        elif isinstance(node, ast.keyword) and node.arg == "executable" and isinstance(
+                node.value, ast.Constant):
+            exes.add(node.value.value)
+        elif isinstance(node, ast.Constant) and str(node.value).endswith(".yaml"):
+            parts.append(node.value)
+    return exes, parts
+
+
+def test_installed_launch_file_references_exist(workspace):
+    """The launch file cannot run here (no launch/launch_ros on PyPI): it is compiled and
+    every executable and parameter file it names is checked in the colcon install."""
+    share = workspace / "install" / PKG / "share" / PKG
+    launch_file = share / "launch" / "hopper.launch.py"
+    py_compile.compile(str(launch_file), cfile=str(workspace / "launch.pyc"), doraise=True)
+    exes, yamls = launch_references(launch_file)
+    assert {"terrain", "simulator", "stance_controller", "apex_planner", "recorder"} <= exes
+    for exe in exes:
+        assert (workspace / "install" / PKG / "lib" / PKG / exe).is_file(), exe
+    assert yamls == ["hopper.yaml"]
+    config = YAML(typ="safe").load((share / "config" / "hopper.yaml").read_text())
+    for exe in exes - {"recorder"}:  # every graph node finds its ros__parameters
+        keys = [k for k in (exe, f"/{exe}", "/**") if k in config]
+        assert keys and "ros__parameters" in config[keys[0]], exe
