@@ -48,7 +48,7 @@ except ImportError:  # pragma: no cover
 
 RTOL = 1e-10  #: baseline rtol (atol = rtol/100): error ~1e-9, that of the batch SLIP path
 #: loosest rtol (of 1e-8, 1e-9, 1e-10) whose baseline still meets the batch agreement target
-LOOSE = {"SLIP": 1e-8, "TD-SLIP": 1e-8, "MD-SLIP": 1e-9}
+LOOSE = {"SLIP": 1e-8, "TD-SLIP": 1e-9, "MD-SLIP": 1e-9}
 TARGET = {"SLIP": 1e-7, "TD-SLIP": 1e-7, "MD-SLIP": 1e-8}
 HEADING = "## Models and batch engine"
 RESULTS = Path(__file__).with_name("RESULTS.md")

@@ -16,7 +16,7 @@ from .flight import FLIGHT_HORIZON
 from .model import Failure
 from .terrain import Flat, Terrain
 
-SCAN_CHUNK = 64  #: grid samples per hopper evaluated per pass
+SCAN_CHUNK = 16  #: grid samples per hopper evaluated per pass (terrain calls dominate)
 
 
 def touchdown(z, ydot, y, theta_td, terrain: Terrain):
