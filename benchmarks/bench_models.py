@@ -221,7 +221,23 @@ def bench(name: str, model, n_batch: int, seconds: float, repeats: int) -> dict:
         out["batch"] = n_batch / min(times)
         out["batch_ok"] = float(np.mean(res.failure == 0))
         out["batch_err"] = _batch_error(model, inp, res, 30)
+        rough = _rough_terrain()
+        if rough is not None:
+            y = np.random.default_rng(1).uniform(0.0, 50.0, n_batch)
+            t0 = time.perf_counter()
+            batch_apex_map(model, inp["z"], inp["ydot"], inp["theta_td"], terrain=rough, y=y,
+                           **ctrl)
+            out["batch_rough"] = n_batch / (time.perf_counter() - t0)
     return out
+
+
+def _rough_terrain():
+    """Paper terrain 3 (the roughest multi-sine) if the terrains module provides it."""
+    try:
+        from mdslip_core.terrains import paper_terrain
+    except ImportError:  # pragma: no cover
+        return None
+    return paper_terrain(3)
 
 
 def _baseline_error(name, model, inp, m, rtol):
@@ -280,6 +296,12 @@ def table(rows: list[dict], n_batch: int) -> str:
             f"(>= {target[m]}x) | {r['batch_err']:.1e} | {r['baseline_err']:.1e} | "
             f"{r['loose']:,.1f} ({LOOSE[m]:g}) | {r['batch'] / r['loose']:,.0f}x | "
             f"{r['loose_err']:.1e} |")
+    rough = [r for r in rows if "batch_rough" in r]
+    if rough:
+        lines += ["", f"| model | batch N={n_batch:,} on paper terrain 3 [strides/s] | "
+                  "on flat ground |", "|---|---|---|"]
+        lines += [f"| {r['model']} | {r['batch_rough']:,.0f} | {r['batch']:,.0f} |"
+                  for r in rough]
     return "\n".join(lines) + (
         "\n\nRates in strides/s.  Errors: max |apex z, ydot difference| against the scalar "
         f"map over 30 strides (targets {TARGET['MD-SLIP']:g} MD-SLIP, {TARGET['SLIP']:g} "
@@ -318,11 +340,56 @@ def main(argv=None) -> int:
     print(text)
     print({k: info[k] for k in ("cpu", "cores", "load", "date")})
     if a.write:
-        write_results(_section(text, info, a))
+        write_results(_section(text, info, a, rows))
     return 0
 
 
-def _section(text, info, a) -> str:
+def _verdicts(rows) -> str:
+    target = {"SLIP": 200, "TD-SLIP": 200, "MD-SLIP": 2000}
+    out = []
+    for r in rows:
+        if "batch" in r:
+            ratio = r["batch"] / r["baseline"]
+            strict = r["batch"] / r["loose"]
+            word = "met" if ratio >= target[r["model"]] else "missed"
+            out.append(f"{r['model']} {ratio:,.0f}x vs the accuracy-matched baseline "
+                       f"({strict:,.0f}x vs the loosest one): target {target[r['model']]}x "
+                       f"{word}")
+    return "; ".join(out) + "."
+
+
+ANALYSIS = """### Where the time goes, and what would reach the targets
+
+* **MD-SLIP** (closed form): per hopper and stride the batch replays the scalar
+  liftoff search exactly, i.e. the leg force at every sample ``t_j = j pi/(32 w)`` up to
+  the first non-compressive one (about 30-40 samples), each sample costing ~30 numpy
+  passes over the hopper arrays (a projective Moebius recurrence replaces the
+  transcendental Riccati flow), then ~1.3 Newton evaluations of the closed form.  It
+  is bound by numpy's per-pass memory traffic, not by arithmetic.  What would reach
+  2000x: fusing the per-sample loop in a compiled kernel (numba or a small C
+  extension; an estimated 5-10x, since each sample is ~60 flops), or dropping exact
+  replication of the scalar sample grid (first root from an analytic bracket), which
+  would change failure semantics in grazing cases and so was not done.
+* **SLIP / TD-SLIP** (integrated): fixed-step 12-stage DOP853 at ``h = 0.3/rate``
+  (~10-12 steps per stance) plus ~2 Newton re-steps per event; the stage
+  combinations and the right-hand side are again memory-bound numpy passes.
+  TD-SLIP repeats the whole stance for each secant iteration on ``t_f`` (the scalar
+  model's iteration, ~6 stances).  What would reach 200x against the loosest
+  baseline: an integrator that treats the stiff spring ``r'' + k r`` exactly
+  (exponential/Gautschi RK, ~2-3x larger steps), Newton on ``t_f`` with the
+  variational equation (~3 stances instead of ~6), or a compiled stage loop.
+* **Rough terrain** adds the toe-gap scan on the scalar map's grid between the
+  terrain's ``zmax`` and ``zmin`` plus its refinement: ~20-50 ``terrain.height``
+  evaluations per hopper; with the paper terrains (~40-190 ns per point) this is the
+  larger part of an MD-SLIP stride on rough ground.  A cheaper ``height`` (tabulated
+  or piecewise-polynomial profiles) or a local ``zmax(y0, y1)`` query in the
+  ``Terrain`` interface would cut it.
+* The batch rate grows with N up to ~10^4 (Python dispatch amortised); campaign
+  chunks should hold thousands of hoppers, not hundreds.
+"""
+
+
+def _section(text, info, a, rows=()) -> str:
     load = ", ".join(f"{x:.2f}" for x in info["load"])
     return f"""Measured by `benchmarks/bench_models.py --write` on {info['date']}.
 
@@ -340,7 +407,10 @@ def _section(text, info, a) -> str:
   batch agreement target, for a strict comparison.
 
 {text}
-"""
+
+Verdict: {_verdicts(rows)}
+
+{ANALYSIS}"""
 
 
 if __name__ == "__main__":
