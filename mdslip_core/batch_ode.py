@@ -26,9 +26,29 @@ from .slip import TDSLIP
 
 STEP = 0.3  #: fixed step [1/rate], rate = max(sqrt(k), 1.5|thetadot_td|, 1.5 sqrt|tau0|)
 _A, _B, _C = DOP853.A, DOP853.B, DOP853.C
+
+
+def _runs(coefs):
+    """Contiguous runs (start, stop) of the non-zero entries of a tableau row."""
+    nz = np.flatnonzero(coefs)
+    cuts = np.flatnonzero(np.diff(nz) > 1) + 1
+    return [(int(g[0]), int(g[-1]) + 1) for g in np.split(nz, cuts) if g.size]
+
+
+_A_RUNS = [_runs(_A[j, :j]) for j in range(_B.size)]  #: DOP853's A is ~25% zeros
+_B_RUNS = _runs(_B)
 EVENT_TOL = 1e-6  #: last Newton step on an event time; error after it ~ (w/2) 1e-12
 LIFTOFF, HORIZONTAL, COLLAPSE = 0, 1, 2
 _EVENT_FAIL = {HORIZONTAL: Failure.LEG_HORIZONTAL, COLLAPSE: Failure.BODY_HIT_GROUND}
+
+
+def _combine(coefs, runs, K):
+    """sum_l coefs[l] K[l] over the non-zero runs (matrix-vector products on views)."""
+    out = None
+    for a, b in runs:
+        part = (coefs[a:b] @ K[a:b].reshape(b - a, -1)).reshape(K.shape[1:])
+        out = part if out is None else out + part
+    return out
 
 
 class _Stance:
@@ -66,9 +86,8 @@ class _Stance:
         K = np.empty((_B.size,) + x.shape)
         K[0] = self.rhs(t, x, i)
         for j in range(1, _B.size):
-            dx = (_A[j, :j] @ K[:j].reshape(j, -1)).reshape(x.shape)
-            K[j] = self.rhs(t + _C[j] * s, x + s * dx, i)
-        return x + s * (_B @ K.reshape(_B.size, -1)).reshape(x.shape), K[0]
+            K[j] = self.rhs(t + _C[j] * s, x + s * _combine(_A[j], _A_RUNS[j], K), i)
+        return x + s * _combine(_B, _B_RUNS, K), K[0]
 
     def events(self, x):
         """(3, n) event values: leg force, cos th, r."""
