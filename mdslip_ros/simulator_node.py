@@ -234,15 +234,27 @@ class Simulator(Node):
 
     def step(self):
         """Advance to the next tick or event, publish it and wait for its answer."""
-        if self.done:
+        if not self.done:
+            self._advance(self._delayed(self.cmd))
+
+    def _real_time_tick(self):
+        """Real-time mode: one tick (and the events inside it) with the latest command."""
+        if not self.started:
             return
-        self.pending.append(self.cmd)
-        while len(self.pending) > self.cfg["control_delay"] + 1:
-            self.pending.popleft()
-        applied = self.pending[0] if len(self.pending) > self.cfg["control_delay"] else Command(
-            0.0, 0.0, self.cmd.theta)
         t_next = (self.tick + 1) * self.dt
-        event = self.plant.advance(t_next, applied)
+        while not self.done and self.plant.t < t_next:
+            self._advance(self._delayed(self.cmd))
+
+    def _delayed(self, cmd: Command) -> Command:
+        """The command to apply now: the one received ``control_delay`` samples ago."""
+        self.pending.append(cmd)
+        delay = self.cfg["control_delay"]
+        while len(self.pending) > delay + 1:
+            self.pending.popleft()
+        return self.pending[0] if len(self.pending) > delay else Command(0.0, 0.0, cmd.theta)
+
+    def _advance(self, applied: Command):
+        event = self.plant.advance((self.tick + 1) * self.dt, applied)
         self._count_saturation()
         if event == Event.NONE:
             self.tick += 1
@@ -256,26 +268,6 @@ class Simulator(Node):
             self._publish_apex()
         else:
             self._on_fall()
-
-    def _real_time_tick(self):
-        if not self.started or self.done:
-            return
-        t_next = (self.tick + 1) * self.dt
-        while not self.done and self.plant.t < t_next:
-            event = self.plant.advance(t_next, self.cmd)
-            if event == Event.NONE:
-                self.tick += 1
-                self._publish_tick()
-            elif event == Event.TOUCHDOWN:
-                self.dr_touchdown = self.cmd.dr_act
-                self._publish_event(topics.TOUCHDOWN, contact=True)
-            elif event == Event.LIFTOFF:
-                self._publish_event(topics.LIFTOFF, contact=False)
-            elif event == Event.APEX:
-                self._publish_apex()
-            else:
-                self._on_fall()
-        self.awaiting = None
 
     def _on_fall(self):
         self.falls += 1

@@ -461,3 +461,20 @@ def test_config_yaml_matches_declared_parameters(ctx):
             assert declared == set(common) | set(own)
         finally:
             node.destroy_node()
+
+
+def test_simulator_control_delay_applies_old_commands(ctx):
+    """control_delay = 2: the command answering sample k acts from sample k + 2."""
+    sim = Simulator(context=ctx, parameter_overrides=[
+        Parameter("terrain_timeout", value=0.0), Parameter("control_delay", value=2)])
+    try:
+        drive_to_stance(sim)
+        sent = [Command(0.001 * i, 0.01 * i, 0.25) for i in range(1, 5)]
+        applied = []
+        for cmd in sent:
+            sim._on_command(cv.command_msg(cmd, sim.awaiting[0], sim.p))
+            applied.append(sim.plant.cmd)
+        assert applied[2].tau == pytest.approx(sent[0].tau, abs=1e-12)
+        assert applied[3].dr_act == pytest.approx(sent[1].dr_act, abs=1e-12)
+    finally:
+        sim.destroy_node()
