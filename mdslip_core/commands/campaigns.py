@@ -27,7 +27,7 @@ FIG14 = {"terrain": 3, "target": (1.5, 3.2), "strides": 5}
 
 
 def add_commands(sub) -> None:
-    fmt = argparse.ArgumentDefaultsHelpFormatter
+    fmt = argparse.HelpFormatter  # defaults are written in the help texts
     p = sub.add_parser("campaign", formatter_class=fmt,
                        help="run the Sect. 5 campaigns: Tables 4-6 (open loop) or 7 (deadbeat)")
     p.add_argument("--table", type=int, required=True, choices=(4, 5, 6, 7),
@@ -45,7 +45,7 @@ def add_commands(sub) -> None:
                        help="domain-of-attraction maps of each model's gait (beyond the paper)")
     _common(p)
     p.add_argument("--gait", type=float, nargs=2, default=cp.DOA_GAIT, metavar=("Z", "YDOT"),
-                   help="apex of the periodic gait whose basin is mapped")
+                   help="apex of the periodic gait whose basin is mapped (default 1.5 2.0)")
     p.add_argument("--strides", type=int, default=None,
                    help="flat-ground strides before the convergence test (default 300; quick 100)")
     p.set_defaults(func=run_doa)
@@ -59,8 +59,10 @@ def add_commands(sub) -> None:
                        help="write docs/reproduction.md and figures from saved campaign results")
     p.add_argument("--out", default=None, help="results folder (default out/reproduction, "
                    "or out/reproduction-quick if only that exists)")
-    p.add_argument("--doc", default="docs/reproduction.md", help="report to write")
-    p.add_argument("--figures", default="docs/figures", help="folder for the figures")
+    p.add_argument("--doc", default="docs/reproduction.md",
+                   help="report to write (default docs/reproduction.md)")
+    p.add_argument("--figures", default="docs/figures",
+                   help="folder for the figures (default docs/figures)")
     p.set_defaults(func=run_report)
 
 
@@ -69,9 +71,10 @@ def _common(p) -> None:
                    help="reduced run: 10 x 10 ICs, 100 + 100 strides, 5 deadbeat strides")
     p.add_argument("--grid", type=int, nargs=2, default=None, metavar=("NZ", "NYDOT"),
                    help="IC grid size (paper 100 100)")
-    p.add_argument("--k", type=float, default=cp.PAPER_K, help="dimensionless stiffness")
+    p.add_argument("--k", type=float, default=cp.PAPER_K,
+                   help="dimensionless stiffness (default 36)")
     p.add_argument("--c", type=float, default=cp.PAPER_C,
-                   help="dimensionless damping (TD-SLIP, MD-SLIP; SLIP uses c = 0)")
+                   help="dimensionless damping of TD-SLIP and MD-SLIP (default 0.96; SLIP uses 0)")
     p.add_argument("--out", default=None,
                    help="results folder (default out/reproduction[-quick])")
     p.add_argument("--workers", type=int, default=None,
@@ -80,7 +83,7 @@ def _common(p) -> None:
                    help="address of a Dask scheduler to run the chunks on (needs the dask extra)")
     p.add_argument("--chunk", type=int, default=None, help="rows per chunk (default 1000)")
     p.add_argument("--resume", action=argparse.BooleanOptionalAction, default=True,
-                   help="reuse finished chunks of an interrupted run in --out")
+                   help="reuse finished chunks of an interrupted run in --out (default: on)")
 
 
 # -- settings -------------------------------------------------------------------
