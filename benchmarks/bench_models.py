@@ -47,8 +47,7 @@ except ImportError:  # pragma: no cover
     tqdm = None
 
 RTOL = 1e-10  #: baseline rtol (atol = rtol/100): error ~1e-9, that of the batch SLIP path
-#: loosest rtol (of 1e-8, 1e-9, 1e-10) whose baseline still meets the batch agreement target
-LOOSE = {"SLIP": 1e-8, "TD-SLIP": 1e-9, "MD-SLIP": 1e-9}
+LOOSE_CANDIDATES = (1e-8, 1e-9)  #: looser rtols tried for the strict comparison
 TARGET = {"SLIP": 1e-7, "TD-SLIP": 1e-7, "MD-SLIP": 1e-8}
 HEADING = "## Models and batch engine"
 RESULTS = Path(__file__).with_name("RESULTS.md")
@@ -207,7 +206,8 @@ def bench(name: str, model, n_batch: int, seconds: float, repeats: int) -> dict:
 
     out["scalar"] = _loop(scalar, n_batch, seconds, 20, f"{name} scalar")
     if name != "active SLIP":
-        for key, rtol in (("baseline", RTOL), ("loose", LOOSE[name])):
+        out["loose_rtol"] = _loosest_rtol(name, model, inp)
+        for key, rtol in (("baseline", RTOL), ("loose", out["loose_rtol"])):
             out[key] = _loop(lambda i, rtol=rtol: baseline_stride(name, model, *row(inp, i),
                                                                   rtol=rtol),
                              n_batch, seconds, 10, f"{name} baseline rtol {rtol:g}")
@@ -238,6 +238,14 @@ def _rough_terrain():
     except ImportError:  # pragma: no cover
         return None
     return paper_terrain(3)
+
+
+def _loosest_rtol(name, model, inp, m=30):
+    """Loosest baseline rtol whose apexes agree with the scalar map within the target."""
+    for rtol in LOOSE_CANDIDATES:
+        if _baseline_error(name, model, inp, m, rtol) <= TARGET[name]:
+            return rtol
+    return RTOL
 
 
 def _baseline_error(name, model, inp, m, rtol):
@@ -294,7 +302,7 @@ def table(rows: list[dict], n_batch: int) -> str:
             f"| {m} | {r['scalar']:,.0f} | {r['baseline']:,.1f} | {r['batch']:,.0f} | "
             f"{r['scalar'] / r['baseline']:.1f}x | **{r['batch'] / r['baseline']:,.0f}x** "
             f"(>= {target[m]}x) | {r['batch_err']:.1e} | {r['baseline_err']:.1e} | "
-            f"{r['loose']:,.1f} ({LOOSE[m]:g}) | {r['batch'] / r['loose']:,.0f}x | "
+            f"{r['loose']:,.1f} ({r['loose_rtol']:g}) | {r['batch'] / r['loose']:,.0f}x | "
             f"{r['loose_err']:.1e} |")
     rough = [r for r in rows if "batch_rough" in r]
     if rough:
