@@ -66,19 +66,16 @@ def _bracket_liftoff(k, th, coef, C0, C1, fail, horizon):
     f_prev = np.zeros(act.size)  # F(0) = 0 (eq 14); F'(0) is never needed (NO_FLIGHT)
     d_prev = np.zeros(act.size)
     out = [[] for _ in range(7)]
-    rows = np.arange(CHUNK)[:, None]
     t0, first = 0.0, True
     while t0 < horizon and act.size:
         t = t0 + h * np.arange(1, CHUNK + 1)
-        f, r, cos_th, cphi, sphi, thd_t = _samples(flow, par, t, k, w)
-        nf = (f[0] <= 0.0) if first else np.zeros(act.size, bool)
+        (f, r, cphi, sphi, thd_t), jneg, collapse, horizontal = _samples(flow, par, t, k, w)
+        nf = (jneg == 0) if first else np.zeros(act.size, bool)
         fail[act[nf]] = Failure.NO_FLIGHT
-        neg = f <= 0.0
-        has = neg.any(axis=0)
-        j = np.where(has, np.argmax(neg, axis=0), CHUNK - 1)
-        upto = rows <= j  # samples up to the first non-compressive one
-        collapse = ~nf & np.any((r <= 0.0) & upto, axis=0)
-        horizontal = ~nf & ~collapse & np.any((cos_th <= 0.0) & upto, axis=0)
+        has = jneg < CHUNK
+        j = np.where(has, jneg, CHUNK - 1)
+        collapse &= ~nf
+        horizontal &= ~nf & ~collapse
         fail[act[collapse]] = Failure.BODY_HIT_GROUND
         fail[act[horizontal]] = Failure.LEG_HORIZONTAL
         ok = np.flatnonzero(has & ~nf & ~collapse & ~horizontal)
@@ -173,19 +170,24 @@ def _hermite_root(dt, f0, f1, d0, d1, iters=4):
 
 
 def _samples(flow, par, t, k, w):
-    """F, r, cos th, cos phi, sin phi and th' at the chunk's samples, (len(t), n) each.
+    """Scan the chunk's samples: ``(F, r, cos phi, sin phi, th')`` rows and the checks.
 
-    Row by row on (n,) arrays, in place (cache-resident, no temporaries); F and r are
-    the expressions of :func:`mdslip.leg_force` and :func:`mdslip.state`.
+    Also returns, per hopper, the first row with ``F <= 0`` (``CHUNK`` if none) and
+    whether ``r <= 0`` (collapse) or ``cos th <= 0`` (leg horizontal) occurs at a row up
+    to it, the prefix the scalar search checks.  Row by row on (n,) arrays, in place
+    (cache-resident); stops early once every hopper has its first ``F <= 0`` row.  F
+    and r are the expressions of :func:`mdslip.leg_force` and :func:`mdslip.state`.
     """
     a0, a1, b0, b1, c0, cc1, sc1 = par
     n = a0.size
-    out = np.empty((6, t.size, n))
-    f, r, cos_th, cphi, sphi, thd = out
+    rows = np.empty((5, t.size, n))
+    f, r, cphi, sphi, thd = rows
     ch, m12, m21 = flow.m
     x, y = flow.num.copy(), flow.den.copy()
     base = 1.0 - a0
-    u, v, q, spring = (np.empty(n) for _ in range(4))
+    u, v, q, spring, cos_th = (np.empty(n) for _ in range(5))
+    jneg = np.full(n, t.size)
+    collapse, horizontal = np.zeros(n, bool), np.zeros(n, bool)
     mul, add, sub = np.multiply, np.add, np.subtract
     for j, (cw, sw, tj) in enumerate(zip(np.cos(w * t), np.sin(w * t), t, strict=True)):
         mul(ch, x, out=u)  # (x, y) <- M_h (x, y): the Moebius step
@@ -203,8 +205,8 @@ def _samples(flow, par, t, k, w):
         mul(x, y, out=sphi[j])
         sphi[j] *= q
         sphi[j] *= 2.0
-        mul(cphi[j], cc1, out=cos_th[j])  # theta = phi - C1
-        cos_th[j] += mul(sphi[j], sc1, out=v)
+        mul(cphi[j], cc1, out=cos_th)  # theta = phi - C1
+        cos_th += mul(sphi[j], sc1, out=v)
         mul(b0, cphi[j], out=thd[j])  # eq 20
         thd[j] += b1
         mul(a0, cw, out=spring)  # r - (1 - A0 + C0 t), eq 19
@@ -213,11 +215,17 @@ def _samples(flow, par, t, k, w):
         r[j] += mul(c0, tj, out=v)
         mul(thd[j], thd[j], out=v)  # F = cos th - r th'^2 - k (A0 cos wt + A1 sin wt)
         v *= r[j]
-        sub(cos_th[j], v, out=f[j])
+        sub(cos_th, v, out=f[j])
         f[j] -= mul(spring, k, out=v)
+        open_ = jneg == t.size  # this row is in the checked prefix
+        collapse |= open_ & (r[j] <= 0.0)
+        horizontal |= open_ & (cos_th <= 0.0)
+        jneg[open_ & (f[j] <= 0.0)] = j
+        if j % 4 == 3 and not np.any(jneg == t.size):
+            break  # every hopper has its bracket; no later row is read
     flow.num, flow.den = x, y
     flow.renormalise()
-    return out
+    return rows, jneg, collapse, horizontal
 
 
 class _Flow:
