@@ -87,14 +87,21 @@ def _as_arrays(model: HopperModel, z, ydot, theta_td, y, controls):
 
 
 def batch_apex_map(model: HopperModel, z, ydot, theta_td, terrain: Terrain = FLAT, y=None,
-                   *, work: bool = False, **controls) -> BatchResult:
+                   *, work: bool = False, tf_guess=None, **controls) -> BatchResult:
     """One stride of every hopper from apex ``(z, ydot, y)`` with touchdown angle ``theta_td``.
 
     ``controls`` are the model's (``C0``, ``C1`` for MD-SLIP, ``alpha`` for TD-SLIP,
     none for SLIP), arrays or scalars, default 0.  ``work=True`` also returns the
     stance energy terms.  Matches ``model.apex_map`` hopper by hopper.
+
+    ``tf_guess`` (TD-SLIP only; array, nan = no guess) starts the self-consistent t_f
+    secant there, e.g. at the previous stride's ``t_stance`` in a campaign: about half
+    the stance integrations, the same converged t_f (|T_lo - t_f| < 1e-12), but an
+    iteration path that differs from the scalar map's (failure codes can then differ
+    in cases where the secant itself fails).
     """
     a, shape = _as_arrays(model, z, ydot, theta_td, y, controls)
+    guess = _tf_guess(model, tf_guess, shape)
     n = a["z"].size
     th = a["theta_td"]
     t_d, fail = touchdown(a["z"], a["ydot"], a["y"], th, terrain)
@@ -110,7 +117,7 @@ def batch_apex_map(model: HopperModel, z, ydot, theta_td, terrain: Terrain = FLA
     if go.size:
         f_st, t_st, x_lo, wk_st, sample, lower = _stance(
             model, rd_td[go], th[go], thd_td[go], {k: a[k][go] for k in model.controls}, work,
-            not isinstance(terrain, Flat))
+            not isinstance(terrain, Flat), None if guess is None else guess[go])
         fail[go], t_lo[go], lo[:, go] = f_st, t_st, x_lo
         if work:
             wk = {key: np.full(n, np.nan) for key in wk_st}
@@ -143,7 +150,22 @@ def batch_apex_map(model: HopperModel, z, ydot, theta_td, terrain: Terrain = FLA
         toe=(out(y_toe), out(z_toe)), work={k: out(v) for k, v in wk.items()})
 
 
-def _stance(model, rd, th, thd, ctrl, want_work, rough):
+def _tf_guess(model, tf_guess, shape):
+    """The TD-SLIP t_f guesses as a flat array (nan = none), or None."""
+    if tf_guess is None:
+        return None
+    if not isinstance(model, TDSLIP):
+        raise ValueError(f"tf_guess applies to TD-SLIP only, not {model.name}")
+    try:
+        g = np.broadcast_to(np.asarray(tf_guess, dtype=float), shape)
+    except ValueError:
+        raise ValueError(f"tf_guess{np.shape(tf_guess)} does not broadcast to {shape}") from None
+    if np.any(g <= 0.0) or np.any(np.isinf(g)):
+        raise ValueError("tf_guess must be in (0, inf) or nan (no guess)")
+    return np.ascontiguousarray(g).ravel()
+
+
+def _stance(model, rd, th, thd, ctrl, want_work, rough, tf_guess=None):
     """The model's batch stance: (failure, t_lo, liftoff (4, n), work, sample, clear_lb).
 
     ``sample(i, t)`` gives the stance state of hoppers ``i`` at times ``t`` (n_i, m);
@@ -165,7 +187,7 @@ def _stance(model, rd, th, thd, ctrl, want_work, rough):
     if isinstance(model, (TDSLIP, SLIP)):
         from . import batch_ode
         alpha = ctrl.get("alpha", np.zeros_like(th))
-        return batch_ode.stance(model, rd, th, thd, alpha, want_work, rough)
+        return batch_ode.stance(model, rd, th, thd, alpha, want_work, rough, tf_guess)
     raise ValueError(f"batch_apex_map supports SLIP, TDSLIP and MDSLIP, got {model!r}")
 
 

@@ -210,20 +210,24 @@ def _event_time(ode, t, x, g0, g1, d0, d1, s, i, e):
     return sig
 
 
-def stance(model, rd, th, thd, alpha, want_work, bound=True):
+def stance(model, rd, th, thd, alpha, want_work, bound=True, tf_guess=None):
     """Batch stance of a SLIP or TD-SLIP model from touchdown (r = 1, th, rd, thd).
 
-    Returns ``(failure, t_lo, liftoff (4, n), work or None, sample, clear_lb)`` as
-    expected by :func:`mdslip_core.batch._stance`.
+    ``tf_guess`` (TD-SLIP, optional, nan = none) starts the t_f secant there instead
+    of at the passive liftoff time.  Returns ``(failure, t_lo, liftoff (4, n), work or
+    None, sample, clear_lb)`` as expected by :func:`mdslip_core.batch._stance`.
     """
     k, c, horizon = model.k, model.c, model.stance_horizon
     n = th.size
     x0 = np.array([np.ones(n), th, rd, thd])
     zero = np.zeros(n)
-    res = integrate(k, c, x0, zero, np.full(n, np.inf), horizon, want_work, bound)
+    guess = np.full(n, np.nan) if tf_guess is None else tf_guess
+    need = ~((alpha != 0.0) & np.isfinite(guess)) if isinstance(model, TDSLIP) else \
+        np.ones(n, bool)  # hoppers whose outcome or secant start is the passive stance
+    res = _passive(k, c, x0, need, horizon, want_work, bound)
     tau0, t_f = zero.copy(), np.full(n, np.inf)
     if isinstance(model, TDSLIP):
-        res, tau0, t_f = _tdslip(model, x0, alpha, res, want_work, bound)
+        res, tau0, t_f = _tdslip(model, x0, alpha, res, want_work, bound, guess)
     fail, t_lo, x_lo, lb = res
     ok = fail == 0
     t_lo = np.where(ok, t_lo, np.nan)
@@ -240,8 +244,25 @@ def stance(model, rd, th, thd, alpha, want_work, bound=True):
     return fail, t_lo, x_lo[:4], work, sample, lb
 
 
-def _tdslip(model: TDSLIP, x0, alpha, passive, want_work, bound):
-    """Secant on g(t_f) = T_lo(t_f) - t_f on arrays, as ``TDSLIP._consistent_tf``."""
+def _passive(k, c, x0, need, horizon, want_work, bound):
+    """Passive stances of the hoppers ``need`` (others: NO_LIFTOFF placeholders)."""
+    n = x0.shape[1]
+    fail = np.full(n, int(Failure.NO_LIFTOFF))
+    t_ev = np.full(n, np.nan)
+    x_ev = np.full((7 if want_work else 4, n), np.nan)
+    lb = np.full(n, np.inf if bound else -np.inf)
+    i = np.flatnonzero(need)
+    if i.size:
+        fail[i], t_ev[i], x_ev[:, i], lb[i] = integrate(
+            k, c, x0[:, i], np.zeros(i.size), np.full(i.size, np.inf), horizon, want_work, bound)
+    return fail, t_ev, x_ev, lb
+
+
+def _tdslip(model: TDSLIP, x0, alpha, passive, want_work, bound, guess):
+    """Secant on g(t_f) = T_lo(t_f) - t_f on arrays, as ``TDSLIP._consistent_tf``.
+
+    Starts at the passive liftoff time (pi / w if none), or at ``guess`` where finite.
+    """
     k, c, horizon = model.k, model.c, model.stance_horizon
     n = x0.shape[1]
     fail, t_ev, x_ev, lb = (np.copy(v) for v in passive)
@@ -263,7 +284,8 @@ def _tdslip(model: TDSLIP, x0, alpha, passive, want_work, bound):
         t_lo = np.where(r[0] == 0, r[1], np.nan)
         return t_lo - tf, r
 
-    x0_ = np.where(np.isfinite(t_p), t_p, math.pi / model.omega)
+    x0_ = np.where(np.isfinite(guess[idx]), guess[idx],
+                   np.where(np.isfinite(t_p), t_p, math.pi / model.omega))
     all_i = np.arange(idx.size)
     g0, _ = g(all_i, x0_)
     x1 = np.where(np.isfinite(g0), x0_ + g0, 0.9 * x0_)

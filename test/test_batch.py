@@ -152,3 +152,24 @@ def test_unknown_control_and_model_raise():
         batch_apex_map(SLIP(36.0), [1.2], [1.0], [0.4], alpha=[0.1])
     with pytest.raises(ValueError, match="supports SLIP, TDSLIP and MDSLIP"):
         batch_apex_map(ActiveSLIP(36.0, 0.96), [1.2], [1.0], [0.4])
+
+
+def test_tdslip_tf_guess_converges_to_the_scalar_gait():
+    """A warm start of the t_f secant (campaign use) reaches the scalar map's t_f."""
+    model = TDSLIP(36.0, 0.96)
+    s = sample(model, 20, seed=6, wide=False)
+    refs = [model.apex_map(Apex(s["z"][i], s["ydot"][i]), theta_td=s["theta_td"][i],
+                           alpha=s["alpha"][i]) for i in range(20)]
+    ok = np.array([r.ok for r in refs])
+    assert ok.sum() >= 10
+    guess = np.array([r.t_stance * 1.002 if r.ok else np.nan for r in refs])
+    b = batch_apex_map(model, s["z"], s["ydot"], s["theta_td"], alpha=s["alpha"],
+                       tf_guess=guess)
+    assert np.all(b.failure[ok] == 0)
+    np.testing.assert_allclose(b.z[ok], [r.apex.z for r in np.array(refs)[ok]], atol=1e-7)
+    np.testing.assert_allclose(b.t_stance[ok], [r.t_stance for r in np.array(refs)[ok]],
+                               atol=1e-7)
+    with pytest.raises(ValueError, match="TD-SLIP only"):
+        batch_apex_map(MDSLIP(36.0, 0.96), [1.2], [1.0], [0.4], tf_guess=[0.5])
+    with pytest.raises(ValueError, match="tf_guess must be in"):
+        batch_apex_map(model, [1.2], [1.0], [0.4], alpha=[0.1], tf_guess=[-0.5])
