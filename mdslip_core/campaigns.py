@@ -13,6 +13,7 @@ fixed-point controls (counted as a failure in Tables 4-6).
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 
@@ -582,7 +583,8 @@ def tracking_errors_rows(z, ydot, zd, ydd) -> dict:
     ez = (np.asarray(z, float) - np.asarray(zd, float)[:, None]) / np.asarray(zd, float)[:, None]
     ey = (np.asarray(ydot, float) - np.asarray(ydd, float)[:, None]) / \
         np.asarray(ydd, float)[:, None]
-    with np.errstate(invalid="ignore"):
+    with warnings.catch_warnings():  # rows without any apex give nan, by design
+        warnings.simplefilter("ignore", RuntimeWarning)
         mz, my = np.nanmean(ez**2, axis=1), np.nanmean(ey**2, axis=1)
     return {"P_z": 100 * np.sqrt(mz), "P_ydot": 100 * np.sqrt(my), "P_a": 100 * np.sqrt(mz + my)}
 
