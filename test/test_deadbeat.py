@@ -96,6 +96,8 @@ def test_bad_arguments_raise_valueerror():
         DeadbeatPlanner(MD, TARGET, spare="whatever")
     with pytest.raises(ValueError, match="bounds"):
         DeadbeatPlanner(MD, TARGET, bounds={"alpha": (0, 1)})
+    with pytest.raises(ValueError, match="apex.z"):
+        DeadbeatPlanner(MD, TARGET).plan(Apex(float("inf"), 2.0))
     with pytest.raises(ValueError, match="n_strides"):
         run_closed_loop(MD, DeadbeatPlanner(MD, TARGET), START, -1)
 

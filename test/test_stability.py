@@ -101,10 +101,12 @@ def test_cli_fixed_points_and_stability_map(tmp_path, capsys):
     assert data["theta_td"][1, 2] == MD.symmetric_theta_td(Apex(data["z"][1], data["ydot"][2]))
     assert (tmp_path / "fig05_symmetric_theta.png").stat().st_size > 1000
     assert "MD-SLIP" in capsys.readouterr().out
-    assert main(["stability-map", "--n", "2", "--workers", "1", "--out", out]) == 0
+    assert main(["stability-map", "--n", "2", "--workers", "1", "--models", "SLIP", "MD-SLIP",
+                 "--out", out]) == 0
     data = np.load(tmp_path / "stability_map_k36.npz")
     st = stability_at(MD, Apex(data["z"][1], data["ydot"][1]))
     assert data["rho_MD-SLIP"][1, 1] == pytest.approx(st.rho, abs=1e-12)
-    assert (tmp_path / "fig07_tdslip_vs_mdslip.png").stat().st_size > 1000
+    assert (tmp_path / "fig06_slip_vs_mdslip.png").stat().st_size > 1000
+    assert not (tmp_path / "fig07_tdslip_vs_mdslip.png").exists()  # TD-SLIP not mapped
     with pytest.raises(SystemExit):
         main(["optimize", "--z", "nan"])

@@ -76,6 +76,8 @@ def add_commands(sub) -> None:
                                    "ydot_a in (0, 3.2]: Fig 6 (SLIP vs MD-SLIP), Fig 7 "
                                    "(TD-SLIP vs MD-SLIP); --k-sweep adds the stable fraction "
                                    "for k in [15, 100].  TD-SLIP costs ~2 s per grid point.")
+    p.add_argument("--models", choices=MAP_MODELS, nargs="+", default=list(MAP_MODELS),
+                   help="models to map (Fig 6 needs SLIP and MD-SLIP, Fig 7 TD-SLIP and MD-SLIP)")
     p.add_argument("--k-sweep", action="store_true", help="also sweep k (coarser grid)")
     p.add_argument("--k-values", type=_bounded(float, 1.0, 1e4), nargs="+", default=K_SWEEP)
     p.add_argument("--k-n", type=_bounded(int, 2, 100), default=None,
@@ -208,13 +210,15 @@ def _fractions(maps):
 def run_stability_map(args) -> int:
     z, yd = _grid(args)
     maps = {n: stability_map(n, z, yd, args.k, args.c, workers=args.workers,
-                             progress=args.progress) for n in MAP_MODELS}
+                             progress=args.progress) for n in args.models}
     os.makedirs(args.out, exist_ok=True)
     np.savez(os.path.join(args.out, f"stability_map_k{args.k:g}.npz"), z=z, ydot=yd,
              **{f"rho_{n}": m["rho"] for n, m in maps.items()},
              **{f"theta_{n}": m["theta_td"] for n, m in maps.items()})
-    md = maps["MD-SLIP"]["rho"]
     for other, fig_no in (("SLIP", 6), ("TD-SLIP", 7)):
+        if other not in maps or "MD-SLIP" not in maps:
+            continue
+        md = maps["MD-SLIP"]["rho"]
         cat = _categories(maps[other]["rho"], md)
         _category_plot(z, yd, cat, other, f"Fig {fig_no}: {other} vs MD-SLIP, k = {args.k:g}",
                        args.out, f"fig{fig_no:02d}_{other.lower().replace('-', '')}_vs_mdslip.png")
@@ -235,16 +239,16 @@ def _k_sweep(args):
     rows = []
     for k in args.k_values:
         maps = {m: stability_map(m, z, yd, k, args.c, workers=args.workers,
-                                 progress=args.progress) for m in MAP_MODELS}
-        rows.append([k] + [_fractions(maps)[m] for m in MAP_MODELS])
+                                 progress=args.progress) for m in args.models}
+        rows.append([k] + [_fractions(maps)[m] for m in args.models])
         print(f"k={k:g}: stable fraction " + ", ".join(
-            f"{m} {f:.3f}" for m, f in zip(MAP_MODELS, rows[-1][1:], strict=True)))
+            f"{m} {f:.3f}" for m, f in zip(args.models, rows[-1][1:], strict=True)))
     rows = np.array(rows)
     path = os.path.join(args.out, "stability_k_sweep.csv")
-    np.savetxt(path, rows, delimiter=",", header="k," + ",".join(MAP_MODELS), comments="")
+    np.savetxt(path, rows, delimiter=",", header="k," + ",".join(args.models), comments="")
     plt = _plt()
     fig, ax = plt.subplots(figsize=(5.5, 3.8))
-    for i, m in enumerate(MAP_MODELS):
+    for i, m in enumerate(args.models):
         ax.plot(rows[:, 0], rows[:, i + 1], "o-", label=m)
     ax.set_xlabel("dimensionless stiffness k")
     ax.set_ylabel(f"stable fraction of the {n}x{n} grid")
