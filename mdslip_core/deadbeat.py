@@ -27,9 +27,11 @@ Unknowns per model (``model.controls`` decides):
   - ``"min-change"``: all three unknowns, Gauss-Newton from the warm start
     (the least change of the controls from the previous plan).
 
-  If the chosen rule finds no exact plan, the planner falls back to a bounded
-  least-squares over all unknowns and returns the best feasible plan with
-  ``ok=False``.
+  If the chosen rule finds no exact plan, the planner solves all unknowns
+  together (``message`` then says "fallback").
+
+A target that is not reached to ``tol`` gives the best feasible plan with
+``ok=False``; if no trial stride succeeds at all, ``theta_td`` is nan.
 
 ``mode="blind"`` predicts on flat ground at height 0 (the paper's planner);
 ``mode="terrain"`` predicts on the terrain object given (the true map).
