@@ -353,7 +353,10 @@ def _fixed_point_lines(ol) -> list[str]:
     fp = ol.get("fixed_points", {})
     lines = ["Fixed points found / asymptotically stable (max|lambda| < 1) over the IC grid:", "",
              "| model | fixed point found [%] | stable [%] |", "|---|---:|---:|"]
-    lines += [f"| {m} | {fp[m]['found']:.1f} | {fp[m]['stable']:.1f} |" for m in MODELS if m in fp]
+    for m in MODELS:
+        if m in fp:
+            stable = "- (neutral)" if m == "SLIP" else f"{fp[m]['stable']:.1f}"
+            lines.append(f"| {m} | {fp[m]['found']:.1f} | {stable} |")
     lines += ["", "SLIP with c = 0 conserves energy, so one eigenvalue is always 1 and max|lambda| "
               "< 1 never holds (the paper judges SLIP by its other eigenvalue). Its apex stays "
               "on its energy level z + ydot^2/2 (the terrain cannot change it either) and can "
@@ -454,10 +457,18 @@ def _deviations(ol, db) -> list[str]:
              "terrains with a non-zero mean (4-7).",
              "* **Table 7 target.** The paper does not state the desired apex of its 10,000 "
              "runs; we use each IC itself (see above). The stride count per run is ours too.",
-             "* **Roundoff.** Neutral or unstable gaits (SLIP with c = 0) diverge from their "
-             "fixed point through rounding alone over 1000+ strides even on flat ground, as the "
-             "paper's terrain-1 column also shows; the exact numbers then depend on the "
-             "integrator's error, not only on the model.",
+             "* **Roundoff and stride count.** On terrain 1 each IC starts exactly on its "
+             "fixed point, so only rounding perturbs it: an unstable gait with |lambda| = 1.05 "
+             "needs about 700 strides to grow a 1e-16 error to 1e-4, and neutral SLIP gaits "
+             "drift along their energy level. With fewer strides than the paper's 2000, "
+             "terrain-1 failures are under-counted and Table 6 over-counts weakly unstable "
+             "gaits; the exact numbers also depend on the integrator's rounding.",
+             "* **TD-SLIP in Table 6.** The paper's TD-SLIP accepts 16-18 % on every terrain, "
+             "flat ground included, i.e. roughly the share of its TD-SLIP gaits that are "
+             "asymptotically stable. The TD-SLIP gait we solve per IC (theta_td, alpha from a "
+             "scan plus Newton, TD-SLIP stance with the self-consistent torque ramp) is stable "
+             "far more often (see the fixed-point table), so it also returns to w_i more "
+             "often; which TD-SLIP root and torque law details the paper used is not stated.",
              ""]
     if ol and ol["settings"].get("quick") or db and db["settings"].get("quick"):
         lines += ["* **Quick mode.** Fewer ICs and strides than the paper: percentages move by "
