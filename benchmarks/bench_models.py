@@ -18,8 +18,10 @@ angles) is run through
     atol 1e-12),
 (c) :func:`mdslip_core.batch.batch_apex_map` on N = 10,000 hoppers at once.
 
-All three are timed in the same run; the baseline is also compared with the scalar
-map (max |apex difference|) so that the ratio compares equally accurate methods.
+All three are timed in the same run, in process CPU time (``time.process_time``: the
+machine is shared, and wall time would mostly measure the other processes); the
+baseline is also compared with the scalar map (max |apex difference|) so that the
+ratio compares equally accurate methods.
 """
 from __future__ import annotations
 
@@ -182,13 +184,13 @@ def _loop(fn, n_inputs: int, seconds: float, min_count: int, desc: str):
     """Call fn(i) cyclically for at least ``seconds`` and ``min_count`` calls: calls/s."""
     bar = tqdm(desc=desc, unit="stride", leave=False,
                disable=not sys.stderr.isatty()) if tqdm else None
-    count, t0 = 0, time.perf_counter()
+    count, t0 = 0, time.process_time()
     while True:
         fn(count % n_inputs)
         count += 1
         if bar is not None:
             bar.update()
-        elapsed = time.perf_counter() - t0
+        elapsed = time.process_time() - t0
         if elapsed >= seconds and count >= min_count:
             break
     if bar is not None:
@@ -215,19 +217,19 @@ def bench(name: str, model, n_batch: int, seconds: float, repeats: int) -> dict:
         ctrl = {k: v for k, v in inp.items() if k not in ("z", "ydot", "theta_td")}
         times = []
         for _ in range(repeats):
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             res = batch_apex_map(model, inp["z"], inp["ydot"], inp["theta_td"], **ctrl)
-            times.append(time.perf_counter() - t0)
+            times.append(time.process_time() - t0)
         out["batch"] = n_batch / min(times)
         out["batch_ok"] = float(np.mean(res.failure == 0))
         out["batch_err"] = _batch_error(model, inp, res, 30)
         rough = _rough_terrain()
         if rough is not None:
             y = np.random.default_rng(1).uniform(0.0, 50.0, n_batch)
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             batch_apex_map(model, inp["z"], inp["ydot"], inp["theta_td"], terrain=rough, y=y,
                            **ctrl)
-            out["batch_rough"] = n_batch / (time.perf_counter() - t0)
+            out["batch_rough"] = n_batch / (time.process_time() - t0)
     return out
 
 
@@ -403,7 +405,8 @@ def _section(text, info, a, rows=()) -> str:
 
 * Machine: `{info['uname']}`
 * CPU: {info['cpu']}, {info['cores']} cores; load average at the start {load} (the
-  machine is shared, so absolute rates vary; the ratios are measured in the same run)
+  machine is shared: rates are per process CPU second, `time.process_time`, and the
+  ratios are measured in the same run; cache contention still adds ~20% noise)
 * Python {info['python']}, numpy {info['numpy']}, scipy {info['scipy']}
 * Inputs: random apexes z in [1.01, 2], ydot in [0.032, 3.2], theta_td in [0.25, 0.55];
   TD-SLIP alpha in [0, 0.4]; MD-SLIP C0, C1 in [-0.05, 0.05]; k = 36, c = 0 (SLIP) or

@@ -173,10 +173,11 @@ def _samples(flow, par, t, k, w):
     """Scan the chunk's samples: ``(F, r, cos phi, sin phi, th')`` rows and the checks.
 
     Also returns, per hopper, the first row with ``F <= 0`` (``CHUNK`` if none) and
-    whether ``r <= 0`` (collapse) or ``cos th <= 0`` (leg horizontal) occurs at a row up
-    to it, the prefix the scalar search checks.  Row by row on (n,) arrays, in place
-    (cache-resident); stops early once every hopper has its first ``F <= 0`` row.  F
-    and r are the expressions of :func:`mdslip.leg_force` and :func:`mdslip.state`.
+    whether ``r <= 0`` (collapse) or ``cos th <= 0`` (leg horizontal, i.e. |th| >= pi/2)
+    occurs at a row up to it, the prefix the scalar search checks.  Row by row on (n,)
+    arrays, in place (cache-resident); stops early once every hopper has its first
+    ``F <= 0`` row.  F and r are the expressions of :func:`mdslip.leg_force` and
+    :func:`mdslip.state`.
     """
     a0, a1, b0, b1, c0, cc1, sc1 = par
     n = a0.size
@@ -187,7 +188,9 @@ def _samples(flow, par, t, k, w):
     base = 1.0 - a0
     u, v, q, spring, cos_th = (np.empty(n) for _ in range(5))
     jneg = np.full(n, t.size)
-    collapse, horizontal = np.zeros(n, bool), np.zeros(n, bool)
+    collapse = np.zeros(n, bool)
+    # r >= 1 - A0 - hypot(A0, A1) + min(0, C0 t) (eq 19): skip the r <= 0 test if positive
+    may_collapse = bool(np.any(base - np.hypot(a0, a1) + np.minimum(0.0, c0 * t[-1]) <= 0.0))
     mul, add, sub = np.multiply, np.add, np.subtract
     for j, (cw, sw, tj) in enumerate(zip(np.cos(w * t), np.sin(w * t), t, strict=True)):
         mul(ch, x, out=u)  # (x, y) <- M_h (x, y): the Moebius step
@@ -218,13 +221,19 @@ def _samples(flow, par, t, k, w):
         sub(cos_th, v, out=f[j])
         f[j] -= mul(spring, k, out=v)
         open_ = jneg == t.size  # this row is in the checked prefix
-        collapse |= open_ & (r[j] <= 0.0)
-        horizontal |= open_ & (cos_th <= 0.0)
+        if may_collapse:
+            collapse |= open_ & (r[j] <= 0.0)
         jneg[open_ & (f[j] <= 0.0)] = j
         if j % 4 == 3 and not np.any(jneg == t.size):
             break  # every hopper has its bracket; no later row is read
     flow.num, flow.den = x, y
     flow.renormalise()
+    # theta is monotone (autonomous scalar flow): |theta| over the prefix is largest at
+    # its first or last row, so the leg-horizontal check needs only those two rows
+    last = np.minimum(jneg, j)
+    cols = np.arange(n)
+    horizontal = ((cphi[0] * cc1 + sphi[0] * sc1 <= 0.0)
+                  | (cphi[last, cols] * cc1 + sphi[last, cols] * sc1 <= 0.0))
     return rows, jneg, collapse, horizontal
 
 
