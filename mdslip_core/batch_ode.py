@@ -39,14 +39,28 @@ _A_RUNS = [_runs(_A[j, :j]) for j in range(_B.size)]  #: DOP853's A is ~25% zero
 _B_RUNS = _runs(_B)
 EVENT_TOL = 1e-6  #: last Newton step on an event time; error after it ~ (w/2) 1e-12
 LIFTOFF, HORIZONTAL, COLLAPSE = 0, 1, 2
+COS, SIN, NSTATE = 4, 5, 6  #: state rows: r, th, r', th', cos th, sin th
+HIP, DAMP, POS = 6, 7, 8  #: optional rows: hip work, damping loss, positive work
+
+
+def initial_state(x0, work):
+    """Full integration state from the touchdown polar state x0 (4, n)."""
+    x = np.zeros((NSTATE + 3 * bool(work), x0.shape[1]))
+    x[:4] = x0
+    x[COS], x[SIN] = np.cos(x0[1]), np.sin(x0[1])
+    return x
 _EVENT_FAIL = {HORIZONTAL: Failure.LEG_HORIZONTAL, COLLAPSE: Failure.BODY_HIT_GROUND}
 
 
 def _combine(coefs, runs, K):
-    """sum_l coefs[l] K[l] over the non-zero runs (matrix-vector products on views)."""
+    """sum_l coefs[l] K[l] over the non-zero runs of a tableau row.
+
+    ``einsum`` (numpy's own single-threaded loop) rather than ``@``: for these shapes
+    OpenBLAS goes multi-threaded, which on a shared 2-core machine costs ~10x more CPU.
+    """
     out = None
     for a, b in runs:
-        part = (coefs[a:b] @ K[a:b].reshape(b - a, -1)).reshape(K.shape[1:])
+        part = np.einsum("j,j...->...", coefs[a:b], K[a:b])
         out = part if out is None else out + part
     return out
 
@@ -69,16 +83,39 @@ class _Stance:
         return self.tau0[i] * np.maximum(1.0 - t * self.inv_tf[i], 0.0)
 
     def rhs(self, t, x, i):
-        """Time derivative of x = (r, th, r', th'[, hip, damping, positive]) for hoppers i."""
-        r, th, rd, thd = x[0], x[1], x[2], x[3]
-        tau = self.torque(t, i)
+        """Time derivative of x = (r, th, r', th', cos th, sin th[, work terms]) for hoppers i.
+
+        r'' = r th'^2 + k (1 - r) - cos th - c r',  th'' = (sin th - 2 r' th')/r + tau/r^2
+        (eqs 5-6 with the hip torque of eq 10), evaluated in place.  cos th and sin th
+        are carried as states ((cos th)' = -sin th th', (sin th)' = cos th th'): a
+        numpy cos costs ~25 multiplications.
+        """
+        r, rd, thd, cos_th, sin_th = x[0], x[2], x[3], x[COS], x[SIN]
         out = np.empty_like(x)
         out[0], out[1] = rd, thd
-        out[2] = r * thd * thd + self.k * (1.0 - r) - np.cos(th) - self.c * rd
-        out[3] = (np.sin(th) - 2.0 * rd * thd) / r + tau / (r * r)
+        rdd, thdd = out[2], out[3]
+        tmp = np.empty_like(r)
+        np.multiply(thd, thd, out=rdd)
+        rdd -= self.k
+        rdd *= r
+        rdd += self.k
+        rdd -= cos_th
+        rdd -= np.multiply(rd, self.c, out=tmp)
+        np.multiply(rd, thd, out=thdd)
+        thdd *= -2.0
+        thdd += sin_th
+        thdd /= r
+        np.multiply(sin_th, thd, out=out[COS])
+        out[COS] *= -1.0
+        np.multiply(cos_th, thd, out=out[SIN])
+        if not self.passive:
+            tau = self.torque(t, i)
+            thdd += tau / (r * r)
+        else:
+            tau = 0.0
         if self.work:
             p = tau * thd
-            out[4], out[5], out[6] = p, self.c * rd * rd, np.maximum(p, 0.0)
+            out[HIP], out[DAMP], out[POS] = p, self.c * rd * rd, np.maximum(p, 0.0)
         return out
 
     def step(self, t, x, s, i):
@@ -91,11 +128,11 @@ class _Stance:
 
     def events(self, x):
         """(3, n) event values: leg force, cos th, r."""
-        return np.array([self.k * (1.0 - x[0]) - self.c * x[2], np.cos(x[1]), x[0]])
+        return np.array([self.k * (1.0 - x[0]) - self.c * x[2], x[COS], x[0]])
 
     def event_rates(self, x, f):
         """(3, n) time derivatives of the event values along the flow f."""
-        return np.array([-self.k * f[0] - self.c * f[2], -np.sin(x[1]) * f[1], f[0]])
+        return np.array([-self.k * f[0] - self.c * f[2], f[COS], f[0]])
 
 
 def step_sizes(k, thd, tau0):
@@ -113,8 +150,7 @@ def integrate(k, c, x0, tau0, t_f, horizon, work=False, bound=True):
     """
     n = x0.shape[1]
     ode = _Stance(k, c, tau0, t_f, work)
-    x = np.zeros((7 if work else 4, n))
-    x[:4] = x0
+    x = initial_state(x0, work)
     h = step_sizes(k, x0[3], tau0)
     fail = np.full(n, int(Failure.NO_LIFTOFF))
     t_ev = np.full(n, np.nan)
@@ -157,7 +193,7 @@ def _height_lb(ode, x, x_new, s, i):
     def acc(y):
         return np.abs(ode.k * (1.0 - y[0]) - ode.c * y[2]) + np.abs(ode.tau0[i]) / y[0] + 1.0
 
-    ends = np.minimum(x[0] * np.cos(x[1]), x_new[0] * np.cos(x_new[1]))
+    ends = np.minimum(x[0] * x[COS], x_new[0] * x_new[COS])
     return ends - 0.25 * s * s * np.maximum(acc(x), acc(x_new))
 
 
@@ -235,8 +271,8 @@ def stance(model, rd, th, thd, alpha, want_work, bound=True, tf_guess=None):
     work = None
     if want_work:
         nan = np.where(ok, 0.0, np.nan)
-        work = {"leg": zero + nan, "hip": x_lo[4] + nan, "damping": x_lo[5] + nan,
-                "unload": (c * x_lo[2]) ** 2 / (2.0 * k) + nan, "positive": x_lo[6] + nan}
+        work = {"leg": zero + nan, "hip": x_lo[HIP] + nan, "damping": x_lo[DAMP] + nan,
+                "unload": (c * x_lo[2]) ** 2 / (2.0 * k) + nan, "positive": x_lo[POS] + nan}
 
     def sample(i, t):
         return _resample(k, c, x0[:, i], tau0[i], t_f[i], t)
@@ -249,7 +285,7 @@ def _passive(k, c, x0, need, horizon, want_work, bound):
     n = x0.shape[1]
     fail = np.full(n, int(Failure.NO_LIFTOFF))
     t_ev = np.full(n, np.nan)
-    x_ev = np.full((7 if want_work else 4, n), np.nan)
+    x_ev = np.full((NSTATE + 3 * want_work, n), np.nan)
     lb = np.full(n, np.inf if bound else -np.inf)
     i = np.flatnonzero(need)
     if i.size:
@@ -315,9 +351,9 @@ def _resample(k, c, x0, tau0, t_f, t):
     ode = _Stance(k, c, tau0, t_f, False)
     i = np.arange(x0.shape[1])
     out = np.empty((4,) + t.shape)
-    x = x0.copy()
-    out[:, :, 0] = x
+    x = initial_state(x0, False)
+    out[:, :, 0] = x[:4]
     for j in range(1, t.shape[1]):
         x, _ = ode.step(t[:, j - 1], x, t[:, j] - t[:, j - 1], i)
-        out[:, :, j] = x
+        out[:, :, j] = x[:4]
     return out[0], out[1], out[2], out[3]
