@@ -45,7 +45,7 @@ def add_commands(sub) -> None:
                        help="domain-of-attraction maps of each model's gait (beyond the paper)")
     _common(p)
     p.add_argument("--gait", type=float, nargs=2, default=cp.DOA_GAIT, metavar=("Z", "YDOT"),
-                   help="apex of the periodic gait whose basin is mapped (default 1.5 2.0)")
+                   help="apex of the periodic gait whose basin is mapped (default 1.5 3.0)")
     p.add_argument("--strides", type=int, default=None,
                    help="flat-ground strides before the convergence test (default 300; quick 100)")
     p.set_defaults(func=run_doa)
