@@ -39,11 +39,20 @@ def stance(k, c, rd, th, thd, C0, C1, horizon, want_work=False):
     fail[bad] = Failure.INVALID_CONTROL
     with np.errstate(invalid="ignore", divide="ignore"):
         coef = np.array(coefficients(rd, th, thd, k, C0, C1))  # (4, n)
-    idx, lo, hi, f_lo, f_hi, d_lo, d_hi = _bracket_liftoff(k, th, coef, C0, C1, fail, horizon)
+    idx, lo, hi, f_lo, f_hi, d_lo, d_hi, c_lo, s_lo = _bracket_liftoff(
+        k, th, coef, C0, C1, fail, horizon)
     t_lo = np.full(n, np.nan)
     if idx.size:
-        t_lo[idx] = _refine(k, th[idx], coef[:, idx], C0[idx], C1[idx],
-                            lo, hi, f_lo, f_hi, d_lo, d_hi)
+        local = _LocalForce(k, coef[:, idx], C0[idx], C1[idx], lo, hi - lo, c_lo, s_lo)
+        x = lo + _hermite_root(hi - lo, f_lo, f_hi, d_lo, d_hi) * (hi - lo)
+        g = np.flatnonzero(local.good)
+        x[g] = _newton(lambda t, i: local(t, g[i]), x[g], lo[g], hi[g])
+        b = np.flatnonzero(~local.good)
+        if b.size:
+            j = idx[b]
+            x[b] = _newton(lambda t, i: _force_rate(t, th[j[i]], coef[:, j[i]], k, C0[j[i]],
+                                                    C1[j[i]]), x[b], lo[b], hi[b])
+        t_lo[idx] = x
         late = idx[t_lo[idx] > horizon]  # the scalar search clips at the horizon
         fail[late], t_lo[late] = Failure.NO_LIFTOFF, np.nan
     lo_state = state(t_lo, th, coef, k, C0, C1)
@@ -54,8 +63,8 @@ def stance(k, c, rd, th, thd, C0, C1, horizon, want_work=False):
 def _bracket_liftoff(k, th, coef, C0, C1, fail, horizon):
     """Fill failure codes (in place); return the liftoff brackets of the rest.
 
-    Returns ``(idx, lo, hi, F(lo), F(hi), F'(lo), F'(hi))`` for the hoppers ``idx``
-    that lift off.  Arrays in the scan are (sample, hopper).
+    Returns ``(idx, lo, hi, F(lo), F(hi), F'(lo), F'(hi), cos phi(lo), sin phi(lo))``
+    for the hoppers ``idx`` that lift off.  Arrays in the scan are (sample, hopper).
     """
     w = math.sqrt(k)
     h = math.pi / (32.0 * w)
@@ -65,7 +74,8 @@ def _bracket_liftoff(k, th, coef, C0, C1, fail, horizon):
                     np.cos(C1[act]), np.sin(C1[act])])
     f_prev = np.zeros(act.size)  # F(0) = 0 (eq 14); F'(0) is never needed (NO_FLIGHT)
     d_prev = np.zeros(act.size)
-    out = [[] for _ in range(7)]
+    c_prev, s_prev = np.cos(th[act] + C1[act]), np.sin(th[act] + C1[act])  # phi at t = 0
+    out = [[] for _ in range(9)]
     t0, first = 0.0, True
     while t0 < horizon and act.size:
         t = t0 + h * np.arange(1, CHUNK + 1)
@@ -82,8 +92,10 @@ def _bracket_liftoff(k, th, coef, C0, C1, fail, horizon):
         jo = j[ok]
         prev = np.maximum(jo - 1, 0)
 
-        def rate(row, col, t=t, cphi=cphi, sphi=sphi, r=r, thd_t=thd_t, par=par):
-            return _rate(k, w, t[row], cphi[row, col], sphi[row, col], r[row, col],
+        cw, sw = np.cos(w * t), np.sin(w * t)
+
+        def rate(row, col, cw=cw, sw=sw, cphi=cphi, sphi=sphi, r=r, thd_t=thd_t, par=par):
+            return _rate(k, w, cw[row], sw[row], cphi[row, col], sphi[row, col], r[row, col],
                          thd_t[row, col], par[:, col])  # dF/dt at sample (row, col)
 
         out[0].append(act[ok])
@@ -93,24 +105,30 @@ def _bracket_liftoff(k, th, coef, C0, C1, fail, horizon):
         out[4].append(f[jo, ok])
         out[5].append(np.where(jo > 0, rate(prev, ok), d_prev[ok]))
         out[6].append(rate(jo, ok))
+        out[7].append(np.where(jo > 0, cphi[prev, ok], c_prev[ok]))
+        out[8].append(np.where(jo > 0, sphi[prev, ok], s_prev[ok]))
         keep = np.flatnonzero(~has & ~collapse & ~horizontal)
         if keep.size:
             d_prev = rate(np.full(keep.size, CHUNK - 1), keep)
         act, f_prev, par = act[keep], f[-1, keep], par[:, keep]
+        c_prev, s_prev = cphi[-1, keep], sphi[-1, keep]
         flow.keep(keep)
         first = False
         t0 = float(t[-1])
     fail[act] = Failure.NO_LIFTOFF
     if not out[0]:
-        return (np.zeros(0, int),) + (np.zeros(0),) * 6
+        return (np.zeros(0, int),) + (np.zeros(0),) * 8
     return tuple(np.concatenate(v) for v in out)
 
 
-def _rate(k, w, t, cphi, sphi, r, thd, par):
-    """dF/dt = -sin th th' - r' th'^2 - 2 r th' th'' - k (r' - C0), th'' = -B0 sin(phi) th'."""
+def _rate(k, w, cw, sw, cphi, sphi, r, thd, par):
+    """dF/dt = -sin th th' - r' th'^2 - 2 r th' th'' - k (r' - C0), th'' = -B0 sin(phi) th'.
+
+    ``cw``, ``sw`` are cos(w t), sin(w t) at the sample times.
+    """
     a0, a1, b0, _, c0, cc1, sc1 = par
     sin_th = sphi * cc1 - cphi * sc1
-    rd = w * (a1 * np.cos(w * t) - a0 * np.sin(w * t)) + c0
+    rd = w * (a1 * cw - a0 * sw) + c0
     thdd = -b0 * sphi * thd
     return -sin_th * thd - rd * thd * thd - 2.0 * r * thd * thdd - k * (rd - c0)
 
@@ -125,20 +143,20 @@ def _force_rate(t, th_td, coef, k, C0, C1):
     return f, -np.sin(th) * thd - rd * thd * thd - 2.0 * r * thd * thdd - k * (rd - C0)
 
 
-def _refine(k, th, coef, C0, C1, lo, hi, f_lo, f_hi, d_lo, d_hi):
-    """Liftoff time in each bracket: cubic Hermite guess, then safeguarded Newton.
+def _newton(force_rate, x, lo, hi):
+    """Safeguarded Newton for the leg-force root in each bracket [lo, hi], from x.
 
-    Newton on the closed-form force stops once its step is below ``NEWTON_TOL``
-    (quadratic convergence: the error after it is ~(w/2) tol^2 ~ 1e-13); a step leaving the
-    bracket, which shrinks with the sign of F, is replaced by bisection.
+    ``force_rate(t, i)`` gives (F, dF/dt) of hoppers i.  Stops once the step is below
+    ``NEWTON_TOL`` (quadratic convergence: the error after it is ~(w/2) tol^2 ~ 1e-13);
+    a step leaving the bracket, which shrinks with the sign of F, becomes bisection.
     """
-    x = lo + _hermite_root(hi - lo, f_lo, f_hi, d_lo, d_hi) * (hi - lo)
-    lo, hi = lo.copy(), hi.copy()
+    x, lo, hi = x.copy(), lo.copy(), hi.copy()
     act = np.arange(x.size)
-    sub = (th, coef, C0, C1)
     for _ in range(NEWTON_ITER):
+        if act.size == 0:
+            break
         xa = x[act]
-        f, df = _force_rate(xa, sub[0], sub[1], k, sub[2], sub[3])
+        f, df = force_rate(xa, act)
         pos = f > 0.0
         lo[act] = np.where(pos, xa, lo[act])
         hi[act] = np.where(pos, hi[act], xa)
@@ -147,12 +165,74 @@ def _refine(k, th, coef, C0, C1, lo, hi, f_lo, f_hi, d_lo, d_hi):
         out = ~((xn >= lo[act]) & (xn <= hi[act]))
         xn = np.where(out, 0.5 * (lo[act] + hi[act]), xn)
         x[act] = xn
-        more = ~((f == 0.0) | (~out & (np.abs(xn - xa) <= NEWTON_TOL)))
-        if not more.any():
-            break
-        act = act[more]
-        sub = (sub[0][more], sub[1][:, more], sub[2][more], sub[3][more])
+        act = act[~((f == 0.0) | (~out & (np.abs(xn - xa) <= NEWTON_TOL)))]
     return x
+
+
+def _series(z):
+    """(cos sqrt(-z), sin sqrt(-z)/sqrt(-z)) as power series in z, |z| <= 0.1 (error 1e-18).
+
+    Entire in z: both signs (trigonometric and hyperbolic) with one formula.
+    """
+    c = 1.0 + z * (1 / 2 + z * (1 / 24 + z * (1 / 720 + z * (1 / 40320 + z * (
+        1 / 3628800 + z * (1 / 479001600))))))
+    s = 1.0 + z * (1 / 6 + z * (1 / 120 + z * (1 / 5040 + z * (1 / 362880 + z * (
+        1 / 39916800 + z * (1 / 6227020800))))))
+    return c, s
+
+
+class _LocalForce:
+    """Leg force F and dF/dt inside a bracket, continued from its left sample t_a.
+
+    The scan gives cos phi, sin phi at t_a; the Riccati flow over d = t - t_a is the
+    Moebius matrix [[C, a S/2], [-b S/2, C]] with C = cos(s d), S = sin(s d)/s,
+    s^2 = ab/4 (see :mod:`riccati`), and cos/sin(w t) follow by angle addition, all as
+    short power series (no transcendental function).  ``good`` marks the hoppers where
+    the series converge fast (|s^2| d^2 <= 0.1) and the scan state is well conditioned;
+    the others use the closed form.
+    """
+
+    def __init__(self, k, coef, C0, C1, t_a, width, cphi, sphi):
+        a0, a1, b0, b1 = coef
+        self.k, self.w = k, math.sqrt(k)
+        self.a0, self.a1, self.b0, self.b1, self.C0 = a0, a1, b0, b1, C0
+        self.cc1, self.sc1 = np.cos(C1), np.sin(C1)
+        self.ha, self.hb = 0.5 * (b1 + b0), 0.5 * (b1 - b0)  # a/2, b/2
+        self.q = self.ha * self.hb  # s^2 = ab/4
+        self.t_a = t_a
+        self.cw, self.sw = np.cos(self.w * t_a), np.sin(self.w * t_a)
+        half = cphi >= 0.0  # tan(phi/2) = sin/(1 + cos) = (1 - cos)/sin, the better one
+        self.num = np.where(half, sphi, 1.0 - cphi)
+        self.den = np.where(half, 1.0 + cphi, sphi)
+        with np.errstate(invalid="ignore"):
+            self.good = ((np.abs(self.q) * width**2 <= 0.1) & (np.abs(b0) <= 50.0)
+                         & np.isfinite(self.q))
+
+    def __call__(self, t, i):
+        d = t - self.t_a[i]
+        c, s = _series(-self.q[i] * d * d)
+        s *= d
+        num, den = self.num[i], self.den[i]
+        x = c * num + self.ha[i] * s * den
+        y = c * den - self.hb[i] * s * num
+        n2, d2 = x * x, y * y
+        inv = 1.0 / (n2 + d2)
+        cphi, sphi = (d2 - n2) * inv, 2.0 * x * y * inv
+        wd = self.w * d
+        cd, sd = _series(-wd * wd)
+        sd *= wd
+        cw = self.cw[i] * cd - self.sw[i] * sd  # cos(w t), sin(w t)
+        sw = self.sw[i] * cd + self.cw[i] * sd
+        a0, a1, b0, C0 = self.a0[i], self.a1[i], self.b0[i], self.C0[i]
+        cc1, sc1 = self.cc1[i], self.sc1[i]
+        spring = a0 * cw + a1 * sw
+        r = 1.0 - a0 + spring + C0 * t
+        rd = self.w * (a1 * cw - a0 * sw) + C0
+        thd = b0 * cphi + self.b1[i]
+        f = cphi * cc1 + sphi * sc1 - r * thd * thd - self.k * spring
+        sin_th = sphi * cc1 - cphi * sc1
+        thdd = -b0 * sphi * thd
+        return f, -sin_th * thd - rd * thd * thd - 2.0 * r * thd * thdd - self.k * (rd - C0)
 
 
 def _hermite_root(dt, f0, f1, d0, d1, iters=4):
