@@ -1,10 +1,12 @@
 """Vectorised SLIP / TD-SLIP stance (eqs 5-6, 10): fixed-step DOP853 with refined events.
 
 Every hopper is advanced with the 12-stage, 8th-order Dormand-Prince tableau of
-:class:`scipy.integrate.DOP853` at a fixed step ``h = STEP / sqrt(k)``.  After each
-step the three terminal events of :func:`mdslip_core.slip.integrate_stance` are
-tested for a downward sign change (as ``solve_ivp`` does): leg force
-``k(1 - r) - c r'`` (liftoff), ``cos th`` (leg horizontal) and ``r`` (collapse).
+:class:`scipy.integrate.DOP853` at its own fixed step ``h = STEP / rate``, ``rate =
+max(sqrt(k), 1.5 |th'_td|, 1.5 sqrt|tau0|)`` (spring, swing and torque time scales);
+cos th and sin th ride along as states.  After each step the three terminal events
+of :func:`mdslip_core.slip.integrate_stance` are tested for a downward sign change
+(as ``solve_ivp`` does): leg force ``k(1 - r) - c r'`` (liftoff), ``cos th`` (leg
+horizontal) and ``r`` (collapse).
 A crossing is located by Newton on the length ``s`` of a genuine DOP853 step from
 the step start (so the event state has the integrator's own accuracy), started
 from a cubic Hermite estimate; the earliest event wins.
@@ -24,7 +26,7 @@ from .batch_roots import illinois
 from .model import Failure
 from .slip import TDSLIP
 
-STEP = 0.3  #: fixed step [1/rate], rate = max(sqrt(k), 1.5|thetadot_td|, 1.5 sqrt|tau0|)
+STEP = 0.3  #: fixed step x rate (0.4 already gives ~7e-8 against the scalar map)
 _A, _B, _C = DOP853.A, DOP853.B, DOP853.C
 
 
@@ -49,7 +51,6 @@ def initial_state(x0, work):
     x[:4] = x0
     x[COS], x[SIN] = np.cos(x0[1]), np.sin(x0[1])
     return x
-_EVENT_FAIL = {HORIZONTAL: Failure.LEG_HORIZONTAL, COLLAPSE: Failure.BODY_HIT_GROUND}
 
 
 def _combine(coefs, runs, K):
