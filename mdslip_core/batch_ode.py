@@ -30,15 +30,24 @@ STEP = 0.3  #: fixed step x rate (0.4 already gives ~7e-8 against the scalar map
 _A, _B, _C = DOP853.A, DOP853.B, DOP853.C
 
 
-def _runs(coefs):
-    """Contiguous runs (start, stop) of the non-zero entries of a tableau row."""
+# Stage storage order: K1, K2, K0, K3, ..., K11.  Every DOP853 row then uses one
+# contiguous slice of stored stages (zeros of the tableau inside it cost a few flops),
+# so each stage combination is a single einsum (numpy's own single-threaded loop;
+# OpenBLAS ``@`` goes multi-threaded for these shapes and costs ~10x more CPU on a
+# shared 2-core machine).
+_ORDER = np.array([1, 2, 0] + list(range(3, _B.size)))  #: stage held at each stored row
+_POS = np.argsort(_ORDER)  #: stored row of each stage
+_A_PERM = _A[:, _ORDER] * (_ORDER[None, :] < np.arange(_B.size)[:, None])
+_B_PERM = _B[_ORDER]
+
+
+def _slice(coefs):
     nz = np.flatnonzero(coefs)
-    cuts = np.flatnonzero(np.diff(nz) > 1) + 1
-    return [(int(g[0]), int(g[-1]) + 1) for g in np.split(nz, cuts) if g.size]
+    return (int(nz[0]), int(nz[-1]) + 1) if nz.size else (0, 0)
 
 
-_A_RUNS = [_runs(_A[j, :j]) for j in range(_B.size)]  #: DOP853's A is ~25% zeros
-_B_RUNS = _runs(_B)
+_A_SLICE = [_slice(row) for row in _A_PERM]
+_B_SLICE = _slice(_B_PERM)
 EVENT_TOL = 1e-6  #: last Newton step on an event time; error after it ~ (w/2) 1e-12
 LIFTOFF, HORIZONTAL, COLLAPSE = 0, 1, 2
 COS, SIN, NSTATE = 4, 5, 6  #: state rows: r, th, r', th', cos th, sin th
@@ -53,19 +62,6 @@ def initial_state(x0, work):
     return x
 
 
-def _combine(coefs, runs, K):
-    """sum_l coefs[l] K[l] over the non-zero runs of a tableau row.
-
-    ``einsum`` (numpy's own single-threaded loop) rather than ``@``: for these shapes
-    OpenBLAS goes multi-threaded, which on a shared 2-core machine costs ~10x more CPU.
-    """
-    out = None
-    for a, b in runs:
-        part = np.einsum("j,j...->...", coefs[a:b], K[a:b])
-        out = part if out is None else out + part
-    return out
-
-
 class _Stance:
     """Stance ODE of N hoppers: leg stiffness ``k``, damping ``c``, torque ramps."""
 
@@ -78,12 +74,17 @@ class _Stance:
         self.work = work  # also integrate hip work, damping loss, positive work
 
     def torque(self, t, i):
-        """TD-SLIP ramp tau0 (1 - t/t_f) for t <= t_f, else 0 (eq 10)."""
+        """TD-SLIP ramp tau0 (1 - t/t_f) for t <= t_f, else 0 (eq 10), hoppers i."""
         if self.passive:
             return 0.0
         return self.tau0[i] * np.maximum(1.0 - t * self.inv_tf[i], 0.0)
 
     def rhs(self, t, x, i):
+        """Right-hand side for hoppers i (see :meth:`_rhs`)."""
+        ramp = None if self.passive else (self.tau0[i], self.inv_tf[i])
+        return self._rhs(t, x, ramp)
+
+    def _rhs(self, t, x, ramp):
         """Time derivative of x = (r, th, r', th', cos th, sin th[, work terms]) for hoppers i.
 
         r'' = r th'^2 + k (1 - r) - cos th - c r',  th'' = (sin th - 2 r' th')/r + tau/r^2
@@ -109,8 +110,8 @@ class _Stance:
         np.multiply(sin_th, thd, out=out[COS])
         out[COS] *= -1.0
         np.multiply(cos_th, thd, out=out[SIN])
-        if not self.passive:
-            tau = self.torque(t, i)
+        if ramp is not None:  # tau = tau0 (1 - t/t_f)^+
+            tau = ramp[0] * np.maximum(1.0 - t * ramp[1], 0.0)
             thdd += tau / (r * r)
         else:
             tau = 0.0
@@ -121,11 +122,20 @@ class _Stance:
 
     def step(self, t, x, s, i):
         """One DOP853 step of length s (array) from (t, x) for hoppers i; (x_new, f(t, x))."""
-        K = np.empty((_B.size,) + x.shape)
-        K[0] = self.rhs(t, x, i)
+        ramp = None if self.passive else (self.tau0[i], self.inv_tf[i])
+        K = np.zeros((_B.size,) + x.shape)  # stage j stored at row _POS[j]
+        K[_POS[0]] = self._rhs(t, x, ramp)
         for j in range(1, _B.size):
-            K[j] = self.rhs(t + _C[j] * s, x + s * _combine(_A[j], _A_RUNS[j], K), i)
-        return x + s * _combine(_B, _B_RUNS, K), K[0]
+            a, b = _A_SLICE[j]
+            xj = np.einsum("j,j...->...", _A_PERM[j, a:b], K[a:b])
+            xj *= s
+            xj += x
+            K[_POS[j]] = self._rhs(t + _C[j] * s, xj, ramp)
+        a, b = _B_SLICE
+        x_new = np.einsum("j,j...->...", _B_PERM[a:b], K[a:b])
+        x_new *= s
+        x_new += x
+        return x_new, K[_POS[0]]
 
     def events(self, x):
         """(3, n) event values: leg force, cos th, r."""
