@@ -372,30 +372,34 @@ ANALYSIS = """### Where the time goes, and what would reach the targets
 
 * **MD-SLIP** (closed form): per hopper and stride the batch replays the scalar
   liftoff search exactly, i.e. the leg force at every sample ``t_j = j pi/(32 w)`` up to
-  the first non-compressive one (about 30-40 samples), each sample costing ~30 numpy
-  passes over the hopper arrays (a projective Moebius recurrence replaces the
-  transcendental Riccati flow), then ~1.3 Newton evaluations of the closed form.  It
-  is bound by numpy's per-pass memory traffic, not by arithmetic.  What would reach
-  2000x: fusing the per-sample loop in a compiled kernel (numba or a small C
-  extension; an estimated 5-10x, since each sample is ~60 flops), or dropping exact
-  replication of the scalar sample grid (first root from an analytic bracket), which
-  would change failure semantics in grazing cases and so was not done.
+  the first non-compressive one (about 30-40 samples).  A projective Moebius
+  recurrence replaces the Riccati flow, so a sample costs ~35 numpy passes of pure
+  arithmetic over the hopper arrays; the bracketed root then takes ~1.3 Newton steps
+  on a power-series continuation of the scan state (no transcendental functions).
+  What is left is numpy's per-pass memory traffic (~60% of the time in the sample
+  scan), not arithmetic.  What would add margin to 2000x: fusing the per-sample loop
+  in a compiled kernel (numba or a small C extension, an estimated 5-10x, since a
+  sample is ~60 flops), or giving up exact replication of the scalar sample grid
+  (first root from an analytic bracket), which would change failure semantics in
+  grazing cases and so was not done.
 * **SLIP / TD-SLIP** (integrated): fixed-step 12-stage DOP853 at ``h = 0.3/rate``
-  (~10-12 steps per stance) plus ~2 Newton re-steps per event; the stage
-  combinations and the right-hand side are again memory-bound numpy passes.
-  TD-SLIP repeats the whole stance for each secant iteration on ``t_f`` (the scalar
-  model's iteration, ~6 stances).  What would reach 200x against the loosest
-  baseline: an integrator that treats the stiff spring ``r'' + k r`` exactly
-  (exponential/Gautschi RK, ~2-3x larger steps), Newton on ``t_f`` with the
-  variational equation (~3 stances instead of ~6), or a compiled stage loop.
+  (~10-12 steps per stance) plus ~2 Newton re-steps per event, with cos/sin of the leg
+  angle carried as states (a numpy ``cos`` costs ~25 multiplications) and the stage
+  combinations as single-threaded ``einsum`` (OpenBLAS ``@`` goes multi-threaded for
+  these shapes and costs ~10x more CPU on this shared machine).  TD-SLIP repeats the
+  whole stance for each secant iteration on ``t_f`` (the scalar model's iteration,
+  ~6 stances; ``tf_guess`` halves that in campaigns).  Further: an integrator that
+  treats the stiff spring ``r'' + k r`` exactly (exponential/Gautschi RK, ~2-3x larger
+  steps), Newton on ``t_f`` with the variational equation, or a compiled stage loop.
 * **Rough terrain** adds the toe-gap scan on the scalar map's grid between the
   terrain's ``zmax`` and ``zmin`` plus its refinement: ~20-50 ``terrain.height``
   evaluations per hopper; with the paper terrains (~40-190 ns per point) this is the
   larger part of an MD-SLIP stride on rough ground.  A cheaper ``height`` (tabulated
   or piecewise-polynomial profiles) or a local ``zmax(y0, y1)`` query in the
   ``Terrain`` interface would cut it.
-* The batch rate grows with N up to ~10^4 (Python dispatch amortised); campaign
-  chunks should hold thousands of hoppers, not hundreds.
+* The batch rate grows with N up to ~10^4 (Python dispatch amortised): MD-SLIP
+  ~50k strides/s at N = 256, ~140k at 1,000, ~200k+ at 10,000 (wall time, loaded
+  machine); campaign chunks should hold thousands of hoppers, not hundreds.
 """
 
 
