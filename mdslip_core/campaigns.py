@@ -644,7 +644,7 @@ def deadbeat_summary(table: dict, res: dict) -> dict:
 
 
 # -- beyond the paper: domain of attraction, energy ------------------------------
-DOA_GAIT = (1.5, 3.0)   #: default gait apex (z*, ydot*) of the DoA maps: stable for all three
+DOA_GAIT = (1.5, 3.0)   #: DoA gait apex (z*, ydot*): TD-SLIP, MD-SLIP stable, SLIP neutral
 
 
 def doa_task(chunk: dict, model_name: str, gait: dict, k: float = PAPER_K, c: float = PAPER_C,
