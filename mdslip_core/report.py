@@ -411,7 +411,9 @@ def _beyond(doa, en, doa_fig) -> list[str]:
             lines.append(f"| {m} | {g['theta_td']:.4f} | {ctrl or '-'} | {g['rho']:.4f} | "
                          f"{v['converged']:.1f} | {v['survived']:.1f} |")
         lines += ["", "The conservative SLIP gait has an eigenvalue 1 (energy is conserved), so "
-                  "only apexes with exactly its energy can converge: its basin has no area.", ""]
+                  "only apexes with exactly its energy can converge: its basin has no area. "
+                  "The maps are cut at the edges of the paper's IC box."]
+        lines += _basin_vs_rho(doa) + [""]
         if doa_fig:
             lines += [f"![DoA maps]({doa_fig})", ""]
     else:
@@ -438,6 +440,21 @@ def _beyond(doa, en, doa_fig) -> list[str]:
     else:
         lines += ["*Not run yet: `mdslip energy`.*", ""]
     return lines
+
+
+def _basin_vs_rho(doa) -> list[str]:
+    """Say whether the smallest max|lambda| also has the largest basin (it need not)."""
+    ok = {m: v for m, v in doa["models"].items() if "gait" in v}
+    if len(ok) < 2:
+        return []
+    tight = min(ok, key=lambda m: ok[m]["gait"]["rho"])
+    wide = max(ok, key=lambda m: ok[m]["converged"])
+    if tight == wide:
+        return [f"{tight} has both the smallest max|lambda| and the largest basin here."]
+    return [f"The basin size does not follow max|lambda|: {tight} has the smallest max|lambda| "
+            f"({ok[tight]['gait']['rho']:.3f}) but {wide} converges from more apexes "
+            f"({ok[wide]['converged']:.1f} % against {ok[tight]['converged']:.1f} %). Eq 43 "
+            "optimises the local contraction rate, not the size of the basin."]
 
 
 def _deviations(ol, db) -> list[str]:
