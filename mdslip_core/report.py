@@ -130,6 +130,9 @@ def deadbeat_section(summary: dict | None) -> list[str]:
     lines = []
     for mode, title in (("blind", "blind planner (flat-ground prediction, as the paper)"),
                         ("terrain", "terrain-aware planner (beyond the paper)")):
+        if mode not in summary["tables"]:
+            lines += [f"*{title}: not run (`mdslip campaign --table 7 --planner {mode}`).*", ""]
+            continue
         tab = summary["tables"][mode]
         lines += [f"### Table 7, {title}: tracking error [%], mean ± std", "",
                   "| model | metric | " + " | ".join(f"T{t} ours | T{t} paper"
@@ -383,7 +386,7 @@ def _claims_open_loop(ol) -> list[str]:
 
 def _claims_deadbeat(db) -> list[str]:
     lines = ["### Qualitative claims, checked on our numbers", ""]
-    for mode in ("blind", "terrain"):
+    for mode in (m for m in ("blind", "terrain") if m in db["tables"]):
         ok, notes = tracking_check(db, mode)
         lines.append(f"* MD-SLIP tracks best (lowest mean P_a), {mode} planner: "
                      f"**{'holds on every terrain' if ok else 'does not hold'}**"

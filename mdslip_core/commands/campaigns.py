@@ -39,6 +39,8 @@ def add_commands(sub) -> None:
                    help="further strides on flat ground (paper 1000; --quick 100)")
     p.add_argument("--deadbeat-strides", type=int, default=None,
                    help="strides per closed-loop run (default 10; --quick 5)")
+    p.add_argument("--planner", choices=("both",) + cp.PLANNER_MODES, default="both",
+                   help="table 7: blind (the paper's), terrain-aware, or both (default)")
     p.set_defaults(func=run_campaign)
 
     p = sub.add_parser("doa", formatter_class=fmt,
@@ -225,7 +227,8 @@ def _deadbeat(args, s, ex) -> dict:
     z, yd = cp.ic_grid(*s["grid"])
     table = cp.deadbeat_table(z, yd)
     summary = {"tables": {}, "deadbeat_seconds": {}}
-    for mode in cp.PLANNER_MODES:
+    modes = cp.PLANNER_MODES if args.planner == "both" else (args.planner,)
+    for mode in modes:
         cfg = {"stage": f"deadbeat_{mode}", **{k: s[k] for k in ("k", "c", "grid",
                                                                "deadbeat_strides")}}
         task = partial(cp.deadbeat_task, k=s["k"], c=s["c"], n_strides=s["deadbeat_strides"],
