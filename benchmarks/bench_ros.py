@@ -26,6 +26,7 @@ from ros_procs import (  # noqa: E402
     Probe,
     Proc,
     executable,
+    logs,
     processes,
     ros_context,
     spin_until,
@@ -60,7 +61,7 @@ def in_process(strides: int, rate: float, bag: str | None = None) -> dict:
 
 def cross_process(strides: int, rate: float, bag: str | None = None) -> dict:
     """The installed executables as subprocesses; apex stamps (sim time) seen by a probe."""
-    job = _job(0, rate)  # the simulator runs until stopped; the probe counts strides
+    job = _job(strides + 2, rate)  # the probe needs strides + 1 apex events
     with tempfile.TemporaryDirectory() as tmp, ros_context() as (ctx, executor), \
             processes() as procs:
         node = rclpy.create_node("bench_probe", context=ctx)
@@ -69,12 +70,14 @@ def cross_process(strides: int, rate: float, bag: str | None = None) -> dict:
         if bag:
             procs.append(Proc([executable("recorder"), "--ros-args", "-p", f"output:={bag}"],
                               Path(tmp) / "recorder.log"))
-        start_graph(procs, tmp, job)
+        nodes = start_graph(procs, tmp, job)
         while len(marks) <= strides and spin_until(
                 executor, lambda: len(probe.apexes) > len(marks), 120.0):
             marks.append((time.monotonic(), probe.apexes[len(marks)][0] / NS))
         node.destroy_node()
         falls = len(probe.reports("simulator/fall"))
+        if len(marks) <= strides:
+            raise RuntimeError(f"only {len(marks)} apex events in 120 s\n{logs(nodes)}")
     return _factor(marks, falls)
 
 

@@ -37,9 +37,10 @@ class Proc:
         return self.popen.poll() is None
 
     def stop(self, sig=signal.SIGINT, timeout: float = 10.0) -> int:
-        """Send ``sig``, wait up to ``timeout`` s, then SIGKILL; return the exit code."""
+        """Send ``sig`` (None: none), wait up to ``timeout`` s, then SIGKILL; the exit code."""
         if self.alive():
-            self.popen.send_signal(sig)
+            if sig is not None:
+                self.popen.send_signal(sig)
             try:
                 self.popen.wait(timeout)
             except subprocess.TimeoutExpired:
@@ -68,8 +69,17 @@ def processes():
     try:
         yield procs
     finally:
-        for p in procs:
-            p.stop()
+        stop_all(procs)
+
+
+def stop_all(procs: list, timeout: float = 10.0) -> None:
+    """SIGINT every process at once, give them ``timeout`` s together, then SIGKILL."""
+    for p in procs:
+        if p.alive():
+            p.popen.send_signal(signal.SIGINT)
+    end = time.monotonic() + timeout
+    for p in procs:
+        p.stop(sig=None, timeout=max(0.0, end - time.monotonic()))
 
 
 @contextlib.contextmanager
