@@ -13,9 +13,7 @@ from __future__ import annotations
 
 import math
 
-import rclpy
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from mdslip_core.deadbeat import DeadbeatPlanner
@@ -24,6 +22,7 @@ from mdslip_core.model import Apex
 from . import conversions as cv
 from . import topics
 from .diagnostics import ERROR, OK, WARN, Diagnostics
+from .entry import run
 from .params import MODEL, ROBOT, Spec, declare, make_model, robot_params
 
 SPECS = ROBOT + (
@@ -178,19 +177,9 @@ class ApexPlanner(Node):
         return plan.theta_td, plan.controls
 
 
-def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = ApexPlanner()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+def main(args=None) -> int:
+    return run(ApexPlanner, args)
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

@@ -20,9 +20,8 @@ import time
 from collections import deque
 
 import numpy as np
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
@@ -34,6 +33,7 @@ from mdslip_core.plant import Command, Event, Limits, Phase, Plant
 from . import conversions as cv
 from . import topics
 from .diagnostics import ERROR, OK, WARN, Diagnostics
+from .entry import run
 from .params import ROBOT, Spec, declare, robot_params
 
 SPECS = ROBOT + (
@@ -79,6 +79,7 @@ class Simulator(Node):
         self.apexes: list[Apex] = []
         self.falls = 0
         self.done = False
+        self.finished = Future()  # completed when max_strides apexes are done
         self.started = False
         self.tick = 0
         self.awaiting = None   # (ns, need_plan) of the sample waiting for its answer
@@ -277,7 +278,14 @@ class Simulator(Node):
         if self.cfg["reset_on_fall"]:
             self.reset()
         else:
-            self.done = True
+            self._finish("stopped after a fall (reset_on_fall is false)")
+
+    def _finish(self, why: str):
+        self.done, self.awaiting = True, None
+        self.diag.report("finished", OK, f"{why}: {len(self.apexes) - 1} strides, "
+                         f"{self.falls} falls", log=True)
+        if not self.finished.done():
+            self.finished.set_result(True)
 
     # -- outputs -------------------------------------------------------------------------------
     def _noisy(self, x: PolarState) -> PolarState:
@@ -321,8 +329,7 @@ class Simulator(Node):
         ns = cv.stamp_ns(self.plant.t, self.p)
         n = self.cfg["max_strides"]
         if n and len(self.apexes) > n:
-            self.done = True
-            self.awaiting = None
+            self._finish(f"{n} strides done")
             return
         if self.lockstep:
             self._await(need_plan=True)
@@ -367,19 +374,9 @@ class Simulator(Node):
         self.sat_count = [0, 0]
 
 
-def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = Simulator()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+def main(args=None) -> int:
+    return run(Simulator, args)
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

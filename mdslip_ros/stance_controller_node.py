@@ -20,9 +20,7 @@ import math
 import time
 from collections import deque
 
-import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from mdslip_core.plant import Command
@@ -30,6 +28,7 @@ from mdslip_core.plant import Command
 from . import conversions as cv
 from . import topics
 from .diagnostics import ERROR, WARN, Diagnostics
+from .entry import run
 from .params import MODEL, ROBOT, Spec, declare, make_model, robot_params
 
 SPECS = ROBOT + (
@@ -177,19 +176,9 @@ class StanceController(Node):
             self.send(self.safe_command(), self.last_ns)
 
 
-def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = StanceController()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+def main(args=None) -> int:
+    return run(StanceController, args)
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

@@ -10,9 +10,7 @@ heights beyond it.
 from __future__ import annotations
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import Point
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -22,6 +20,7 @@ from mdslip_core.terrains import CsvTerrain, paper_terrain
 from . import conversions as cv
 from . import topics
 from .diagnostics import OK, Diagnostics
+from .entry import run
 from .params import ROBOT, Spec, declare, robot_params
 
 SPECS = ROBOT + (
@@ -84,19 +83,9 @@ class TerrainNode(Node):
         return MarkerArray(markers=[m])
 
 
-def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = TerrainNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+def main(args=None) -> int:
+    return run(TerrainNode, args)
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

@@ -1,0 +1,37 @@
+"""The shared ``main()`` body of the node executables (ros2 demo_nodes_py style)."""
+from __future__ import annotations
+
+import sys
+
+import rclpy
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
+
+
+def run(node_cls, args=None) -> int:
+    """Create ``node_cls()``, spin it on an EventsExecutor until Ctrl-C / SIGTERM (rclpy
+    shuts the context down) or, if the node has a ``finished`` future (the simulator's
+    ``max_strides``), until that completes.  Returns the exit status (1 if the node could
+    not be created)."""
+    rclpy.init(args=args)
+    node, status = None, 0
+    try:
+        try:
+            node = node_cls()
+        except (ValueError, ParameterException) as e:  # refused parameters, range named
+            print(f"{node_cls.__name__}: {e}", file=sys.stderr)
+            return 1
+        executor = EventsExecutor()
+        executor.add_node(node)
+        finished = getattr(node, "finished", None)
+        # short spins so that the SIGINT/SIGTERM shutdown of the context is seen
+        while rclpy.ok() and not (finished is not None and finished.done()):
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status
