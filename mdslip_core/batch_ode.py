@@ -23,7 +23,7 @@ from scipy.integrate import DOP853
 
 from .batch_mdslip import _hermite_root
 from .batch_roots import illinois
-from .model import Failure
+from .model import Failure, PolarState
 from .slip import TDSLIP
 
 STEP = 0.3  #: fixed step x rate (0.4 already gives ~7e-8 against the scalar map)
@@ -48,6 +48,7 @@ def _slice(coefs):
 
 _A_SLICE = [_slice(row) for row in _A_PERM]
 _B_SLICE = _slice(_B_PERM)
+TAIL_ITER, TAIL_SIZE = 12, 8  #: after this many secant rounds, <= this many go scalar
 EVENT_TOL = 1e-6  #: last Newton step on an event time; error after it ~ (w/2) 1e-12
 LIFTOFF, HORIZONTAL, COLLAPSE = 0, 1, 2
 COS, SIN, NSTATE = 4, 5, 6  #: state rows: r, th, r', th', cos th, sin th
@@ -339,8 +340,11 @@ def _tdslip(model: TDSLIP, x0, alpha, passive, want_work, bound, guess):
     fail[idx] = Failure.NO_LIFTOFF  # until converged
     act = all_i
     xa, ga, xb = x0_, g0, x1
-    for _ in range(model.max_iter):
+    for it in range(model.max_iter):
         if act.size == 0:
+            break
+        if it >= TAIL_ITER and act.size <= TAIL_SIZE:  # a few slow ones: scalar model
+            _scalar_tail(model, x0, alpha, idx[act], (fail, t_ev, x_ev, lb), tau0, t_f)
             break
         g1, run = g(act, xb)
         j = idx[act]
@@ -355,6 +359,27 @@ def _tdslip(model: TDSLIP, x0, alpha, passive, want_work, bound, guess):
         cont = fin & ~conv & (nxt > 0.0)
         act, xa, ga, xb = act[cont], xb[cont], g1[cont], nxt[cont]
     return (fail, t_ev, x_ev, lb), tau0, t_f
+
+
+def _scalar_tail(model: TDSLIP, x0, alpha, hoppers, res, tau0, t_f):
+    """Finish ``hoppers`` with the scalar TD-SLIP law (its own secant from the start).
+
+    A vectorised secant round on one or two hoppers costs as much Python dispatch as
+    on thousands; the scalar model gives exactly the scalar map's outcome instead.
+    """
+    fail, t_ev, x_ev, lb = res
+    for h in hoppers:
+        law = model.stance_law(PolarState(*(float(v) for v in x0[:, h])), float(alpha[h]))
+        out = law.outcome
+        fail[h], lb[h] = int(out.failure), -np.inf  # -inf: check body clearance by sampling
+        tau0[h], t_f[h] = law.tau0, np.inf if law.t_f is None else law.t_f
+        if out.failure:
+            continue
+        t_ev[h] = out.t_lo
+        x_ev[:4, h] = out.liftoff.as_array()
+        if x_ev.shape[0] > NSTATE:
+            x_ev[HIP, h], x_ev[DAMP, h] = out.work["hip"], out.work["damping"]
+            x_ev[POS, h] = out.work["positive"]
 
 
 def _resample(k, c, x0, tau0, t_f, t):
