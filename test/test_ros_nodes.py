@@ -478,3 +478,38 @@ def test_simulator_control_delay_applies_old_commands(ctx):
         assert applied[3].dr_act == pytest.approx(sent[1].dr_act, abs=1e-12)
     finally:
         sim.destroy_node()
+
+
+def test_csv_terrain_node(ctx, tmp_path):
+    """A CSV profile in metres is published (scaled by r0) and rebuilt identically."""
+    from mdslip_ros.terrain_node import TerrainNode
+    path = tmp_path / "bump.csv"
+    path.write_text("y,z\n0.0,0.0\n1.0,0.1\n2.0,0.0\n")
+    node = TerrainNode(context=ctx, parameter_overrides=[
+        Parameter("terrain", value="csv"), Parameter("csv_path", value=str(path)),
+        Parameter("rest_length", value=0.5), Parameter("profile_length", value=4.0)])
+    try:
+        p = node.p
+        terrain = cv.terrain_from_profile(node.profile, p)
+        for y_m, z_m in ((0.5, 0.05), (1.0, 0.1), (1.5, 0.05), (3.0, 0.0), (-1.0, 0.0)):
+            z = float(terrain.height(cv.core(y_m, "length", p)))
+            assert cv.si(z, "length", p) == pytest.approx(z_m, abs=1e-12)
+    finally:
+        node.destroy_node()
+
+
+def test_stack_main_job_writes_outputs(tmp_path):
+    """The README job end to end: exit 0, apex CSV, PNG and (recorder present) a bag."""
+    from mdslip_ros.stack import main
+    out = tmp_path / "run"
+    status = main(["--terrain", "2", "--strides", "2", "--target-z", "1.2",
+                   "--target-ydot", "3.13", "--rate", "500", "--out", str(out)])
+    assert status == 0
+    rows = (out / "apexes.csv").read_text().splitlines()
+    assert rows[0] == "stride,x_m,z_m,xdot_mps" and len(rows) == 4
+    assert (out / "apex_tracking.png").stat().st_size > 0
+    try:
+        import mdslip_ros.recorder_node  # noqa: F401
+    except ImportError:
+        return
+    assert (out / "bag" / "metadata.yaml").exists()
