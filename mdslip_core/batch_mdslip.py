@@ -55,7 +55,12 @@ def stance(k, c, rd, th, thd, C0, C1, horizon, want_work=False):
         t_lo[idx] = x
         late = idx[t_lo[idx] > horizon]  # the scalar search clips at the horizon
         fail[late], t_lo[late] = Failure.NO_LIFTOFF, np.nan
-    lo_state = state(t_lo, th, coef, k, C0, C1)
+    lo_state = np.full((4, n), np.nan)
+    if idx.size:
+        good = local.good & (fail[idx] == 0)
+        lo_state[:, idx[good]] = local.state(t_lo[idx[good]], np.flatnonzero(good))
+        rest = idx[~good]
+        lo_state[:, rest] = state(t_lo[rest], th[rest], coef[:, rest], k, C0[rest], C1[rest])
     work = _work(k, c, rd, th, thd, coef, C0, C1, t_lo, lo_state[2]) if want_work else None
     return fail, t_lo, lo_state, work
 
@@ -196,7 +201,7 @@ class _LocalForce:
         a0, a1, b0, b1 = coef
         self.k, self.w = k, math.sqrt(k)
         self.a0, self.a1, self.b0, self.b1, self.C0 = a0, a1, b0, b1, C0
-        self.cc1, self.sc1 = np.cos(C1), np.sin(C1)
+        self.C1, self.cc1, self.sc1 = C1, np.cos(C1), np.sin(C1)
         self.ha, self.hb = 0.5 * (b1 + b0), 0.5 * (b1 - b0)  # a/2, b/2
         self.q = self.ha * self.hb  # s^2 = ab/4
         self.t_a = t_a
@@ -206,9 +211,10 @@ class _LocalForce:
         self.den = np.where(half, 1.0 + cphi, sphi)
         with np.errstate(invalid="ignore"):
             self.good = ((np.abs(self.q) * width**2 <= 0.1) & (np.abs(b0) <= 50.0)
-                         & np.isfinite(self.q))
+                         & (np.abs(C1) <= 1.0) & np.isfinite(self.q))  # |phi| < pi
 
-    def __call__(self, t, i):
+    def _at(self, t, i):
+        """cos phi, sin phi, cos wt, sin wt at time t for hoppers i."""
         d = t - self.t_a[i]
         c, s = _series(-self.q[i] * d * d)
         s *= d
@@ -217,12 +223,15 @@ class _LocalForce:
         y = c * den - self.hb[i] * s * num
         n2, d2 = x * x, y * y
         inv = 1.0 / (n2 + d2)
-        cphi, sphi = (d2 - n2) * inv, 2.0 * x * y * inv
         wd = self.w * d
         cd, sd = _series(-wd * wd)
         sd *= wd
-        cw = self.cw[i] * cd - self.sw[i] * sd  # cos(w t), sin(w t)
-        sw = self.sw[i] * cd + self.cw[i] * sd
+        return ((d2 - n2) * inv, 2.0 * x * y * inv, self.cw[i] * cd - self.sw[i] * sd,
+                self.sw[i] * cd + self.cw[i] * sd)
+
+    def __call__(self, t, i):
+        """(F, dF/dt) at time t for hoppers i."""
+        cphi, sphi, cw, sw = self._at(t, i)
         a0, a1, b0, C0 = self.a0[i], self.a1[i], self.b0[i], self.C0[i]
         cc1, sc1 = self.cc1[i], self.sc1[i]
         spring = a0 * cw + a1 * sw
@@ -233,6 +242,14 @@ class _LocalForce:
         sin_th = sphi * cc1 - cphi * sc1
         thdd = -b0 * sphi * thd
         return f, -sin_th * thd - rd * thd * thd - 2.0 * r * thd * thdd - self.k * (rd - C0)
+
+    def state(self, t, i):
+        """(r, theta, r', theta') at time t for hoppers i (eqs 19, 17, 20)."""
+        cphi, sphi, cw, sw = self._at(t, i)
+        a0, a1, C0 = self.a0[i], self.a1[i], self.C0[i]
+        r = 1.0 - a0 + a0 * cw + a1 * sw + C0 * t
+        rd = self.w * (a1 * cw - a0 * sw) + C0
+        return r, np.arctan2(sphi, cphi) - self.C1[i], rd, self.b0[i] * cphi + self.b1[i]
 
 
 def _hermite_root(dt, f0, f1, d0, d1, iters=4):
