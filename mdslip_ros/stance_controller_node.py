@@ -155,11 +155,16 @@ class StanceController(Node):
         self.send(self.flight_command(), ns)
 
     def _on_plan(self, msg):
+        """A plan answers an apex: if that apex is newer than the touchdown of the current
+        stance (a stance that ended without liftoff, e.g. a fall and reset), the hopper is in
+        flight.  A late plan for the apex before this stance only updates the next stride."""
         ns = cv.from_stamp(msg.header.stamp)
         try:
             self.theta_td, self.controls = cv.plan_from_msg(msg, self.model_name, self.p)
         except ValueError as e:
             self.diag.bad_input(topics.PLAN, e, "previous plan kept")
+        if self.in_stance and ns > self.t0_ns:
+            self.law = None
         if not self.in_stance and ns >= self.last_ns:
             self.last_ns = ns
             self.send(self.flight_command(), ns)

@@ -150,10 +150,13 @@ def test_open_loop_models_match_core_apex_map(ctx, model, controls):
 
 # -- faults: falls, reset, saturation ---------------------------------------------------------
 def test_fall_is_detected_and_reset(ctx):
-    """Open loop with a touchdown angle that cannot support the body: falls, resets, goes on."""
+    """Open loop with a touchdown angle that cannot support the body: falls in stance,
+    resets, goes on; the controller follows the reset (the post-reset apex is answered
+    without a lockstep timeout)."""
     _, falls, counts = run_stack(ctx, P, 500.0, 3, planner={"planner_mode": "fixed",
                                                             "fixed_theta_td": 1.2})
     assert falls == 3 and counts["fall"] == 3
+    assert "lockstep_timeout" not in counts
 
 
 def test_torque_saturation_is_reported(ctx):
