@@ -15,6 +15,7 @@ import threading
 import time
 
 import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
@@ -175,9 +176,9 @@ def main(args=None) -> int:
         node.drain(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ValueError, rclpy.exceptions.InvalidParameterValueException) as exc:
+    except (ValueError, ParameterException) as exc:  # refused parameters (range named)
         rclpy.logging.get_logger("recorder").error(f"refused: {exc}")
-        code = 2
+        code = 1  # as the other node executables (mdslip_ros.entry)
     finally:
         if node is not None:
             node.destroy_node()

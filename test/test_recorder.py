@@ -280,7 +280,7 @@ def test_bad_parameters_are_refused(tmp_path, args, expect):
         code = proc.popen.wait(30)
     finally:
         proc.stop()
-    assert code == 2 and expect in proc.output(), proc.output()
+    assert code == 1 and expect in proc.output(), proc.output()
     assert not (tmp_path / "b").exists()
 
 
@@ -292,7 +292,7 @@ def test_existing_output_is_refused(tmp_path):
         code = proc.popen.wait(30)
     finally:
         proc.stop()
-    assert code == 2 and "exists already" in proc.output()
+    assert code == 1 and "exists already" in proc.output()
     assert list((tmp_path / "b").iterdir()) == []
 
 
