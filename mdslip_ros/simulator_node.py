@@ -6,9 +6,10 @@ arrived; after an apex only when the planner's plan *and* the controller's
 answer to it (both stamped with the apex) have arrived.  A sample that gets no
 answer within ``lockstep_timeout`` wall seconds is advanced with the last command
 and reported on /diagnostics.  Real time (``real_time_factor > 0``): a wall timer
-advances one tick per ``1/(control_rate*real_time_factor)`` s with the latest
-command.  Events (touchdown, liftoff, apex) split a tick: the state at the
-event is published on the event topic and answered like a tick.
+advances one tick per ``1/(control_rate*real_time_factor)`` s with the latest command
+(a lag behind the wall clock is reported, not caught up in bursts of stale commands).
+Events (touchdown, liftoff, apex) split a tick: the state at the event is published on
+the event topic and answered like a tick.
 
 Real-robot effects (default ideal): stroke and torque limits, seeded Gaussian
 noise on the published leg state, and a control delay of whole samples.
@@ -35,6 +36,8 @@ from . import topics
 from .diagnostics import ERROR, OK, WARN, Diagnostics
 from .entry import run
 from .params import ROBOT, Spec, declare, robot_params
+
+RT_MAX_TICKS = 1  #: ticks per real-time timer call (no catch-up bursts)
 
 SPECS = ROBOT + (
     Spec("control_rate", 1000.0, "control (sample) rate [Hz]", 1.0, 1e6, read_only=True),
@@ -96,6 +99,7 @@ class Simulator(Node):
         self.state_period = cv.core(1.0 / self.cfg["state_rate"], "time", self.p)
         self.create_timer(0.01, self._watch)
         if self.cfg["real_time_factor"] > 0.0:
+            self.rt_origin, self.rt_reported = None, -math.inf
             period = 1.0 / (self.cfg["control_rate"] * self.cfg["real_time_factor"])
             self.create_timer(period, self._real_time_tick)
         self.create_service(Trigger, topics.RESET_SERVICE, self._reset_srv)
@@ -239,12 +243,27 @@ class Simulator(Node):
             self._advance(self._delayed(self.cmd))
 
     def _real_time_tick(self):
-        """Real-time mode: one tick (and the events inside it) with the latest command."""
+        """Real-time mode: advance ``RT_MAX_TICKS`` tick(s) with the latest command unless sim
+        time is ahead of wall time x real_time_factor; a lag of more than 10 ticks is
+        reported (once per wall second)."""
         if not self.started:
             return
-        t_next = (self.tick + 1) * self.dt
-        while not self.done and self.plant.t < t_next:
-            self._advance(self._delayed(self.cmd))
+        now = time.monotonic()
+        if self.rt_origin is None:
+            self.rt_origin = (now, self.plant.t)
+        goal = self.rt_origin[1] + cv.core((now - self.rt_origin[0]) * self.cfg[
+            "real_time_factor"], "time", self.p)
+        for _ in range(RT_MAX_TICKS):
+            if self.done or self.plant.t >= goal:
+                break
+            t_next = (self.tick + 1) * self.dt
+            while not self.done and self.plant.t < t_next:
+                self._advance(self._delayed(self.cmd))
+        if goal - self.plant.t > 10 * self.dt and now - self.rt_reported > 1.0:
+            self.rt_reported = now
+            lag = cv.si(goal - self.plant.t, "time", self.p)
+            self.diag.report("real_time_lag", WARN, f"sim time lags the wall clock by "
+                             f"{lag:.3f} s", lag=lag)
 
     def _delayed(self, cmd: Command) -> Command:
         """The command to apply now: the one received ``control_delay`` samples ago."""
