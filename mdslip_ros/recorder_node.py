@@ -15,12 +15,15 @@ import threading
 import time
 
 import rclpy
-from rclpy.exceptions import ParameterException
+from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from rclpy.validate_full_topic_name import validate_full_topic_name
+from rclpy.validate_topic_name import validate_topic_name
 
 from mdslip_ros import topics
 from mdslip_ros.bag import STORAGES, BagWriter, qos_from_rclpy
@@ -76,7 +79,6 @@ class RecorderNode(Node):
         output = p["output"] or time.strftime("mdslip_%Y%m%d_%H%M%S", time.gmtime())
         self.bag = BagWriter(output, storage=p["storage"])
         self._subs = {}
-        self.received = 0
         self._last_rx = time.monotonic()
         self._timer = self.create_timer(float(p["discovery_period"]), self.discover)
         self.get_logger().info(f"recording to {self.bag.path} ({p['storage']})")
@@ -88,8 +90,11 @@ class RecorderNode(Node):
         resolved = set()
         for name in names:
             try:
-                resolved.add(self.resolve_topic_name(name))
-            except Exception as exc:  # rclpy raises its own name-validation errors
+                validate_topic_name(name)
+                full = self.resolve_topic_name(name)
+                validate_full_topic_name(full)
+                resolved.add(full)
+            except (NameValidationException, _rclpy.RCLError) as exc:  # rcl's resolve errors
                 raise ValueError(f"topics: {name!r} is not a valid topic name ({exc})") from None
         return resolved
 
@@ -124,7 +129,6 @@ class RecorderNode(Node):
     def _on_message(self, topic: str, raw: bytes) -> None:
         if self.bag.is_open:
             self.bag.write(topic, self.get_clock().now().nanoseconds, raw)
-            self.received += 1
             self._last_rx = time.monotonic()
 
     @property

@@ -272,6 +272,7 @@ def test_msg_files_give_the_same_definitions_as_the_store():
     (["-p", "discovery_period:=100.0"], "Max: 10.0"),
     (["-p", "storage:=rosbag"], "storage must be one of ['mcap', 'sqlite3'], got 'rosbag'"),
     (["-p", "topics:=['bad topic']"], "topics: 'bad topic' is not a valid topic name"),
+    (["-p", "topics:=['/a//b']"], "topics: '/a//b' is not a valid topic name"),
 ])
 def test_bad_parameters_are_refused(tmp_path, args, expect):
     proc = Proc([executable("recorder"), "--ros-args", "-p", f"output:={tmp_path / 'b'}", *args],
