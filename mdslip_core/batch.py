@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import batch_mdslip
+from . import batch_mdslip, batch_ode
 from .batch_flight import touchdown
 from .hopper import HopperModel
 from .mdslip import MDSLIP, coefficients, state
@@ -185,7 +185,6 @@ def _stance(model, rd, th, thd, ctrl, want_work, rough, tf_guess=None):
               if rough else None)
         return fail, t_lo, np.array(x_lo), wk, sample, lb
     if isinstance(model, (TDSLIP, SLIP)):
-        from . import batch_ode
         alpha = ctrl.get("alpha", np.zeros_like(th))
         return batch_ode.stance(model, rd, th, thd, alpha, want_work, rough, tf_guess)
     raise ValueError(f"batch_apex_map supports SLIP, TDSLIP and MDSLIP, got {model!r}")

@@ -19,6 +19,7 @@ import math
 
 import numpy as np
 
+from .batch_roots import hermite_root
 from .mdslip import _GL_W, _GL_X, StanceLaw, coefficients, state
 from .model import Failure, PolarState
 from .riccati import _cs
@@ -44,7 +45,7 @@ def stance(k, c, rd, th, thd, C0, C1, horizon, want_work=False):
     t_lo = np.full(n, np.nan)
     if idx.size:
         local = _LocalForce(k, coef[:, idx], C0[idx], C1[idx], lo, hi - lo, c_lo, s_lo)
-        x = lo + _hermite_root(hi - lo, f_lo, f_hi, d_lo, d_hi) * (hi - lo)
+        x = lo + hermite_root(hi - lo, f_lo, f_hi, d_lo, d_hi) * (hi - lo)
         g = np.flatnonzero(local.good)
         x[g] = _newton(lambda t, i: local(t, g[i]), x[g], lo[g], hi[g])
         b = np.flatnonzero(~local.good)
@@ -250,20 +251,6 @@ class _LocalForce:
         r = 1.0 - a0 + a0 * cw + a1 * sw + C0 * t
         rd = self.w * (a1 * cw - a0 * sw) + C0
         return r, np.arctan2(sphi, cphi) - self.C1[i], rd, self.b0[i] * cphi + self.b1[i]
-
-
-def _hermite_root(dt, f0, f1, d0, d1, iters=4):
-    """Root s in [0, 1] of the cubic Hermite interpolant of F on the bracket."""
-    m0, m1 = d0 * dt, d1 * dt
-    s = np.clip(f0 / (f0 - f1), 0.0, 1.0)
-    for _ in range(iters):
-        s2, s3 = s * s, s * s * s
-        p = (2 * s3 - 3 * s2 + 1) * f0 + (s3 - 2 * s2 + s) * m0 + (3 * s2 - 2 * s3) * f1 \
-            + (s3 - s2) * m1
-        dp = (6 * s2 - 6 * s) * (f0 - f1) + (3 * s2 - 4 * s + 1) * m0 + (3 * s2 - 2 * s) * m1
-        with np.errstate(invalid="ignore", divide="ignore"):
-            s = np.clip(s - p / dp, 0.0, 1.0)
-    return np.where(np.isfinite(s), s, 0.5)
 
 
 def _samples(flow, par, t, k, w):

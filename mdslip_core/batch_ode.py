@@ -21,8 +21,7 @@ import math
 import numpy as np
 from scipy.integrate import DOP853
 
-from .batch_mdslip import _hermite_root
-from .batch_roots import illinois
+from .batch_roots import hermite_root, illinois
 from .model import Failure, PolarState
 from .slip import TDSLIP
 
@@ -231,7 +230,7 @@ def _locate(ode, t, x, x_new, g, g_new, s, i):
 
 def _event_time(ode, t, x, g0, g1, d0, d1, s, i, e):
     """Root in (0, s] of event e along a DOP853 step of variable length."""
-    sig = np.where(g1 == 0.0, s, _hermite_root(s, g0, g1, d0, d1) * s)
+    sig = np.where(g1 == 0.0, s, hermite_root(s, g0, g1, d0, d1) * s)
     act = np.flatnonzero(g1 != 0.0)
     done = g1 == 0.0
     for _ in range(8):

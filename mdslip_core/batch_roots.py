@@ -1,4 +1,4 @@
-"""Vectorised bracketed root finding for the batch engine (one root per hopper)."""
+"""Vectorised root finding for the batch engine (one root per hopper)."""
 from __future__ import annotations
 
 import numpy as np
@@ -47,3 +47,18 @@ def illinois(fun, a, b, fa, fb, xtol=1e-15, ftol=0.0, maxiter=200):
         done = (np.abs(fm) <= ftol) | (np.minimum(width, step) <= tol) | ~np.isfinite(fm)
         act = act[~done]
     return x
+
+
+def hermite_root(dt, f0, f1, d0, d1, iters=4):
+    """Root, as a fraction s in [0, 1] of the bracket, of the cubic Hermite interpolant
+    with values f0, f1 and slopes d0, d1 at the bracket ends (width dt): a Newton start."""
+    m0, m1 = d0 * dt, d1 * dt
+    s = np.clip(f0 / (f0 - f1), 0.0, 1.0)
+    for _ in range(iters):
+        s2, s3 = s * s, s * s * s
+        p = (2 * s3 - 3 * s2 + 1) * f0 + (s3 - 2 * s2 + s) * m0 + (3 * s2 - 2 * s3) * f1 \
+            + (s3 - s2) * m1
+        dp = (6 * s2 - 6 * s) * (f0 - f1) + (3 * s2 - 4 * s + 1) * m0 + (3 * s2 - 2 * s) * m1
+        with np.errstate(invalid="ignore", divide="ignore"):
+            s = np.clip(s - p / dp, 0.0, 1.0)
+    return np.where(np.isfinite(s), s, 0.5)
