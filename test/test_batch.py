@@ -84,6 +84,14 @@ def test_mdslip_batch_equals_scalar(terrain):
     assert np.sum(codes == 0) > 30 and len(set(codes) - {0}) >= 3  # successes and failures
 
 
+@pytest.mark.parametrize("k", [15.0, 100.0])
+def test_batch_equals_scalar_across_the_stiffness_sweep(k):
+    """Grids and step sizes scale with sqrt(k): check the ends of the paper's k sweep."""
+    for model, n, tol in ((MDSLIP(k, 0.96), 150, 1e-8), (SLIP(k, 0.5), 40, 1e-7)):
+        codes = compare(model, sample(model, n, seed=11), Flat(), tol)
+        assert np.any(codes == 0) and np.any(codes != 0)
+
+
 def test_mdslip_batch_on_paper_terrain():
     model = MDSLIP(36.0, 0.96)
     codes = compare(model, sample(model, 150, seed=2), _paper_terrain(3), 1e-8)
