@@ -85,7 +85,8 @@ def _bracket_liftoff(k, th, coef, C0, C1, fail, horizon):
     t0, first = 0.0, True
     while t0 < horizon and act.size:
         t = t0 + h * np.arange(1, CHUNK + 1)
-        (f, r, cphi, sphi, thd_t), jneg, collapse, horizontal = _samples(flow, par, t, k, w)
+        (f, r, cphi, sphi, thd_t), jneg, collapse, horizontal = _samples(flow, par, t, k, w,
+                                                                          C1[act])
         nf = (jneg == 0) if first else np.zeros(act.size, bool)
         fail[act[nf]] = Failure.NO_FLIGHT
         has = jneg < CHUNK
@@ -253,7 +254,7 @@ class _LocalForce:
         return r, np.arctan2(sphi, cphi) - self.C1[i], rd, self.b0[i] * cphi + self.b1[i]
 
 
-def _samples(flow, par, t, k, w):
+def _samples(flow, par, t, k, w, C1):
     """Scan the chunk's samples: ``(F, r, cos phi, sin phi, th')`` rows and the checks.
 
     Also returns, per hopper, the first row with ``F <= 0`` (``CHUNK`` if none) and
@@ -265,8 +266,8 @@ def _samples(flow, par, t, k, w):
     """
     a0, a1, b0, b1, c0, cc1, sc1 = par
     n = a0.size
-    rows = np.empty((5, t.size, n))
-    f, r, cphi, sphi, thd = rows
+    rows = np.empty((7, t.size, n))
+    f, r, cphi, sphi, thd, num, den = rows
     ch, m12, m21 = flow.m
     x, y = flow.num.copy(), flow.den.copy()
     base = 1.0 - a0
@@ -283,6 +284,7 @@ def _samples(flow, par, t, k, w):
         y *= ch
         y += v
         x, u = u, x
+        num[j], den[j] = x, y
         mul(x, x, out=v)  # cos phi = (y^2 - x^2)/(x^2 + y^2), sin phi = 2xy/(x^2 + y^2)
         mul(y, y, out=q)
         sub(q, v, out=cphi[j])
@@ -308,17 +310,24 @@ def _samples(flow, par, t, k, w):
         if may_collapse:
             collapse |= open_ & (r[j] <= 0.0)
         jneg[open_ & (f[j] <= 0.0)] = j
-        if j % 4 == 3 and not np.any(jneg == t.size):
-            break  # every hopper has its bracket; no later row is read
+        if j % 4 == 3:
+            scale = np.hypot(x, y)  # keep the projective pair finite (real B2 grows it)
+            x /= scale
+            y /= scale
+            if not np.any(jneg == t.size):
+                break  # every hopper has its bracket; no later row is read
     flow.num, flow.den = x, y
     flow.renormalise()
     # theta is monotone (autonomous scalar flow): |theta| over the prefix is largest at
-    # its first or last row, so the leg-horizontal check needs only those two rows
+    # its first or last row, so the leg-horizontal check needs theta only there, on the
+    # scalar map's branch theta = 2 atan2(num, den) - C1 (riccati.phi_of_t; a fast flow
+    # can reach |theta| > 3 pi/2 by the first sample, so cos theta alone is not enough)
     last = np.minimum(jneg, j)
     cols = np.arange(n)
-    horizontal = ((cphi[0] * cc1 + sphi[0] * sc1 <= 0.0)
-                  | (cphi[last, cols] * cc1 + sphi[last, cols] * sc1 <= 0.0))
-    return rows, jneg, collapse, horizontal
+    th_first = 2.0 * np.arctan2(num[0], den[0]) - C1
+    th_last = 2.0 * np.arctan2(num[last, cols], den[last, cols]) - C1
+    horizontal = (np.abs(th_first) >= math.pi / 2) | (np.abs(th_last) >= math.pi / 2)
+    return rows[:5], jneg, collapse, horizontal
 
 
 class _Flow:
