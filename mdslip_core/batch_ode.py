@@ -2,7 +2,8 @@
 
 Every hopper is advanced with the 12-stage, 8th-order Dormand-Prince tableau of
 :class:`scipy.integrate.DOP853` at its own fixed step ``h = STEP / rate``, ``rate =
-max(sqrt(k), 1.5 |th'_td|, 1.5 sqrt|tau0|)`` (spring, swing and torque time scales);
+max(sqrt(k), 1.5 max(|th'_td|, sqrt|tau0|) / r_min^2)`` (spring, swing and torque
+time scales, the swing at the expected deepest compression r_min);
 cos th and sin th ride along as states.  After each step the three terminal events
 of :func:`mdslip_core.slip.integrate_stance` are tested for a downward sign change
 (as ``solve_ivp`` does): leg force ``k(1 - r) - c r'`` (liftoff), ``cos th`` (leg
@@ -146,10 +147,16 @@ class _Stance:
         return np.array([-self.k * f[0] - self.c * f[2], f[COS], f[0]])
 
 
-def step_sizes(k, thd, tau0):
-    """Per-hopper fixed step: STEP over the fastest rate of spring, swing and torque."""
-    rate = np.maximum(math.sqrt(k), 1.5 * np.maximum(np.abs(thd), np.sqrt(np.abs(tau0))))
-    return STEP / rate
+def step_sizes(k, rd, thd, tau0):
+    """Per-hopper fixed step: STEP over the fastest rate of spring, swing and torque.
+
+    The swing rate is taken at the deepest compression, r_min ~ 1 - |r'_td|/w - 1/k
+    (angular momentum: th' ~ th'_td / r^2), so hard landings get finer steps.
+    """
+    w = math.sqrt(k)
+    r_min = np.clip(1.0 - np.abs(rd) / w - 1.0 / k, 0.2, 1.0)
+    swing = np.maximum(np.abs(thd), np.sqrt(np.abs(tau0))) / (r_min * r_min)
+    return STEP / np.maximum(w, 1.5 * swing)
 
 
 def integrate(k, c, x0, tau0, t_f, horizon, work=False, bound=True):
@@ -162,7 +169,7 @@ def integrate(k, c, x0, tau0, t_f, horizon, work=False, bound=True):
     n = x0.shape[1]
     ode = _Stance(k, c, tau0, t_f, work)
     x = initial_state(x0, work)
-    h = step_sizes(k, x0[3], tau0)
+    h = step_sizes(k, x0[2], x0[3], tau0)
     fail = np.full(n, int(Failure.NO_LIFTOFF))
     t_ev = np.full(n, np.nan)
     x_ev = np.full(x.shape, np.nan)

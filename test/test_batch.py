@@ -98,6 +98,14 @@ def test_mdslip_batch_on_paper_terrain():
     assert np.sum(codes == 0) > 20 and np.any(codes != 0)
 
 
+def test_soft_slip_hard_landings_on_paper_terrain():
+    """k = 15 with fast descents compresses the leg to r ~ 0.3, where th' ~ th'_td/r^2:
+    the integrator's step must follow the swing at the deepest compression."""
+    model = SLIP(15.0, 0.0)
+    codes = compare(model, sample(model, 200, seed=40), _paper_terrain(4), 1e-7)
+    assert np.sum(codes == 0) > 20 and np.any(codes != 0)
+
+
 @pytest.mark.parametrize("model,n", [(MDSLIP(36.0, 0.96), 120), (SLIP(36.0, 0.0), 50),
                                      (TDSLIP(36.0, 0.96), 40)], ids=lambda m: str(m))
 def test_body_hits_rough_ground(model, n):
