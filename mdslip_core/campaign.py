@@ -58,8 +58,8 @@ def _rows(table: dict) -> int:
 def run_chunked(task: Callable[[dict], dict], table: dict, *, chunk_size: int = 256,
                 out_dir: str | os.PathLike | None = None, config: dict | None = None,
                 executor: Executor | None = None, workers: int | None = None,
-                resume: bool = True, desc: str = "campaign", progress: bool | None = None
-                ) -> dict:
+                resume: bool = True, desc: str = "campaign", progress: bool | None = None,
+                stats: dict | None = None) -> dict:
     """Run ``task`` over ``table`` in chunks; return the concatenated result columns.
 
     ``task`` must be picklable (a module-level function or a ``functools.partial``
@@ -67,7 +67,8 @@ def run_chunked(task: Callable[[dict], dict], table: dict, *, chunk_size: int = 
     ``concurrent.futures.Executor`` (not shut down here); if None, a
     ``ProcessPoolExecutor(workers)`` is created (``workers=None`` = all cores),
     and ``workers=1`` runs in this process.  ``out_dir``: where chunks are saved
-    (None = keep in memory only).  ``resume=False`` discards saved chunks.
+    (None = keep in memory only).  ``resume=False`` discards saved chunks.  ``stats``
+    (a dict) receives ``loaded`` and ``computed`` chunk counts.
     """
     chunks = split(table, chunk_size)
     config = {"config": config or {}, "chunk_size": int(chunk_size), "rows": _rows(table),
@@ -77,6 +78,8 @@ def run_chunked(task: Callable[[dict], dict], table: dict, *, chunk_size: int = 
     if out is not None:
         results.update(_load_saved(out, len(chunks)))
     todo = [i for i in range(len(chunks)) if i not in results]
+    if stats is not None:
+        stats.update(loaded=len(results), computed=len(todo))
     bar = _bar(len(chunks), len(results), desc, progress)
     try:
         for i, res in _execute(task, chunks, todo, executor, workers):

@@ -321,8 +321,12 @@ def _header(out: Path, ol, db) -> list[str]:
                               "2 planners")):
         if r:
             x = r["settings"]
+            loaded = sum(v.get("loaded", 0) for v in r.get("chunks", {}).values())
+            total = loaded + sum(v.get("computed", 0) for v in r.get("chunks", {}).values())
+            wall = f"{r['seconds']:.0f}" + (f" (resumed: {loaded} of {total} chunks loaded "
+                                            "from disk, not timed here)" if loaded else "")
             lines.append(f"| {name} | {x['grid'][0]} x {x['grid'][1]} | {strides(x)} | "
-                         f"{r['seconds']:.0f} | {r['workers']} |")
+                         f"{wall} | {r['workers']} |")
     lines += ["", "Wall times are measured on the development machine (2 cores, shared with "
               "other jobs while it ran), including the fixed-point stage.", "",
               "## How the runs are set up", "",

@@ -66,8 +66,11 @@ def test_resume_from_saved_chunks_equals_an_uninterrupted_run(md_gaits, tmp_path
         redo.append(chunk["z0"][0])
         return TASK(chunk)
 
-    resumed = run_chunked(counting, table, chunk_size=4, out_dir=tmp_path, workers=1)
+    stats = {}
+    resumed = run_chunked(counting, table, chunk_size=4, out_dir=tmp_path, workers=1,
+                          stats=stats)
     assert len(redo) == 2 and not set(redo) & set(calls)  # only the missing chunks ran
+    assert stats == {"loaded": 2, "computed": 2}
     assert resumed.keys() == whole.keys()
     for k in whole:
         np.testing.assert_array_equal(resumed[k], whole[k])
