@@ -309,9 +309,10 @@ def _header(out: Path, ol, db) -> list[str]:
         s["flat_strides"] == 1000
     if s and not paper_size:
         label = "QUICK MODE" if quick else "REDUCED RUN"
+        dead = f", {db['settings']['deadbeat_strides']} deadbeat strides" if db else ""
         lines += [f"> **{label}** - these numbers come from a reduced run "
                   f"({s['grid'][0]} x {s['grid'][1]} ICs, {s['strides']} + {s['flat_strides']} "
-                  f"strides, {s['deadbeat_strides']} deadbeat strides), not the paper's 100 x "
+                  f"strides{dead}), not the paper's 100 x "
                   "100 ICs and 1000 + 1000 strides. Percentages are over a coarser grid and "
                   "fewer strides; compare tendencies, not digits.", ""]
     lines += ["| run | ICs | strides | wall time [s] | workers |", "|---|---|---|---:|---:|"]
@@ -480,7 +481,16 @@ def _deviations(ol, db) -> list[str]:
              "phase-2 flat ground is at height 0. The paper does not state its convention for "
              "terrains with a non-zero mean (4-7).",
              "* **Table 7 target.** The paper does not state the desired apex of its 10,000 "
-             "runs; we use each IC itself (see above). The stride count per run is ours too.",
+             "runs; we use each IC itself (see above). The stride count per run is ours too. "
+             "Our IC box includes very slow targets (ydot_d down to 0.032), where eq 45 divides "
+             "by a small speed: the few runs with the largest errors are mostly slow ones and "
+             "dominate the standard deviations. If the paper used one moderate target for all "
+             "runs, its errors would be smaller and more uniform.",
+             "* **Planner.** Our inverse solves its own prediction to |e| < 1e-12 where the "
+             "target is reachable (TD-SLIP, MD-SLIP; SLIP's single unknown gives a least-squares "
+             "plan), so the blind planner's error comes from the unseen terrain, and the "
+             "terrain-aware MD-SLIP planner (closed-form stance) tracks to about 1e-11 % where "
+             "its plans converge. The paper's solver and its tolerances are not given.",
              "* **Roundoff and stride count.** On terrain 1 each IC starts exactly on its "
              "fixed point, so only rounding perturbs it: an unstable gait with |lambda| = 1.05 "
              "needs about 700 strides to grow a 1e-16 error to 1e-4, and neutral SLIP gaits "
