@@ -1,6 +1,8 @@
 # Paper reproduction through the mdslip CLI, inside the venv that ./dev creates.
 #   make reproduce        - full Sect. 5 campaigns (Tables 4-7), DoA, energy, docs/reproduction.md
 #   make reproduce-quick  - the same at reduced size (10 x 10 ICs, 100 + 100 strides)
+#   make reproduce-reduced - the size of the committed docs/reproduction.md (30 x 30 ICs,
+#                           100 + 100 strides, 5 deadbeat strides; about 1 h on 2 shared cores)
 # Interrupted runs resume from the chunks saved in $(OUT); WORKERS=N limits the processes.
 DEV := ./dev
 OUT ?= out/reproduction
@@ -8,7 +10,9 @@ QUICK_OUT ?= out/reproduction-quick
 WORKERS ?=
 WFLAG := $(if $(WORKERS),--workers $(WORKERS),)
 
-.PHONY: reproduce reproduce-quick
+.PHONY: reproduce reproduce-quick reproduce-reduced
+REDUCED_OUT ?= out/reproduction-medium
+RED := --grid 30 30 --out $(REDUCED_OUT) $(WFLAG)
 
 reproduce:
 	$(DEV) mdslip campaign --table 4 --out $(OUT) $(WFLAG)
@@ -23,3 +27,10 @@ reproduce-quick:
 	$(DEV) mdslip doa --quick --out $(QUICK_OUT) $(WFLAG)
 	$(DEV) mdslip energy --quick --out $(QUICK_OUT) $(WFLAG)
 	$(DEV) mdslip report --out $(QUICK_OUT)
+
+reproduce-reduced:
+	$(DEV) mdslip campaign --table 4 $(RED) --strides 100 --flat-strides 100
+	$(DEV) mdslip campaign --table 7 $(RED) --deadbeat-strides 5
+	$(DEV) mdslip doa $(RED) --strides 200
+	$(DEV) mdslip energy $(RED)
+	$(DEV) mdslip report --out $(REDUCED_OUT)
