@@ -83,20 +83,29 @@ def test_resume_refuses_chunks_of_another_configuration(md_gaits, tmp_path):
         run_chunked(TASK, table, chunk_size=8, out_dir=tmp_path, workers=1, config={"n": 16})
 
 
-def test_process_pool_thread_pool_and_dask_give_identical_results(md_gaits):
-    table = _open_loop_rows(md_gaits)
-    ref = run_chunked(TASK, table, chunk_size=5, workers=2)  # ProcessPoolExecutor
+@pytest.fixture(scope="module")
+def pool_result(md_gaits):
+    return run_chunked(TASK, _open_loop_rows(md_gaits), chunk_size=5, workers=2)  # processes
+
+
+def test_process_pool_and_thread_pool_give_identical_results(md_gaits, pool_result):
     with ThreadPoolExecutor(2) as ex:
-        threads = run_chunked(TASK, table, chunk_size=3, executor=ex)
-    distributed = pytest.importorskip("distributed")
+        threads = run_chunked(TASK, _open_loop_rows(md_gaits), chunk_size=3, executor=ex)
+    for k in pool_result:
+        np.testing.assert_array_equal(threads[k], pool_result[k])
+    ok = pool_result["fail1"] == 0
+    assert ok.any() and np.all(np.isfinite(pool_result["z_f"][ok]))
+
+
+def test_dask_executor_gives_the_process_pool_results(md_gaits, pool_result):
+    distributed = pytest.importorskip("distributed")  # the optional ``dask`` extra
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
                                   dashboard_address=None) as cluster, \
             distributed.Client(cluster) as client:
-        dask = run_chunked(TASK, table, chunk_size=3, executor=client.get_executor())
-    for k in ref:
-        np.testing.assert_array_equal(threads[k], ref[k])
-        np.testing.assert_array_equal(dask[k], ref[k])
-    assert np.any(ref["fail1"] == 0) and np.all(np.isfinite(ref["z_f"][ref["fail1"] == 0]))
+        dask = run_chunked(TASK, _open_loop_rows(md_gaits), chunk_size=3,
+                           executor=client.get_executor())
+    for k in pool_result:
+        np.testing.assert_array_equal(dask[k], pool_result[k])
 
 
 # -- gaits and eq 43 --------------------------------------------------------------
