@@ -120,9 +120,9 @@ def _trajectory(apex: Apex, res: StrideResult, st: StanceOutcome, n: int = 60) -
     if res.apex is not None:
         t_u = np.linspace(0.0, res.t_flight_up, n)
         y0, z0 = parts[-1][1][-1], parts[-1][2][-1]
-        zd = res.t_flight_up
+        zd_lo = res.t_flight_up  # liftoff vertical speed equals the ascent time (g = 1)
         parts.append((res.t_flight_down + st.t_lo + t_u, y0 + res.apex.ydot * t_u,
-                      z0 + zd * t_u - 0.5 * t_u**2, 0))
+                      z0 + zd_lo * t_u - 0.5 * t_u**2, 0))
     return {"t": np.concatenate([p[0] for p in parts]),
             "y": np.concatenate([p[1] for p in parts]),
             "z": np.concatenate([p[2] for p in parts]),

@@ -101,3 +101,10 @@ def make_model(name: str, p: RobotParams):
     """The core model of ``name`` with the robot's dimensionless k, c."""
     from mdslip_core import MDSLIP, SLIP, TDSLIP
     return {"MDSLIP": MDSLIP, "TDSLIP": TDSLIP, "SLIP": SLIP}[name](p.k, p.c)
+
+
+def declare_model_node(node, specs):
+    """Declare ``specs`` on a node running a core model: (cfg, robot params, model name, model)."""
+    cfg = declare(node, specs)
+    p = robot_params(cfg)
+    return cfg, p, cfg["model"], make_model(cfg["model"], p)

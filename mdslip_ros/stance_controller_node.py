@@ -29,7 +29,7 @@ from . import conversions as cv
 from . import topics
 from .diagnostics import ERROR, WARN, Diagnostics
 from .entry import run
-from .params import MODEL, ROBOT, Spec, declare, make_model, robot_params
+from .params import MODEL, ROBOT, Spec, declare_model_node
 
 SPECS = ROBOT + (
     MODEL,
@@ -45,10 +45,7 @@ class StanceController(Node):
 
     def __init__(self, name: str = "stance_controller", **kwargs):
         super().__init__(name, **kwargs)
-        self.cfg = declare(self, SPECS)
-        self.p = robot_params(self.cfg)
-        self.model_name = self.cfg["model"]
-        self.model = make_model(self.model_name, self.p)
+        self.cfg, self.p, self.model_name, self.model = declare_model_node(self, SPECS)
         self.diag = Diagnostics(self)
         self.theta_td = self.cfg["theta_td_default"]
         self.controls = {n: 0.0 for n in self.model.controls}
