@@ -20,8 +20,8 @@ import math
 import numpy as np
 
 from .batch_roots import hermite_root
-from .mdslip import _GL_W, _GL_X, StanceLaw, coefficients, state
-from .model import Failure, PolarState
+from .mdslip import _GL_W, _GL_X, coefficients, stance_power, state
+from .model import Failure
 from .riccati import _cs
 
 CHUNK = 32  #: samples per pass, as in the scalar search
@@ -62,7 +62,7 @@ def stance(k, c, rd, th, thd, C0, C1, horizon, want_work=False):
         lo_state[:, idx[good]] = local.state(t_lo[idx[good]], np.flatnonzero(good))
         rest = idx[~good]
         lo_state[:, rest] = state(t_lo[rest], th[rest], coef[:, rest], k, C0[rest], C1[rest])
-    work = _work(k, c, rd, th, thd, coef, C0, C1, t_lo, lo_state[2]) if want_work else None
+    work = _work(k, c, rd, th, coef, C0, C1, t_lo, lo_state[2]) if want_work else None
     return fail, t_lo, lo_state, work
 
 
@@ -350,20 +350,16 @@ class _Flow:
         self.num, self.den = self.num[mask], self.den[mask]
 
 
-def _work(k, c, rd_td, th, thd, coef, C0, C1, t_lo, rd_lo):
-    """Stance work terms by 96-point Gauss-Legendre, with the scalar law's power formulas."""
-    law = StanceLaw.__new__(StanceLaw)  # array-valued law: reuse StanceLaw.power / __call__
+def _work(k, c, rd_td, th, coef, C0, C1, t_lo, rd_lo):
+    """Stance work terms by 96-point Gauss-Legendre on :func:`mdslip.stance_power`."""
 
     def col(v):
         return np.asarray(v, float)[:, None]
 
-    law.k, law.c, law.C0, law.C1 = k, c, col(C0), col(C1)
-    law.coef = tuple(col(x) for x in coef)
-    law.A0, law.A1, law.B0, law.B1 = law.coef
-    law.touchdown = PolarState(1.0, col(th), col(rd_td), col(thd))
     tt = np.where(np.isfinite(t_lo), t_lo, 0.0)[:, None]
     with np.errstate(invalid="ignore", divide="ignore"):
-        p_leg, p_hip, p_damp = law.power(0.5 * tt * (_GL_X + 1.0))
+        p_leg, p_hip, p_damp = stance_power(0.5 * tt * (_GL_X + 1.0), col(th),
+                                            tuple(col(x) for x in coef), k, c, col(C0), col(C1))
     w = 0.5 * tt * _GL_W
     preload = (c * rd_td) ** 2 / (2 * k)
     nan = np.where(np.isfinite(t_lo), 0.0, np.nan)

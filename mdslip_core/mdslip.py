@@ -68,6 +68,28 @@ def leg_force(t, theta_td, coef, k, C0=0.0, C1=0.0):
     return np.cos(th) - r * thd**2 - k * (a0 * np.cos(w * t) + a1 * np.sin(w * t))
 
 
+def control(t, x, coef, k, c, C0=0.0, C1=0.0):
+    """Stance law (dr_act, tau) of eqs 13 and 21 (corrected) on leg state x (arrays broadcast)."""
+    r, th, rd, thd = x
+    a0, _, b0, _ = coef
+    dr_act = (np.cos(th) - r * thd**2 + c * rd) / k - a0 + C0 * t
+    tau = 2.0 * r * rd * thd - r * np.sin(th) - b0 * r**2 * np.sin(th + C1) * thd
+    return dr_act, tau
+
+
+def stance_power(t, theta_td, coef, k, c, C0=0.0, C1=0.0):
+    """(leg actuator power F_k d(dr_act)/dt, hip power tau th', damping loss c r'^2) at ``t``."""
+    a0, a1, b0, _ = coef
+    r, th, rd, thd = state(t, theta_td, coef, k, C0, C1)
+    thdd = -b0 * np.sin(th + C1) * thd
+    wt = np.sqrt(k) * t
+    rdd = -k * (a0 * np.cos(wt) + a1 * np.sin(wt))
+    dr_act_dot = (-np.sin(th) * thd - rd * thd**2 - 2 * r * thd * thdd + c * rdd) / k + C0
+    dr_act, tau = control(t, (r, th, rd, thd), coef, k, c, C0, C1)
+    spring = k * (1.0 + dr_act - r)
+    return spring * dr_act_dot, tau * thd, c * rd**2
+
+
 class StanceLaw:
     """The MD-SLIP stance controller built at touchdown; the single source of truth.
 
@@ -89,10 +111,7 @@ class StanceLaw:
 
     def __call__(self, t, x):
         """(dr_act, tau) for measured leg state x = (r, theta, rdot, thetadot) at time t."""
-        r, th, rd, thd = x
-        dr_act = (np.cos(th) - r * thd**2 + self.c * rd) / self.k - self.A0 + self.C0 * t
-        tau = 2.0 * r * rd * thd - r * np.sin(th) - self.B0 * r**2 * np.sin(th + self.C1) * thd
-        return dr_act, tau
+        return control(t, x, self.coef, self.k, self.c, self.C0, self.C1)
 
     def predict(self, t):
         """Closed-form (r, theta, rdot, thetadot) at stance time(s) ``t``."""
@@ -105,15 +124,8 @@ class StanceLaw:
 
     def power(self, t):
         """Actuator powers (leg, hip) and damping loss rate at stance time(s) ``t``."""
-        r, th, rd, thd = self.predict(t)
-        thdd = -self.B0 * np.sin(th + self.C1) * thd
-        wt = math.sqrt(self.k) * np.asarray(t, float)
-        rdd = -self.k * (self.A0 * np.cos(wt) + self.A1 * np.sin(wt))
-        dr_act_dot = (-np.sin(th) * thd - rd * thd**2 - 2 * r * thd * thdd
-                      + self.c * rdd) / self.k + self.C0
-        dr_act, tau = self(t, (r, th, rd, thd))
-        spring = self.k * (1.0 + dr_act - r)
-        return spring * dr_act_dot, tau * thd, self.c * rd**2
+        return stance_power(np.asarray(t, float), self.touchdown.theta, self.coef, self.k,
+                            self.c, self.C0, self.C1)
 
     def work(self) -> dict:
         """Stance work terms (see :class:`mdslip_core.model.StrideResult`)."""
