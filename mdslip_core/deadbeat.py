@@ -96,8 +96,7 @@ class DeadbeatPlanner:
         self.target = _check_apex("target", target, need_speed=True)
         if self.target.z <= 0.0:
             raise ValueError(f"target.z must be > 0, got {target.z!r}")
-        self.terrain = terrain if terrain is not None else FLAT
-        self.predict_terrain = self.terrain if mode == "terrain" else FLAT
+        self.set_terrain(terrain)
         self.tol = check_finite("tol", tol, 0.0)
         self.names = ("theta_td",) + tuple(model.controls)
         self.bounds = dict(DEFAULT_BOUNDS)
@@ -110,6 +109,12 @@ class DeadbeatPlanner:
             self.bounds[key] = (lo, hi)
         self._last: dict | None = None  # warm start: previous plan's unknowns
         self._symmetric = MDSLIP(model.k, model.c)
+
+    def set_terrain(self, terrain: Terrain | None):
+        """Use ``terrain`` (None: flat) from the next plan on; the warm start is kept, so a
+        blind planner's plans do not depend on when a terrain arrives."""
+        self.terrain = terrain if terrain is not None else FLAT
+        self.predict_terrain = self.terrain if self.mode == "terrain" else FLAT
 
     # -- prediction ----------------------------------------------------------
     def _observed(self, apex: Apex) -> Apex:

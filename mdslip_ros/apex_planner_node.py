@@ -48,6 +48,7 @@ class ApexPlanner(Node):
         self.cfg, self.p, self.model_name, self.model = declare_model_node(self, SPECS)
         self.diag = Diagnostics(self)
         self.terrain = None
+        self.deferred = None  # (apex, ns) waiting for a terrain profile (terrain mode)
         self.last_ns = -1
         self.plans = []
         target = Apex(cv.core(self.cfg["target_z"], "length", self.p),
@@ -127,12 +128,18 @@ class ApexPlanner(Node):
         self.set_target(Apex(target.z, target.ydot), topics.TARGET_APEX)
 
     def _on_terrain(self, msg):
+        """A new ground profile; the warm start is kept (blind plans do not depend on when
+        the profile arrives).  An apex deferred for want of terrain is answered now."""
         try:
             self.terrain = cv.terrain_from_profile(msg, self.p)
         except ValueError as e:
             self.diag.bad_input(topics.TERRAIN_PROFILE, e, "terrain unchanged")
             return
-        self.planner = self._make_planner(self.target)
+        self.planner.set_terrain(self.terrain)
+        if self.deferred is not None:
+            apex, ns = self.deferred
+            self.deferred = None
+            self._answer(apex, ns)
 
     def _on_apex(self, msg):
         ns = cv.from_stamp(msg.header.stamp)
@@ -146,6 +153,14 @@ class ApexPlanner(Node):
             self.diag.bad_input(topics.APEX, e, "apex ignored, no plan")
             return
         self.last_ns = ns
+        if self.cfg["planner_mode"] == "terrain" and self.terrain is None:
+            self.deferred = (apex, ns)
+            self.diag.report("plan", WARN, "terrain mode: apex deferred until "
+                             f"{topics.TERRAIN_PROFILE} arrives", stamp_ns=ns)
+            return
+        self._answer(apex, ns)
+
+    def _answer(self, apex: Apex, ns: int):
         theta, controls = self.plan(apex, ns)
         self.pub.publish(cv.plan_msg(self.model_name, theta, controls, ns, self.p))
 

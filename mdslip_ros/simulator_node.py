@@ -120,10 +120,10 @@ class Simulator(Node):
 
     def _make_subscriptions(self):
         def sub(name, cb):
-            self.create_subscription(topics.TYPES[name], name, cb, topics.QOS[name])
-        sub(topics.LEG_COMMAND, self._on_command)
-        sub(topics.PLAN, self._on_plan)
-        sub(topics.TERRAIN_PROFILE, self._on_terrain)
+            return self.create_subscription(topics.TYPES[name], name, cb, topics.QOS[name])
+        self.subs = {topics.LEG_COMMAND: sub(topics.LEG_COMMAND, self._on_command),
+                     topics.PLAN: sub(topics.PLAN, self._on_plan),
+                     topics.TERRAIN_PROFILE: sub(topics.TERRAIN_PROFILE, self._on_terrain)}
         if self.cfg["real_time_factor"] > 0.0:
             sub(topics.FORWARD_COMMAND, self._on_forward_command)
 
@@ -214,10 +214,13 @@ class Simulator(Node):
             self._maybe_advance()
 
     def _peers_ready(self) -> bool:
-        """The planner and the controller listen (so the first apex is not lost)."""
-        return (self.pubs[topics.APEX].get_subscription_count() > 0
-                and self.pubs[topics.LEG_STATE].get_subscription_count() > 0
-                and self.count_publishers(topics.LEG_COMMAND) > 0)
+        """Every lockstep link is matched both ways (no first sample, event or answer is
+        lost to discovery): the planner and the controller listen to our samples and
+        events, and their plans and commands reach us."""
+        listened = (topics.APEX, topics.LEG_STATE, topics.TOUCHDOWN, topics.LIFTOFF)
+        answered = (topics.LEG_COMMAND, topics.PLAN)
+        return (all(self.pubs[t].get_subscription_count() > 0 for t in listened)
+                and all(self.subs[t].get_publisher_count() > 0 for t in answered))
 
     def _await(self, need_plan: bool = False):
         self.awaiting = (cv.stamp_ns(self.plant.t, self.p), need_plan)

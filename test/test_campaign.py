@@ -172,6 +172,7 @@ def test_terrain_aware_md_slip_planner_tracks_exactly_where_blind_does_not():
 
 
 # -- the paper's qualitative claim on a reduced campaign -----------------------------
+@pytest.mark.slow
 def test_failure_ordering_md_td_slip_on_a_reduced_grid():
     z, yd = cp.ic_grid(5, 5)
     gaits = {m: {"z0": z, "ydot0": yd, **cp.gait_controls(m, z, yd)} for m in cp.MODELS}

@@ -20,6 +20,7 @@ from pathlib import Path
 import pytest
 
 rclpy = pytest.importorskip("rclpy")
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 from rclpy.event_handler import PublisherEventCallbacks  # noqa: E402
 from ros_procs import Proc, processes, ros_context, spin_until  # noqa: E402
@@ -127,8 +128,10 @@ def test_installed_recorder_runs_like_ros2_run(workspace, tmp_path):
         procs.append(Proc([exe, "--ros-args", "-r", "__node:=colcon_recorder",
                            "-p", f"output:={out}", "-p", "topics:=[/colcon_probe]"],
                           tmp_path / "log", env=env))
-        assert spin_until(executor, lambda: matched and matched[-1] > 0, 30), procs[0].output()
-        assert "colcon_recorder" in node.get_node_names()
+        assert spin_until(executor, lambda: matched and matched[-1] > 0, 60), \
+            f"the installed recorder never subscribed to /colcon_probe:\n{procs[0].output()}"
+        assert spin_until(executor, lambda: "colcon_recorder" in node.get_node_names(), 60), \
+            f"node colcon_recorder (remapped name) never seen: {node.get_node_names()}"
         for i in range(sent):
             pub.publish(Bool(data=i % 2 == 0))
         assert procs[0].stop() == 0, procs[0].output()
@@ -157,7 +160,9 @@ def test_installed_terrain_publishes_like_ros2_run(workspace, tmp_path):
                                  profiles.append, topics.QOS[topics.TERRAIN_PROFILE])
         procs.append(Proc([exe, "--ros-args", "-p", "terrain:=flat", "-p", "flat_height:=0.25"],
                           tmp_path / "log", env=env))
-        assert spin_until(executor, lambda: profiles, 30), procs[0].output()
+        assert spin_until(executor, lambda: profiles, 60), \
+            f"no latched {topics.TERRAIN_PROFILE} from the installed terrain node:\n" \
+            f"{procs[0].output()}"
         node.destroy_node()
     heights = {p.pose.position.z for p in profiles[0].poses}
     assert heights == {0.25} and profiles[0].header.frame_id == topics.WORLD_FRAME

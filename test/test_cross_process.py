@@ -11,6 +11,7 @@ from __future__ import annotations
 import pytest
 
 rclpy = pytest.importorskip("rclpy")
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 from ros_procs import (  # noqa: E402
     Probe,

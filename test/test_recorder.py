@@ -12,7 +12,9 @@ import struct
 import pytest
 
 rclpy = pytest.importorskip("rclpy")
+pytestmark = pytest.mark.ros
 
+from domains import private_domain  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from rclpy.event_handler import PublisherEventCallbacks  # noqa: E402
@@ -96,7 +98,7 @@ def recording(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("rec")
     out = tmp / "bag"
     topics = "[" + ", ".join(ALL) + "]"
-    with ros_context() as (ctx, executor), processes() as procs:
+    with private_domain(), ros_context() as (ctx, executor), processes() as procs:
         node = rclpy.create_node("bag_test_publisher", context=ctx)
         executor.add_node(node)
         matched = {}
@@ -107,11 +109,12 @@ def recording(tmp_path_factory):
                         tmp / "recorder.log")
         procs.append(recorder)
         live = {**LIVE, **SPARSE}
-        assert spin_until(executor, lambda: all(matched.get(t) for t in live), 30), \
-            recorder.output()
+        assert spin_until(executor, lambda: all(matched.get(t) for t in live), 60), \
+            f"recorder never subscribed to all of {sorted(live)}:\n{recorder.output()}"
         sent.update(_send(pubs, live))
         pubs.update(_publish_all(node, LATE, matched))
-        assert spin_until(executor, lambda: matched.get(LATE_TOPIC), 30), recorder.output()
+        assert spin_until(executor, lambda: matched.get(LATE_TOPIC), 60), \
+            f"recorder never subscribed to {LATE_TOPIC}:\n{recorder.output()}"
         sent.update(_send(pubs, LATE))
         # SIGINT right after the last publish: the recorder must drain before closing
         code = recorder.stop()
@@ -339,7 +342,8 @@ def test_all_topics_mode_skips_infrastructure(tmp_path):
         pubs = _publish_all(node, LATE, matched)
         procs.append(Proc([executable("recorder"), "--ros-args", "-p", f"output:={out}",
                            "-p", "all_topics:=true"], tmp_path / "log"))
-        assert spin_until(executor, lambda: matched.get(LATE_TOPIC), 30), procs[0].output()
+        assert spin_until(executor, lambda: matched.get(LATE_TOPIC), 60), \
+            f"recorder never subscribed to {LATE_TOPIC}:\n{procs[0].output()}"
         sent = _send(pubs, LATE)
         assert procs[0].stop() == 0
         node.destroy_node()

@@ -1,10 +1,12 @@
 """In-process integration tests: the real nodes on an EventsExecutor, checked against physics
 and against mdslip_core's own closed loop (``run_closed_loop``)."""
 import math
+from pathlib import Path
 
 import pytest
 
 rclpy = pytest.importorskip("rclpy")
+pytestmark = pytest.mark.ros
 
 from rclpy.exceptions import InvalidParameterValueException  # noqa: E402
 from rclpy.experimental import EventsExecutor  # noqa: E402
@@ -25,6 +27,7 @@ from mdslip_ros.apex_planner_node import ApexPlanner  # noqa: E402
 from mdslip_ros.simulator_node import Simulator  # noqa: E402
 from mdslip_ros.stack import Stack  # noqa: E402
 from mdslip_ros.stance_controller_node import StanceController  # noqa: E402
+from ros_procs import spin_until  # noqa: E402
 
 P = RobotParams()                                    # k = 36, c = 0.96, r0 = 1 m
 SMALL = RobotParams.from_dimensionless(36.0, 0.96, rest_length=0.5)  # shorter strides in SI
@@ -57,12 +60,20 @@ def stack_params(p, rate, strides, terrain=None, target=TARGET, apex0=APEX0, **s
 
 
 def run_stack(ctx, p, rate, strides, model="MDSLIP", planner=None, **kw):
+    """Run the in-process stack to ``strides`` apexes.  The start waits for the terrain and
+    the lockstep waits for every answer (generous wall-time limits, so a busy machine never
+    changes the run); a lockstep timeout fails the test."""
+    kw = {"lockstep_timeout": 120.0, "terrain_timeout": 120.0, **kw}
     params = stack_params(p, rate, strides, **kw)
     params["apex_planner"].update(planner or {})
     st = Stack(params, robot=robot(p), model=model, context=ctx)
     try:
-        apexes = st.run(timeout=600.0)
-        return apexes, st.simulator.falls, dict(st.simulator.diag.counts)
+        apexes = st.run(timeout=1200.0)
+        sim = st.simulator
+        assert sim.done, f"stack not finished: {len(apexes)} of {strides + 1} apexes"
+        counts = dict(sim.diag.counts)
+        assert "lockstep_timeout" not in counts, f"a lockstep sample went unanswered: {counts}"
+        return apexes, sim.falls, counts
     finally:
         st.close()
 
@@ -97,12 +108,82 @@ def test_lockstep_1khz_deviation_is_first_order(ctx, core_run):
     assert 2e-4 < dev < 5e-3
 
 
+NOISY = {"noise_position_std": 1e-4, "noise_velocity_std": 1e-3, "noise_seed": 7}
+
+
+def bits(apexes) -> list:
+    return [(float(a.z).hex(), float(a.ydot).hex(), float(a.y).hex()) for a in apexes]
+
+
 def test_lockstep_is_deterministic_with_seeded_noise(ctx):
-    runs = [run_stack(ctx, P, 1000.0, 4, noise_position_std=1e-4, noise_velocity_std=1e-3,
-                      noise_seed=7)[0] for _ in range(2)]
-    assert [(a.z, a.ydot, a.y) for a in runs[0]] == [(a.z, a.ydot, a.y) for a in runs[1]]
+    """Two runs in one process give bit-identical apexes (the same node classes, module
+    state and caches are reused by the second run)."""
+    runs = [bits(run_stack(ctx, P, 1000.0, 4, **NOISY)[0]) for _ in range(2)]
+    assert runs[0] == runs[1]
     clean = run_stack(ctx, P, 1000.0, 4)[0]
-    assert runs[0][-1].z != clean[-1].z  # the noise is really there
+    assert runs[0][-1][0] != float(clean[-1].z).hex()  # the noise is really there
+
+
+@pytest.mark.slow
+def test_lockstep_is_deterministic_across_processes(ctx, tmp_path):
+    """A fresh process (own DDS participant, cold caches) gives the same bits as this one."""
+    import json
+    import subprocess
+    import sys
+    script = ("import json, sys, rclpy; sys.path.insert(0, sys.argv[1]);"
+              "from test_ros_nodes import run_stack, bits, P, NOISY;"
+              "c = rclpy.Context(); rclpy.init(context=c);"
+              "print(json.dumps(bits(run_stack(c, P, 1000.0, 4, **NOISY)[0])))")
+    here = str(Path(__file__).parent)
+    out = subprocess.run([sys.executable, "-c", script, here], capture_output=True, text=True,
+                         timeout=600, cwd=tmp_path, stdin=subprocess.DEVNULL)
+    assert out.returncode == 0, out.stderr[-3000:]
+    other = [tuple(a) for a in json.loads(out.stdout.strip().splitlines()[-1])]
+    assert other == bits(run_stack(ctx, P, 1000.0, 4, **NOISY)[0])
+
+
+def _profile(p, terrain_number):
+    """Paper terrain ``terrain_number`` sampled every 0.05 r0 over 40 r0 (a Path)."""
+    y = [0.05 * i for i in range(801)]
+    return cv.profile_msg(y, paper_terrain(terrain_number).height(y), 0, p)
+
+
+def test_blind_plans_do_not_depend_on_when_the_terrain_arrives(ctx):
+    """The profile arriving between two apexes keeps the planner's warm start: the plans are
+    bit-identical to those of a planner that had the profile from the start.  (It used to
+    rebuild the planner, so a late profile changed the second plan in its last digits.)"""
+    apexes = [cv.apex_msg(Apex(1.15, 0.9 + 0.01 * i), 1000 * (i + 1), P) for i in range(3)]
+    plans = []
+    for late in (False, True):
+        node = ApexPlanner(f"planner_{int(late)}", context=ctx, parameter_overrides=[
+            Parameter("target_z", value=1.1), Parameter("target_xdot", value=cv.si(
+                1.0, "velocity", P))])
+        try:
+            if not late:
+                node._on_terrain(_profile(P, 3))
+            for i, msg in enumerate(apexes):
+                if late and i == 1:
+                    node._on_terrain(_profile(P, 3))
+                node._on_apex(msg)
+            plans.append([(q.theta_td.hex(), *(float(v).hex() for v in q.controls.values()))
+                          for _, q in node.plans])
+        finally:
+            node.destroy_node()
+    assert len(plans[0]) == 3 and plans[0] == plans[1]
+
+
+def test_terrain_planner_defers_an_apex_until_the_profile_arrives(ctx):
+    node = ApexPlanner(context=ctx, parameter_overrides=[
+        Parameter("planner_mode", value="terrain"), Parameter("target_z", value=1.1),
+        Parameter("target_xdot", value=cv.si(1.0, "velocity", P))])
+    try:
+        node._on_apex(cv.apex_msg(Apex(1.15, 0.9), 1000, P))
+        assert node.plans == [] and node.diag.counts["plan"] == 1  # deferred, reported
+        node._on_terrain(_profile(P, 3))
+        assert len(node.plans) == 1 and node.plans[0][1].ok  # answered on the real terrain
+        assert node.planner.predict_terrain is node.terrain
+    finally:
+        node.destroy_node()
 
 
 # -- hopping on the paper terrains ---------------------------------------------------------
@@ -172,9 +253,9 @@ def test_reset_service(ctx):
         ex.add_node(n)
     try:
         cli = client_node.create_client(Trigger, topics.RESET_SERVICE)
-        assert cli.wait_for_service(timeout_sec=5.0)
+        assert spin_until(ex, cli.service_is_ready, 60), f"{topics.RESET_SERVICE} never appeared"
         future = cli.call_async(Trigger.Request())
-        ex.spin_until_future_complete(future, timeout_sec=5.0)
+        assert spin_until(ex, future.done, 60), f"{topics.RESET_SERVICE} call never answered"
         assert future.result().success
         assert sim.apexes[-1] == sim.initial_apex()
     finally:
@@ -204,17 +285,16 @@ def controller(ctx):
     ex = EventsExecutor(context=ctx)
     ex.add_node(ctrl)
     ex.add_node(probe)
-    ex.spin_once(timeout_sec=0.2)
+    links = [*probe.pubs.values(), ctrl.pub]
+    assert spin_until(ex, lambda: all(p.get_subscription_count() > 0 for p in links), 60), \
+        "probe and controller never matched"
 
     def send(topic, msg, answers=1):
+        """Publish ``msg``; the ``answers`` leg commands it gets (waited for, 60 s limit)."""
         n = len(probe.got)
         probe.pubs[topic].publish(msg)
-        for _ in range(200):
-            if len(probe.got) >= n + answers:
-                break
-            ex.spin_once(timeout_sec=0.01)
-        for _ in range(5):
-            ex.spin_once(timeout_sec=0.005)
+        assert spin_until(ex, lambda: len(probe.got) >= n + answers, 60), \
+            f"no answer on {topics.LEG_COMMAND} to {topic} ({len(probe.got) - n}/{answers})"
         return probe.got[n:]
 
     yield ctrl, send, ex
@@ -281,7 +361,11 @@ def test_controller_drops_out_of_order_stamps(controller):
     ctrl, send, _ = controller
     in_stance(send)
     old = leg(PolarState(0.99, 0.2, -0.5, -1.1), 1_500_000)
-    assert send(topics.LEG_STATE, old, answers=0) == []
+    n = len(ctrl.sent)
+    sentinel = leg(PolarState(0.99, 0.2, -0.5, -1.1), 2_500_000)
+    send(topics.LEG_STATE, old, answers=0)
+    (ans,) = send(topics.LEG_STATE, sentinel)  # in order after ``old``: its only answer
+    assert cv.from_stamp(ans.header.stamp) == 2_500_000 and len(ctrl.sent) == n + 1
     assert ctrl.diag.counts["bad_input"] == 1
 
 
@@ -302,8 +386,7 @@ def test_controller_watchdog(controller):
     ctrl, send, ex = controller
     dr_td = in_stance(send)
     n = len(ctrl.sent)
-    for _ in range(60):
-        ex.spin_once(timeout_sec=0.01)
+    assert spin_until(ex, lambda: ctrl.diag.counts["watchdog"] >= 1, 60), "watchdog never tripped"
     assert ctrl.diag.counts["watchdog"] == 1 and len(ctrl.sent) == n + 1
     cmd = ctrl.sent[-1]
     assert (cmd.tau, cmd.dr_act) == (0.0, pytest.approx(dr_td, abs=1e-12))
@@ -367,12 +450,9 @@ def test_simulator_lockstep_timeout_holds_and_advances(ctx):
         Parameter("terrain_timeout", value=0.0), Parameter("lockstep_timeout", value=0.02)])
     ex = EventsExecutor(context=ctx)
     ex.add_node(sim)
-    try:
-        for _ in range(100):  # nobody answers: the simulator must keep going on its own
-            ex.spin_once(timeout_sec=0.01)
-            if sim.tick >= 3:
-                break
-        assert sim.tick >= 3 and sim.diag.counts["lockstep_timeout"] >= 3
+    try:  # nobody answers: the simulator must keep going on its own
+        assert spin_until(ex, lambda: sim.tick >= 3, 60), f"stuck at tick {sim.tick}"
+        assert sim.diag.counts["lockstep_timeout"] >= 3
     finally:
         ex.shutdown()
         sim.destroy_node()
