@@ -12,6 +12,7 @@ from rclpy.exceptions import InvalidParameterValueException  # noqa: E402
 from rclpy.experimental import EventsExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
+from ros_procs import spin_until  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
@@ -27,7 +28,6 @@ from mdslip_ros.apex_planner_node import ApexPlanner  # noqa: E402
 from mdslip_ros.simulator_node import Simulator  # noqa: E402
 from mdslip_ros.stack import Stack  # noqa: E402
 from mdslip_ros.stance_controller_node import StanceController  # noqa: E402
-from ros_procs import spin_until  # noqa: E402
 
 P = RobotParams()                                    # k = 36, c = 0.96, r0 = 1 m
 SMALL = RobotParams.from_dimensionless(36.0, 0.96, rest_length=0.5)  # shorter strides in SI
