@@ -26,6 +26,8 @@ from .mdslip import MDSLIP, StanceLaw  # noqa: F401
 from .model import Apex, Failure, PolarState, StrideResult  # noqa: F401
 from .slip import SLIP, TDSLIP  # noqa: F401
 from .terrain import Flat, Terrain  # noqa: F401
+from .terrains import CsvTerrain, RandomTerrain, paper_terrain  # noqa: F401
 
 __all__ = ["Apex", "Failure", "PolarState", "StrideResult", "Flat", "Terrain",
-           "SLIP", "TDSLIP", "MDSLIP", "StanceLaw", "ActiveSLIP"]
+           "SLIP", "TDSLIP", "MDSLIP", "StanceLaw", "ActiveSLIP",
+           "paper_terrain", "CsvTerrain", "RandomTerrain"]
