@@ -18,7 +18,7 @@ setup(
     python_requires=">=3.10",
     # Hard requirements stay numpy/scipy: rclpy comes from the system ROS
     # install (package.xml) or from the optional ``ros`` extra below.
-    install_requires=["numpy>=1.24", "scipy>=1.10"],
+    install_requires=["numpy>=1.24", "scipy>=1.10", "numba>=0.60"],
     extras_require={
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces", "rosbags>=0.10"],
         "plot": ["matplotlib>=3.7", "tqdm>=4.60"],

@@ -1,0 +1,248 @@
+"""Python wrappers of the compiled stride kernels: validation, broadcasting, results."""
+from __future__ import annotations
+
+import math
+import numbers
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from . import stride as _k
+from .terrain import encode
+
+__all__ = ["EngineStride", "EngineBatch", "EngineRun", "mdslip_stride", "batch_mdslip",
+           "run_strides", "as_encoded"]
+
+
+class EngineStride(NamedTuple):
+    """One stride: next apex (nan on failure), failure code (``Failure`` int), durations."""
+
+    z: float
+    ydot: float
+    y: float
+    failure: int
+    t_stance: float
+    t_flight_down: float
+    t_flight_up: float
+
+    @property
+    def ok(self) -> bool:
+        return self.failure == 0
+
+
+@dataclass
+class EngineBatch:
+    """:func:`batch_mdslip` output, every array of the broadcast input shape."""
+
+    z: np.ndarray
+    ydot: np.ndarray
+    y: np.ndarray
+    failure: np.ndarray
+    t_stance: np.ndarray
+    t_flight_down: np.ndarray
+    t_flight_up: np.ndarray
+
+    @property
+    def ok(self) -> np.ndarray:
+        return self.failure == 0
+
+
+@dataclass
+class EngineRun:
+    """:func:`run_strides` output: the last apex each hopper reached, its failure code
+    (0 = all strides done), the failing stride index (-1 = none), the elapsed time of
+    the completed strides and, with ``record=True``, every apex ``(..., S + 1, 3)``
+    as ``(z, ydot, y)`` (nan after a failure)."""
+
+    z: np.ndarray
+    ydot: np.ndarray
+    y: np.ndarray
+    failure: np.ndarray
+    failed_stride: np.ndarray
+    time: np.ndarray
+    n_strides: int = 0
+    apexes: np.ndarray | None = None
+
+    @property
+    def strides_done(self) -> np.ndarray:
+        """Strides completed per hopper."""
+        return np.where(self.failed_stride < 0, self.n_strides, self.failed_stride)
+
+
+# --------------------------------------------------------------------------- validation
+_RANGES = {  # name: (lo, hi, lo_open, text)
+    "z": (-math.inf, math.inf, False, "finite"),
+    "ydot": (0.0, math.inf, False, "finite and in [0, inf)"),
+    "y": (-math.inf, math.inf, False, "finite"),
+    "theta_td": (-math.pi / 2, math.pi / 2, False,
+                 f"finite and in [{-math.pi / 2}, {math.pi / 2}] rad"),
+    "k": (0.0, math.inf, True, "finite and > 0"),
+    "c": (0.0, math.inf, False, "finite and >= 0"),
+    "C0": (-math.inf, math.inf, False, "finite"),
+    "C1": (-math.inf, math.inf, False, "finite"),
+}
+
+
+def _check_array(name, value):
+    lo, hi, lo_open, text = _RANGES[name]
+    if isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be a real number ({text}), got {value!r}")
+    try:
+        a = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be real number(s) ({text}), got {value!r}") from None
+    bad = ~np.isfinite(a) | (a < lo) | (a > hi)
+    if lo_open:
+        bad |= a == lo
+    if np.any(bad):
+        first = a[bad].flat[0] if a.ndim else float(a)
+        raise ValueError(f"{name} must be {text}, got {first!r}"
+                         + (f" (at index {np.argwhere(bad)[0].tolist()})" if a.ndim else ""))
+    return a
+
+
+def _check_horizon(horizon):
+    try:
+        h = float(horizon)
+    except (TypeError, ValueError):
+        raise ValueError(f"horizon must be a real number in (0, inf), got {horizon!r}") from None
+    if not (math.isfinite(h) and h > 0.0):
+        raise ValueError(f"horizon must be finite and in (0, inf), got {horizon!r}")
+    return h
+
+
+def as_encoded(terrain):
+    """A terrain object, or an already encoded ``(kind, params)`` pair, as that pair."""
+    if isinstance(terrain, tuple):
+        if len(terrain) != 2:
+            raise ValueError("an encoded terrain is a (kind, params) pair")
+        kind, params = terrain
+        if isinstance(kind, bool) or not isinstance(kind, numbers.Integral) \
+                or int(kind) not in range(6):
+            raise ValueError(f"terrain kind must be an integer 0..5, got {kind!r}")
+        params = np.ascontiguousarray(params, dtype=np.float64)
+        if params.ndim != 1 or params.size < 5:
+            raise ValueError("terrain params must be a 1-D float array (see engine.terrain)")
+        return int(kind), params
+    return encode(terrain)
+
+
+def _inputs(z, ydot, theta_td, k, c, C0, C1, y):
+    names = ("z", "ydot", "theta_td", "k", "c", "C0", "C1", "y")
+    arrays = [_check_array(n, v) for n, v in zip(names, (z, ydot, theta_td, k, c, C0, C1, y),
+                                                  strict=True)]
+    try:
+        b = np.broadcast_arrays(*arrays)
+    except ValueError:
+        shapes = ", ".join(f"{n}{a.shape}" for n, a in zip(names, arrays, strict=True))
+        raise ValueError(f"input shapes do not broadcast: {shapes}") from None
+    shape = b[0].shape
+    flat = {n: np.ascontiguousarray(a, dtype=np.float64).ravel()
+            for n, a in zip(names, b, strict=True)}
+    return flat, shape
+
+
+class _threads:
+    """Temporarily set numba's thread count (None: leave it)."""
+
+    def __init__(self, n):
+        self.n = n
+
+    def __enter__(self):
+        if self.n is not None:
+            import numba
+
+            if isinstance(self.n, bool) or not isinstance(self.n, numbers.Integral) \
+                    or not 1 <= self.n <= numba.config.NUMBA_NUM_THREADS:
+                raise ValueError(f"threads must be an integer in [1, "
+                                 f"{numba.config.NUMBA_NUM_THREADS}], got {self.n!r}")
+            self.old = numba.get_num_threads()
+            numba.set_num_threads(int(self.n))
+        return self
+
+    def __exit__(self, *exc):
+        if self.n is not None:
+            import numba
+
+            numba.set_num_threads(self.old)
+
+
+# --------------------------------------------------------------------------- wrappers
+def mdslip_stride(z, ydot, theta_td, k=36.0, c=0.0, C0=0.0, C1=0.0, y=0.0, terrain=None,
+                  horizon=_k.STANCE_HORIZON) -> EngineStride:
+    """One MD-SLIP stride from apex ``(z, ydot, y)``: plain floats and an int failure code.
+
+    Same result as ``MDSLIP(k, c).apex_map(Apex(z, ydot, y), theta_td, terrain, C0=C0,
+    C1=C1)`` to rounding.  ``terrain``: a terrain object (default flat ground) or an
+    encoded ``(kind, params)`` pair from :func:`mdslip_core.engine.encode`.
+    """
+    vals = [float(_check_array(n, v)) if np.ndim(v) == 0 else None
+            for n, v in (("z", z), ("ydot", ydot), ("theta_td", theta_td), ("k", k),
+                         ("c", c), ("C0", C0), ("C1", C1), ("y", y))]
+    if any(v is None for v in vals):
+        raise ValueError("mdslip_stride takes scalars; use batch_mdslip for arrays")
+    z, ydot, theta_td, k, c, C0, C1, y = vals
+    kind, params = as_encoded(_flat() if terrain is None else terrain)
+    r = _k.stride(z, ydot, y, theta_td, C0, C1, k, c, kind, params, _check_horizon(horizon))
+    return EngineStride(float(r[0]), float(r[1]), float(r[2]), int(r[3]), float(r[4]),
+                        float(r[5]), float(r[6]))
+
+
+def batch_mdslip(z, ydot, theta_td, k=36.0, c=0.0, C0=0.0, C1=0.0, y=0.0, terrain=None,
+                 horizon=_k.STANCE_HORIZON, threads=None) -> EngineBatch:
+    """One stride of every hopper (inputs broadcast; prange over hoppers).
+
+    Hopper ``i`` gets exactly the bits :func:`mdslip_stride` gives for its inputs.
+    ``threads``: numba threads for this call (default: numba's current setting).
+    """
+    a, shape = _inputs(z, ydot, theta_td, k, c, C0, C1, y)
+    kind, params = as_encoded(_flat() if terrain is None else terrain)
+    h = _check_horizon(horizon)
+    n = a["z"].size
+    out = np.empty((6, n))
+    fail = np.empty(n, np.int64)
+    with _threads(threads):
+        _k.stride_batch(a["z"], a["ydot"], a["y"], a["theta_td"], a["C0"], a["C1"], a["k"],
+                        a["c"], kind, params, h, out, fail)
+    return EngineBatch(*(v.reshape(shape) for v in out[:3]), fail.reshape(shape),
+                       *(v.reshape(shape) for v in out[3:]))
+
+
+def run_strides(z, ydot, theta_td, n_strides, k=36.0, c=0.0, C0=0.0, C1=0.0, y=0.0,
+                terrain=None, horizon=_k.STANCE_HORIZON, record=False,
+                threads=None) -> EngineRun:
+    """Up to ``n_strides`` strides per hopper with fixed controls, all in compiled code.
+
+    A hopper stops at its first failure; the result holds the last apex it reached
+    (the start of the failing stride), the failure code and the failing stride index.
+    """
+    if isinstance(n_strides, bool) or not isinstance(n_strides, numbers.Integral) \
+            or n_strides < 0:
+        raise ValueError(f"n_strides must be an integer >= 0, got {n_strides!r}")
+    a, shape = _inputs(z, ydot, theta_td, k, c, C0, C1, y)
+    kind, params = as_encoded(_flat() if terrain is None else terrain)
+    h = _check_horizon(horizon)
+    n = a["z"].size
+    out = np.empty((4, n))
+    fail = np.empty((2, n), np.int64)
+    rec = np.full((n, int(n_strides) + 1, 3), np.nan) if record else np.empty((0, 1, 3))
+    with _threads(threads):
+        _k.run_batch(a["z"], a["ydot"], a["y"], a["theta_td"], a["C0"], a["C1"], a["k"],
+                     a["c"], kind, params, h, int(n_strides), out, fail, rec)
+    res = EngineRun(*(v.reshape(shape) for v in out[:3]), fail[0].reshape(shape),
+                    fail[1].reshape(shape), out[3].reshape(shape), int(n_strides),
+                    rec.reshape(shape + rec.shape[1:]) if record else None)
+    return res
+
+
+_FLAT_CODE = None
+
+
+def _flat():
+    global _FLAT_CODE
+    if _FLAT_CODE is None:
+        from ..terrain import FLAT
+
+        _FLAT_CODE = encode(FLAT)
+    return _FLAT_CODE

@@ -1,0 +1,376 @@
+"""Compiled MD-SLIP apex -> apex stride (numba ``@njit(cache=True)``).
+
+One stride repeats the scalar map ``MDSLIP(k, c).apex_map`` (``hopper.py``,
+``flight.py``, ``mdslip.py``) operation by operation, so failure codes and values
+agree with it hopper by hopper:
+
+* descent: closed form on flat ground; otherwise the first non-positive toe gap
+  on the scalar map's grid ``linspace(0, t_end, n + 1)``, refined by a port of
+  scipy's ``brentq`` (same iterations, ``xtol = rtol = 1e-15``).  Samples whose toe
+  is provably above ``terrain.zmax`` are not evaluated (their gap is positive);
+* stance: the closed form of eqs 13-27 (corrected eq 21) with the same liftoff
+  search as ``mdslip._find_liftoff``: chunks of 32 samples ``t0 + h j``,
+  ``h = pi / (32 sqrt k)``, the leg checks (``r <= 0``, ``|theta| >= pi/2``) on the
+  samples up to the first ``F <= 0``, then ``brentq`` on the leg force;
+* body clearance on rough terrain at the scalar map's 129 stance samples (skipped
+  when a lower bound of the body height is above ``terrain.zmax``);
+* ascent: the liftoff checks of ``hopper._ascend`` and the ballistic apex.
+
+The only differences from the scalar map are in ``tan``, ``tanh`` and ``atan2``
+(numpy uses SVML on AVX-512 machines, numba the C library; both are within an ulp
+or two), so results agree to rounding, not bit for bit.
+
+Failure codes are the integers of :class:`mdslip_core.Failure`.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .terrain import FLAT, HEADER, height
+
+STANCE_HORIZON = 20.0  #: as ``hopper.STANCE_HORIZON``
+FLIGHT_HORIZON = 50.0  #: as ``flight.FLIGHT_HORIZON``
+CLEARANCE_SAMPLES = 129  #: as ``hopper._body_clearance``
+CHUNK = 32  #: liftoff search samples per pass, as ``mdslip._find_liftoff``
+SKIP_MARGIN = 1e-9  #: a toe/body this far above ``zmax`` cannot touch the ground
+HALF_PI = math.pi / 2
+
+# failure codes (mdslip_core.Failure)
+NONE, APEX_BELOW_TOUCHDOWN, BODY_HIT_GROUND, LEG_HORIZONTAL = 0, 1, 2, 3
+FORWARD_REVERSAL, NO_LIFTOFF, NO_FLIGHT, INVALID_CONTROL, NO_TOUCHDOWN = 4, 5, 6, 7, 8
+
+_GAP, _FORCE = 0, 1  # what _brentq solves
+
+
+# --------------------------------------------------------------------------- closed form
+@njit(cache=True)
+def _stance_consts(k, rd_td, th_td, thd_td, C0, C1):
+    """(w, A0, A1, B0, B1, C0, C1, a/2, b/2, s^2, |s|, u0, k) for :func:`_state`."""
+    w = math.sqrt(k)
+    a0 = (math.cos(th_td) - thd_td * thd_td) / k
+    a1 = (rd_td - C0) / w
+    b0 = (2.0 * rd_td * thd_td - math.sin(th_td)) / (math.sin(th_td + C1) * thd_td)
+    b1 = thd_td - b0 * math.cos(th_td + C1)
+    a = b1 + b0
+    b = b1 - b0
+    q = 0.25 * a * b
+    return (w, a0, a1, b0, b1, C0, C1, 0.5 * a, 0.5 * b, q, math.sqrt(abs(q)),
+            math.tan(0.5 * (th_td + C1)), k)
+
+
+@njit(cache=True)
+def _state(t, p):
+    """(r, theta, rdot, thetadot, cos wt, sin wt) at stance time t (mdslip.state)."""
+    w, a0, a1, b0, b1, C0, C1, ha, hb, q, sq, u0, _ = p
+    cw = math.cos(w * t)
+    sw = math.sin(w * t)
+    r = 1.0 - a0 + a0 * cw + a1 * sw + C0 * t
+    rd = w * (a1 * cw - a0 * sw) + C0
+    # riccati.phi_of_t
+    x = sq * t
+    if q > 0.0:
+        ratio = math.sin(x) / x
+        cc = math.cos(x)
+    else:
+        ratio = math.tanh(x) / x
+        cc = 1.0
+    if x == 0.0:
+        ratio = 1.0
+    s = t * ratio
+    phi = 2.0 * math.atan2(u0 * cc + ha * s, cc - hb * u0 * s)
+    return r, phi - C1, rd, b0 * math.cos(phi) + b1, cw, sw
+
+
+@njit(cache=True)
+def _force_r_th(t, p):
+    """Leg force F (mdslip.leg_force), r and theta at stance time t."""
+    r, th, _, thd, cw, sw = _state(t, p)
+    a0, a1, k = p[1], p[2], p[12]
+    return math.cos(th) - r * (thd * thd) - k * (a0 * cw + a1 * sw), r, th
+
+
+# --------------------------------------------------------------------------- root finding
+@njit(cache=True)
+def _eval(mode, x, p, kind, tp):
+    if mode == _FORCE:
+        return _force_r_th(x, p)[0]
+    z, yd, y, s, c = p[0], p[1], p[2], p[3], p[4]
+    return z - 0.5 * x * x - c - height(kind, tp, y + yd * x + s)
+
+
+@njit(cache=True)
+def _brentq(mode, p, kind, tp, xa, xb, xtol, rtol, maxiter):
+    """scipy.optimize.brentq (scipy/optimize/Zeros/brentq.c), step for step.
+
+    Returns nan where scipy raises (no sign change); the last iterate on
+    non-convergence (scipy raises RuntimeError; never seen with maxiter = 200).
+    """
+    xpre, xcur = xa, xb
+    xblk = 0.0
+    fblk = 0.0
+    spre = 0.0
+    scur = 0.0
+    fpre = _eval(mode, xpre, p, kind, tp)
+    fcur = _eval(mode, xcur, p, kind, tp)
+    if fpre == 0.0:
+        return xpre
+    if fcur == 0.0:
+        return xcur
+    if np.signbit(fpre) == np.signbit(fcur):
+        return math.nan
+    for _ in range(maxiter):
+        if fpre != 0.0 and fcur != 0.0 and np.signbit(fpre) != np.signbit(fcur):
+            xblk = xpre
+            fblk = fpre
+            spre = scur = xcur - xpre
+        if abs(fblk) < abs(fcur):
+            xpre = xcur
+            xcur = xblk
+            xblk = xpre
+            fpre = fcur
+            fcur = fblk
+            fblk = fpre
+        delta = (xtol + rtol * abs(xcur)) / 2
+        sbis = (xblk - xcur) / 2
+        if fcur == 0.0 or abs(sbis) < delta:
+            return xcur
+        if abs(spre) > delta and abs(fcur) < abs(fpre):
+            if xpre == xblk:
+                stry = -fcur * (xcur - xpre) / (fcur - fpre)  # interpolate
+            else:
+                dpre = (fpre - fcur) / (xpre - xcur)  # extrapolate
+                dblk = (fblk - fcur) / (xblk - xcur)
+                stry = -fcur * (fblk * dblk - fpre * dpre) / (dblk * dpre * (fblk - fpre))
+            if 2 * abs(stry) < min(abs(spre), 3 * abs(sbis) - delta):
+                spre = scur
+                scur = stry
+            else:
+                spre = sbis
+                scur = sbis
+        else:
+            spre = sbis
+            scur = sbis
+        xpre = xcur
+        fpre = fcur
+        if abs(scur) > delta:
+            xcur += scur
+        else:
+            xcur += delta if sbis > 0 else -delta
+        fcur = _eval(mode, xcur, p, kind, tp)
+    return xcur
+
+
+@njit(cache=True)
+def _linspace_at(j, stop, n):
+    """Sample j of np.linspace(0.0, stop, n + 1)."""
+    if j == n:
+        return stop
+    step = stop / n
+    if step == 0.0:
+        return (j / n) * stop
+    return j * step + 0.0
+
+
+# --------------------------------------------------------------------------- phases
+@njit(cache=True)
+def _descent(z, yd, y, s, c, kind, tp):
+    """(t_touchdown, failure) of flight.apex_to_touchdown."""
+    g0 = z - 0.5 * 0.0 * 0.0 - c - height(kind, tp, y + yd * 0.0 + s)
+    if g0 < 0.0:
+        return math.nan, APEX_BELOW_TOUCHDOWN
+    if kind == FLAT and tp[3] == 0.0:
+        return math.sqrt(2.0 * g0), NONE
+    zmin, zmax, res = tp[0], tp[1], tp[2]
+    if math.isfinite(zmin):
+        t_end = math.sqrt(2.0 * max(z - c - zmin, 0.0)) + 1e-9
+    else:
+        t_end = FLIGHT_HORIZON
+    dt = min(0.01, res / (4.0 * max(abs(yd), 1e-9)))
+    n = max(int(math.ceil(t_end / dt)), 1)
+    bound = zmax + SKIP_MARGIN
+    for j in range(n + 1):
+        t = _linspace_at(j, t_end, n)
+        a = z - 0.5 * t * t - c
+        if a > bound:
+            continue  # the toe is above every ground point: gap > 0
+        g = a - height(kind, tp, y + yd * t + s)
+        if g <= 0.0:
+            if j == 0:
+                return 0.0, NONE
+            p = (z, yd, y, s, c, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+            lo = _linspace_at(j - 1, t_end, n)
+            return _brentq(_GAP, p, kind, tp, lo, t, 1e-15, 1e-15, 100), NONE
+    return math.nan, NO_TOUCHDOWN
+
+
+@njit(cache=True)
+def _liftoff(p, horizon):
+    """(failure, t_liftoff) of mdslip._find_liftoff."""
+    k = p[12]
+    h = math.pi / (32.0 * math.sqrt(k))
+    t0 = 0.0
+    first = True
+    while t0 < horizon:
+        neg = -1
+        collapse = False
+        horizontal = False
+        for j in range(CHUNK):
+            f, r, th = _force_r_th(t0 + h * (j + 1.0), p)
+            if r <= 0.0:
+                collapse = True
+            if abs(th) >= HALF_PI:
+                horizontal = True
+            if f <= 0.0:
+                neg = j
+                break
+        if first and neg == 0:
+            return NO_FLIGHT, math.nan
+        if collapse:
+            return BODY_HIT_GROUND, math.nan
+        if horizontal:
+            return LEG_HORIZONTAL, math.nan
+        if neg >= 0:
+            lo = t0 + h * float(neg) if neg > 0 else t0
+            hi = t0 + h * (neg + 1.0)
+            t_lo = _brentq(_FORCE, p, FLAT, np.empty(0), lo, hi, 1e-15, 1e-15, 200)
+            if t_lo <= horizon:
+                return NONE, t_lo
+            return NO_LIFTOFF, math.nan
+        first = False
+        t0 = t0 + h * float(CHUNK)
+    return NO_LIFTOFF, math.nan
+
+
+@njit(cache=True)
+def _body_hits(p, t_lo, th_lo, y_toe, z_toe, kind, tp):
+    """hopper._body_clearance: body on/below the ground at one of the 129 samples."""
+    zmax = tp[1]
+    a0, a1, C0 = p[1], p[2], p[5]
+    # r >= 1 - A0 - |(A0, A1)| + min(0, C0 t_lo) (eq 19) and theta is monotone
+    # (autonomous scalar flow), so cos theta >= min(cos th_td, cos th_lo) on [0, t_lo]
+    r_lb = 1.0 - a0 - math.hypot(a0, a1) + min(0.0, C0 * t_lo)
+    th_td = 2.0 * math.atan(p[11]) - p[6]
+    cmin = min(math.cos(th_td), math.cos(th_lo))
+    if r_lb >= 0.0 and cmin >= 0.0 and z_toe + r_lb * cmin > zmax + SKIP_MARGIN:
+        return False
+    n = CLEARANCE_SAMPLES - 1
+    for j in range(CLEARANCE_SAMPLES):
+        t = _linspace_at(j, t_lo, n)
+        r, th, _, _, _, _ = _state(t, p)
+        zb = z_toe + r * math.cos(th)
+        if zb > zmax + SKIP_MARGIN:
+            continue
+        yb = y_toe - r * math.sin(th)
+        if zb <= height(kind, tp, yb):
+            return True
+    return False
+
+
+# --------------------------------------------------------------------------- one stride
+@njit(cache=True)
+def stride(z, ydot, y, theta_td, C0, C1, k, c, kind, tp, horizon):
+    """One MD-SLIP stride from apex (z, ydot, y).
+
+    Returns ``(z, ydot, y, failure, t_stance, t_flight_down, t_flight_up)``: the next
+    apex (nan on failure), the :class:`Failure` code, the stance duration (nan unless
+    the stance found a liftoff) and the flight phase durations.  ``c`` (damping) does
+    not enter the closed-form stance motion; it only sets the actuator effort.
+    """
+    nan = math.nan
+    s = math.sin(theta_td)
+    co = math.cos(theta_td)
+    t_d, fail = _descent(z, ydot, y, s, co, kind, tp)
+    if fail != NONE:
+        return nan, nan, nan, fail, nan, nan, nan
+    y_toe = y + ydot * t_d + s
+    z_toe = z - 0.5 * t_d * t_d - co
+    zd = -t_d
+    rd_td = -ydot * s + zd * co
+    thd_td = -ydot * co - zd * s
+    if thd_td == 0.0 or math.sin(theta_td + C1) == 0.0:
+        return nan, nan, nan, INVALID_CONTROL, nan, t_d, nan
+    p = _stance_consts(k, rd_td, theta_td, thd_td, C0, C1)
+    fail, t_lo = _liftoff(p, horizon)
+    if fail != NONE:
+        return nan, nan, nan, fail, nan, t_d, nan
+    r, th, rd, thd, _, _ = _state(t_lo, p)
+    if not (kind == FLAT and tp[3] == 0.0):
+        if _body_hits(p, t_lo, th, y_toe, z_toe, kind, tp):
+            return nan, nan, nan, BODY_HIT_GROUND, t_lo, t_d, nan
+    sn = math.sin(th)
+    cs = math.cos(th)
+    dy = -r * sn
+    dz = r * cs
+    yd = -rd * sn - r * cs * thd
+    zdot = rd * cs - r * sn * thd
+    if yd < 0.0:
+        return nan, nan, nan, FORWARD_REVERSAL, t_lo, t_d, nan
+    if zdot <= 0.0:
+        return nan, nan, nan, NO_FLIGHT, t_lo, t_d, nan
+    z_lo = z_toe + dz
+    y_lo = y_toe + dy
+    return z_lo + 0.5 * zdot * zdot, yd, y_lo + yd * zdot, NONE, t_lo, t_d, zdot
+
+
+# --------------------------------------------------------------------------- batches
+@njit(cache=True, parallel=True)
+def stride_batch(z, ydot, y, theta_td, C0, C1, k, c, kind, tp, horizon, out, fail):
+    """:func:`stride` for every hopper i (prange); ``out`` is (6, n): z, ydot, y,
+    t_stance, t_flight_down, t_flight_up; ``fail`` (n,) int64."""
+    for i in prange(z.size):
+        r = stride(z[i], ydot[i], y[i], theta_td[i], C0[i], C1[i], k[i], c[i], kind, tp,
+                   horizon)
+        out[0, i] = r[0]
+        out[1, i] = r[1]
+        out[2, i] = r[2]
+        fail[i] = r[3]
+        out[3, i] = r[4]
+        out[4, i] = r[5]
+        out[5, i] = r[6]
+
+
+@njit(cache=True)
+def _run_one(z, ydot, y, theta_td, C0, C1, k, c, kind, tp, horizon, n_strides, rec, i):
+    """Up to n_strides strides with fixed controls; stops at the first failure.
+
+    Returns (z, ydot, y, failure, failed_stride, time): the last apex reached, the
+    failure code (0 if all strides succeeded), the index of the failing stride
+    (-1 if none) and the total time of the completed strides.  If ``rec`` has rows,
+    row i gets every apex reached (nan after a failure).
+    """
+    time = 0.0
+    record = rec.shape[0] > 0
+    if record:
+        rec[i, 0, 0] = z
+        rec[i, 0, 1] = ydot
+        rec[i, 0, 2] = y
+    for j in range(n_strides):
+        r = stride(z, ydot, y, theta_td, C0, C1, k, c, kind, tp, horizon)
+        if r[3] != NONE:
+            return z, ydot, y, r[3], j, time
+        z, ydot, y = r[0], r[1], r[2]
+        time += r[5] + r[4] + r[6]
+        if record:
+            rec[i, j + 1, 0] = z
+            rec[i, j + 1, 1] = ydot
+            rec[i, j + 1, 2] = y
+    return z, ydot, y, NONE, -1, time
+
+
+@njit(cache=True, parallel=True)
+def run_batch(z, ydot, y, theta_td, C0, C1, k, c, kind, tp, horizon, n_strides, out, fail,
+              rec):
+    """:func:`_run_one` for every hopper (prange); ``out`` (4, n): z, ydot, y, time of the
+    last apex reached; ``fail`` (2, n): failure code, failing stride index (-1: none)."""
+    for i in prange(z.size):
+        r = _run_one(z[i], ydot[i], y[i], theta_td[i], C0[i], C1[i], k[i], c[i], kind, tp,
+                     horizon, n_strides, rec, i)
+        out[0, i] = r[0]
+        out[1, i] = r[1]
+        out[2, i] = r[2]
+        out[3, i] = r[5]
+        fail[0, i] = r[3]
+        fail[1, i] = r[4]

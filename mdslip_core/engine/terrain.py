@@ -1,0 +1,200 @@
+"""Terrains as ``(kind, float64 parameter array)`` pairs and a compiled ``height``.
+
+:func:`encode` turns a terrain object of :mod:`mdslip_core` into a small pair that
+compiled code can carry; :func:`height` evaluates it and returns **the same float64
+bits** as the Python ``terrain.height(y)``: every kind repeats the numpy expression
+operation by operation (numpy's float remainder, ``np.interp``'s search and slope
+formula, ``searchsorted(side="right")``).  Only ``sin``/``cos`` are transcendental
+here, and numpy's float64 ``sin``/``cos`` agree with the C library that numba
+calls (checked bit for bit by ``test/core/test_engine.py``).
+
+Parameter layout (all float64)::
+
+    p[0] zmin   p[1] zmax   p[2] resolution   p[3] n_scale
+    p[4 : 4 + n_scale]  ScaledTerrain factors, outermost first
+    p[4 + n_scale :]    payload of the base kind (see the ``_enc_*`` functions)
+
+``height = f_0 * (f_1 * (... * base(y)))`` exactly as nested ``ScaledTerrain`` computes it.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+FLAT, MULTISINE, MOUNDS, PL_PERIODIC, PL_HOLD, RANDOM = 0, 1, 2, 3, 4, 5
+KIND_NAMES = {FLAT: "flat", MULTISINE: "multi-sine", MOUNDS: "mounds",
+              PL_PERIODIC: "piecewise-linear (periodic)", PL_HOLD: "piecewise-linear (hold)",
+              RANDOM: "random (uniform grid)"}
+HEADER = 4  #: zmin, zmax, resolution, n_scale
+
+
+# --------------------------------------------------------------------------- encoding
+def encode(terrain) -> tuple[int, np.ndarray]:
+    """``(kind, params)`` of a terrain (see module doc); ValueError for unknown classes.
+
+    Classes are matched exactly (a subclass may override ``height``, so it is refused
+    rather than silently evaluated as its parent).
+    """
+    from ..terrain import Flat
+    from ..terrains import CsvTerrain, Mounds, MultiSine, PiecewiseLinear, RandomTerrain, \
+        ScaledTerrain
+
+    factors = []
+    t = terrain
+    while type(t) is ScaledTerrain:
+        factors.append(float(t.factor))
+        t = t.base
+    cls = type(t)
+    if cls is Flat:
+        kind, payload = FLAT, [t.h]
+    elif cls is MultiSine:
+        n = t._w.size
+        kind, payload = MULTISINE, [t.offset, n, *t._w, *t.amplitudes, *t.phases]
+    elif cls is Mounds:
+        n = t._c.size
+        kind, payload = MOUNDS, [t.base, t.period, t._origin, n, *t._starts, *t._c, *t._w,
+                                 *t._h, *t._k]
+    elif cls is PiecewiseLinear:
+        kind, payload = PL_PERIODIC, [0.0, t.period, t.y.size, *t.y, *t.z]
+    elif cls is CsvTerrain:
+        if t.outside == "periodic":
+            kind, payload = PL_PERIODIC, [t.y[0], t.period, t._ky.size, *t._ky, *t._kz]
+        else:
+            kind, payload = PL_HOLD, [t.y.size, *t.y, *t.z]
+    elif cls is RandomTerrain:
+        n = t._kz.size - 1
+        kind, payload = RANDOM, [t.period, n, *t._kz]
+    else:
+        name = type(terrain).__name__ if t is terrain else \
+            f"{type(t).__name__} (inside ScaledTerrain)"
+        raise ValueError(f"mdslip_core.engine cannot encode terrain class {name}; supported: "
+                         "Flat, MultiSine, Mounds, PiecewiseLinear, CsvTerrain, RandomTerrain "
+                         "and ScaledTerrain of those")
+    head = [float(terrain.zmin), float(terrain.zmax), float(terrain.resolution), len(factors)]
+    params = np.array(head + factors + [float(v) for v in payload], dtype=np.float64)
+    return kind, params
+
+
+def is_flat(kind: int, params: np.ndarray) -> bool:
+    """True for an unscaled ``Flat`` (the scalar map's ``isinstance(terrain, Flat)``)."""
+    return kind == FLAT and params[3] == 0.0
+
+
+# --------------------------------------------------------------------------- kernels
+@njit(cache=True)
+def _pymod(a, b):
+    """numpy's float remainder ``np.mod(a, b)`` (npy_divmod: fmod, then Python's sign rule)."""
+    mod = np.fmod(a, b)  # exact, so any correct fmod gives these bits
+    if b == 0.0:
+        return mod
+    if mod != 0.0:
+        if (b < 0.0) != (mod < 0.0):
+            mod += b
+    else:
+        mod = math.copysign(0.0, b)
+    return mod
+
+
+@njit(cache=True)
+def _interp(x, p, o, n):
+    """``np.interp(x, xp, fp)`` with ``xp = p[o:o+n]``, ``fp = p[o+n:o+2n]`` (numpy's rules)."""
+    if x != x:
+        return x
+    if x < p[o]:
+        return p[o + n]
+    if x >= p[o + n - 1]:  # right value, or fp[-1] at x == xp[-1]: the same number
+        return p[o + 2 * n - 1]
+    lo, hi = 0, n - 1  # invariant xp[lo] <= x < xp[hi]
+    while hi - lo > 1:
+        mid = (lo + hi) >> 1
+        if x >= p[o + mid]:
+            lo = mid
+        else:
+            hi = mid
+    j = lo
+    xj = p[o + j]
+    yj = p[o + n + j]
+    if xj == x:
+        return yj
+    xj1 = p[o + j + 1]
+    yj1 = p[o + n + j + 1]
+    slope = (yj1 - yj) / (xj1 - xj)
+    res = slope * (x - xj) + yj
+    if res != res:
+        res = slope * (x - xj1) + yj1
+        if res != res and yj == yj1:
+            res = yj
+    return res
+
+
+@njit(cache=True)
+def _base_height(kind, p, o, y):
+    if kind == FLAT:
+        return p[o]
+    if kind == MULTISINE:
+        z = p[o]
+        n = int(p[o + 1])
+        b = o + 2
+        for i in range(n):
+            z += math.sin(y * p[b + i] + p[b + 2 * n + i]) * p[b + n + i]
+        return z
+    if kind == MOUNDS:
+        base, period, origin = p[o], p[o + 1], p[o + 2]
+        n = int(p[o + 3])
+        s0 = o + 4  # starts, then c, w, h, k (n each)
+        u = _pymod(y - origin, period)
+        # searchsorted(starts, u, side="right") - 1, clipped at 0
+        lo, hi = 0, n
+        while lo < hi:
+            mid = (lo + hi) >> 1
+            if u < p[s0 + mid]:
+                hi = mid
+            else:
+                lo = mid + 1
+        j = lo - 1
+        if j < 0:
+            j = 0
+        d = u - p[s0 + n + j]
+        if abs(d) < p[s0 + 2 * n + j]:
+            cc = math.cos(p[s0 + 4 * n + j] * d)
+            return base + p[s0 + 3 * n + j] * (cc * cc)
+        return base
+    if kind == PL_PERIODIC:
+        y0, period = p[o], p[o + 1]
+        n = int(p[o + 2])
+        return _interp(_pymod(y - y0, period), p, o + 3, n)
+    if kind == PL_HOLD:
+        n = int(p[o])
+        return _interp(y, p, o + 1, n)
+    if kind == RANDOM:
+        period = p[o]
+        n = int(p[o + 1])
+        u = _pymod(y, period) * (n / period)
+        i = int(u)
+        if i > n - 1:
+            i = n - 1
+        u -= i
+        z0 = p[o + 2 + i]
+        return z0 + u * (p[o + 3 + i] - z0)
+    return math.nan
+
+
+@njit(cache=True)
+def height(kind, params, y):
+    """Ground height at ``y`` of the encoded terrain; bit-identical to ``terrain.height(y)``."""
+    ns = int(params[3])
+    z = _base_height(kind, params, HEADER + ns, y)
+    for i in range(ns - 1, -1, -1):
+        z = params[HEADER + i] * z
+    return z
+
+
+@njit(cache=True)
+def heights(kind, params, ys):
+    """:func:`height` on a 1-D array."""
+    out = np.empty(ys.size)
+    for i in range(ys.size):
+        out[i] = height(kind, params, ys[i])
+    return out
