@@ -1,4 +1,4 @@
-"""Compiled MD-SLIP apex -> apex stride (numba ``@njit(cache=True)``).
+"""Compiled MD-SLIP apex -> apex stride (numba ``@njit(cache=True, error_model="numpy")``).
 
 One stride repeats the scalar map ``MDSLIP(k, c).apex_map`` (``hopper.py``,
 ``flight.py``, ``mdslip.py``) operation by operation, so failure codes and values
@@ -20,7 +20,8 @@ The only differences from the scalar map are in ``tan``, ``tanh`` and ``atan2``
 (numpy uses SVML on AVX-512 machines, numba the C library; both are within an ulp
 or two), so results agree to rounding, not bit for bit.
 
-Failure codes are the integers of :class:`mdslip_core.Failure`.
+Failure codes are the integers of :class:`mdslip_core.Failure`.  Kernels use
+``error_model="numpy"`` (IEEE division: x/0 gives inf/nan as in numpy, no exception).
 """
 from __future__ import annotations
 
@@ -46,7 +47,7 @@ _GAP, _FORCE = 0, 1  # what _brentq solves
 
 
 # --------------------------------------------------------------------------- closed form
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _stance_consts(k, rd_td, th_td, thd_td, C0, C1):
     """(w, A0, A1, B0, B1, C0, C1, a/2, b/2, s^2, |s|, u0, k) for :func:`_state`."""
     w = math.sqrt(k)
@@ -61,7 +62,7 @@ def _stance_consts(k, rd_td, th_td, thd_td, C0, C1):
             math.tan(0.5 * (th_td + C1)), k)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _state(t, p):
     """(r, theta, rdot, thetadot, cos wt, sin wt) at stance time t (mdslip.state)."""
     w, a0, a1, b0, b1, C0, C1, ha, hb, q, sq, u0, _ = p
@@ -84,7 +85,7 @@ def _state(t, p):
     return r, phi - C1, rd, b0 * math.cos(phi) + b1, cw, sw
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _force_r_th(t, p):
     """Leg force F (mdslip.leg_force), r and theta at stance time t."""
     r, th, _, thd, cw, sw = _state(t, p)
@@ -93,7 +94,7 @@ def _force_r_th(t, p):
 
 
 # --------------------------------------------------------------------------- root finding
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _eval(mode, x, p, kind, tp):
     if mode == _FORCE:
         return _force_r_th(x, p)[0]
@@ -101,7 +102,7 @@ def _eval(mode, x, p, kind, tp):
     return z - 0.5 * x * x - c - height(kind, tp, y + yd * x + s)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _brentq(mode, p, kind, tp, xa, xb, xtol, rtol, maxiter):
     """scipy.optimize.brentq (scipy/optimize/Zeros/brentq.c), step for step.
 
@@ -163,7 +164,7 @@ def _brentq(mode, p, kind, tp, xa, xb, xtol, rtol, maxiter):
     return xcur
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _linspace_at(j, stop, n):
     """Sample j of np.linspace(0.0, stop, n + 1)."""
     if j == n:
@@ -175,7 +176,7 @@ def _linspace_at(j, stop, n):
 
 
 # --------------------------------------------------------------------------- phases
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _descent(z, yd, y, s, c, kind, tp):
     """(t_touchdown, failure) of flight.apex_to_touchdown."""
     g0 = z - 0.5 * 0.0 * 0.0 - c - height(kind, tp, y + yd * 0.0 + s)
@@ -206,7 +207,7 @@ def _descent(z, yd, y, s, c, kind, tp):
     return math.nan, NO_TOUCHDOWN
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _liftoff(p, horizon):
     """(failure, t_liftoff) of mdslip._find_liftoff."""
     k = p[12]
@@ -244,7 +245,7 @@ def _liftoff(p, horizon):
     return NO_LIFTOFF, math.nan
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _body_hits(p, t_lo, th_lo, y_toe, z_toe, kind, tp):
     """hopper._body_clearance: body on/below the ground at one of the 129 samples."""
     zmax = tp[1]
@@ -270,7 +271,7 @@ def _body_hits(p, t_lo, th_lo, y_toe, z_toe, kind, tp):
 
 
 # --------------------------------------------------------------------------- one stride
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def stride(z, ydot, y, theta_td, C0, C1, k, c, kind, tp, horizon):
     """One MD-SLIP stride from apex (z, ydot, y).
 
@@ -316,7 +317,7 @@ def stride(z, ydot, y, theta_td, C0, C1, k, c, kind, tp, horizon):
 
 
 # --------------------------------------------------------------------------- batches
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def stride_batch(z, ydot, y, theta_td, C0, C1, k, c, kind, tp, horizon, out, fail):
     """:func:`stride` for every hopper i (prange); ``out`` is (6, n): z, ydot, y,
     t_stance, t_flight_down, t_flight_up; ``fail`` (n,) int64."""
@@ -332,7 +333,7 @@ def stride_batch(z, ydot, y, theta_td, C0, C1, k, c, kind, tp, horizon, out, fai
         out[5, i] = r[6]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _run_one(z, ydot, y, theta_td, C0, C1, k, c, kind, tp, horizon, n_strides, rec, i):
     """Up to n_strides strides with fixed controls; stops at the first failure.
 
@@ -360,7 +361,7 @@ def _run_one(z, ydot, y, theta_td, C0, C1, k, c, kind, tp, horizon, n_strides, r
     return z, ydot, y, NONE, -1, time
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def run_batch(z, ydot, y, theta_td, C0, C1, k, c, kind, tp, horizon, n_strides, out, fail,
               rec):
     """:func:`_run_one` for every hopper (prange); ``out`` (4, n): z, ydot, y, time of the

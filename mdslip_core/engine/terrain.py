@@ -83,7 +83,7 @@ def is_flat(kind: int, params: np.ndarray) -> bool:
 
 
 # --------------------------------------------------------------------------- kernels
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _pymod(a, b):
     """numpy's float remainder ``np.mod(a, b)`` (npy_divmod: fmod, then Python's sign rule)."""
     mod = np.fmod(a, b)  # exact, so any correct fmod gives these bits
@@ -97,7 +97,7 @@ def _pymod(a, b):
     return mod
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _interp(x, p, o, n):
     """``np.interp(x, xp, fp)`` with ``xp = p[o:o+n]``, ``fp = p[o+n:o+2n]`` (numpy's rules)."""
     if x != x:
@@ -129,7 +129,7 @@ def _interp(x, p, o, n):
     return res
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _base_height(kind, p, o, y):
     if kind == FLAT:
         return p[o]
@@ -181,7 +181,7 @@ def _base_height(kind, p, o, y):
     return math.nan
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def height(kind, params, y):
     """Ground height at ``y`` of the encoded terrain; bit-identical to ``terrain.height(y)``."""
     ns = int(params[3])
@@ -191,7 +191,7 @@ def height(kind, params, y):
     return z
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def heights(kind, params, ys):
     """:func:`height` on a 1-D array."""
     out = np.empty(ys.size)

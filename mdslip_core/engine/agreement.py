@@ -1,0 +1,115 @@
+"""Compare the compiled stride with the scalar map ``MDSLIP(k, c).apex_map``.
+
+``python -m mdslip_core.engine.agreement [n_per_terrain] [seed]`` draws inputs in the
+paper's box (z in [1.01, 2], ydot in [0.032, 3.2], k in [15, 100], c in [0, 2],
+theta_td = symmetric angle +- 0.2, C0, C1 in +-0.3, apex y in [0, 8)) and prints, per
+terrain, the failure-code histogram, the number of code mismatches and the largest
+relative differences of the next apex and the stance time.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+import numpy as np
+
+from .api import batch_mdslip
+from .terrain import encode
+
+FIELDS = ("z", "ydot", "y", "t_stance")
+
+
+def draw(n, seed=0, sym_scan=400):
+    """Random inputs (dict of arrays); theta_td is the symmetric angle + U(-0.2, 0.2).
+
+    Where the symmetric angle does not exist (nan) the centre is U(0.1, 0.7) instead;
+    ``has_sym`` marks which.
+    """
+    from .. import MDSLIP, Apex
+
+    rng = np.random.default_rng(seed)
+    z = rng.uniform(1.01, 2.0, n)
+    ydot = rng.uniform(0.032, 3.2, n)
+    k = rng.uniform(15.0, 100.0, n)
+    c = rng.uniform(0.0, 2.0, n)
+    sym = np.array([MDSLIP(k[i], c[i]).symmetric_theta_td(Apex(z[i], ydot[i]), sym_scan)
+                    for i in range(n)])
+    has = np.isfinite(sym)
+    centre = np.where(has, sym, rng.uniform(0.1, 0.7, n))
+    theta = np.clip(centre + rng.uniform(-0.2, 0.2, n), -math.pi / 2, math.pi / 2)
+    return {"z": z, "ydot": ydot, "k": k, "c": c, "theta_td": theta, "has_sym": has,
+            "C0": rng.uniform(-0.3, 0.3, n), "C1": rng.uniform(-0.3, 0.3, n),
+            "y": rng.uniform(0.0, 8.0, n)}
+
+
+def scalar_map(inp, terrain):
+    """The scalar map's (z, ydot, y, t_stance) rows and failure codes."""
+    from .. import MDSLIP, Apex
+
+    n = inp["z"].size
+    vals = np.full((4, n), np.nan)
+    fail = np.empty(n, np.int64)
+    for i in range(n):
+        r = MDSLIP(inp["k"][i], inp["c"][i]).apex_map(
+            Apex(inp["z"][i], inp["ydot"][i], inp["y"][i]), theta_td=inp["theta_td"][i],
+            terrain=terrain, C0=inp["C0"][i], C1=inp["C1"][i])
+        fail[i] = int(r.failure)
+        vals[3, i] = r.t_stance
+        if r.apex is not None:
+            vals[:3, i] = r.apex.z, r.apex.ydot, r.apex.y
+    return vals, fail
+
+
+def compare(inp, terrain):
+    """Per-terrain comparison: dict with mismatching indices and max relative errors."""
+    ref, f_ref = scalar_map(inp, terrain)
+    b = batch_mdslip(inp["z"], inp["ydot"], inp["theta_td"], inp["k"], inp["c"], inp["C0"],
+                     inp["C1"], inp["y"], terrain=encode(terrain))
+    got = np.array([b.z, b.ydot, b.y, b.t_stance])
+    same = f_ref == b.failure
+    rel = {}
+    for j, name in enumerate(FIELDS):
+        both = same & np.isfinite(ref[j]) & np.isfinite(got[j])
+        nan_mismatch = int(np.sum(same & (np.isfinite(ref[j]) != np.isfinite(got[j]))))
+        d = np.abs(got[j, both] - ref[j, both]) / np.maximum(np.abs(ref[j, both]), 1e-300)
+        rel[name] = (float(d.max()) if d.size else 0.0, nan_mismatch)
+    codes, counts = np.unique(f_ref, return_counts=True)
+    return {"n": int(f_ref.size), "mismatch": np.flatnonzero(~same), "ref_fail": f_ref,
+            "got_fail": b.failure, "rel": rel,
+            "hist": dict(zip(codes.tolist(), counts.tolist(), strict=True))}
+
+
+def main(argv=None):
+    from .. import paper_terrain
+
+    argv = sys.argv[1:] if argv is None else argv
+    n = int(argv[0]) if argv else 1000
+    seed = int(argv[1]) if len(argv) > 1 else 0
+    t0 = time.time()
+    inp = draw(n, seed)
+    print(f"{n} inputs per terrain (seed {seed}); symmetric angle exists for "
+          f"{int(inp['has_sym'].sum())}; drawn in {time.time() - t0:.1f} s", flush=True)
+    worst = 0.0
+    total_mis = 0
+    for num in range(1, 8):
+        rng = np.random.default_rng(seed * 100 + num)  # fresh y per terrain
+        inp["y"] = rng.uniform(0.0, 8.0, n)
+        res = compare(inp, paper_terrain(num))
+        w = max(v[0] for v in res["rel"].values())
+        worst = max(worst, w)
+        total_mis += res["mismatch"].size
+        print(f"terrain {num}: codes {res['hist']}  code mismatches {res['mismatch'].size}  "
+              "max rel " + "  ".join(f"{k}={v[0]:.2e}" + (f"(nan-mismatch {v[1]})" if v[1]
+                                                          else "")
+                                     for k, v in res["rel"].items()), flush=True)
+        for i in res["mismatch"][:10]:
+            print(f"   #{i}: scalar {res['ref_fail'][i]} engine {res['got_fail'][i]}  "
+                  + ", ".join(f"{k}={inp[k][i]!r}" for k in ("z", "ydot", "y", "theta_td",
+                                                            "k", "c", "C0", "C1")))
+    print(f"all terrains: worst rel {worst:.3e}, code mismatches {total_mis}, "
+          f"{time.time() - t0:.0f} s")
+
+
+if __name__ == "__main__":
+    main()
