@@ -18,9 +18,16 @@ later processes load the cache.
 Modules: :mod:`.terrain` (encoding, ``height``), :mod:`.stride` (kernels),
 :mod:`.api` (validated wrappers), :mod:`.agreement` (scalar-map comparison harness).
 """
-from .api import (EngineBatch, EngineRun, EngineStride, as_encoded,  # noqa: F401
-                  batch_mdslip, mdslip_stride, run_strides)
-from .terrain import encode, height, heights  # noqa: F401
+from .api import (
+    EngineBatch,
+    EngineRun,
+    EngineStride,
+    as_encoded,
+    batch_mdslip,
+    mdslip_stride,
+    run_strides,
+)
+from .terrain import encode, height, heights
 
 __all__ = ["encode", "height", "heights", "mdslip_stride", "batch_mdslip", "run_strides",
            "EngineStride", "EngineBatch", "EngineRun", "as_encoded"]

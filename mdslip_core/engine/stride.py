@@ -30,7 +30,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .terrain import FLAT, HEADER, height
+from .terrain import FLAT, height
 
 STANCE_HORIZON = 20.0  #: as ``hopper.STANCE_HORIZON``
 FLIGHT_HORIZON = 50.0  #: as ``flight.FLIGHT_HORIZON``

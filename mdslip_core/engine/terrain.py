@@ -38,8 +38,14 @@ def encode(terrain) -> tuple[int, np.ndarray]:
     rather than silently evaluated as its parent).
     """
     from ..terrain import Flat
-    from ..terrains import CsvTerrain, Mounds, MultiSine, PiecewiseLinear, RandomTerrain, \
-        ScaledTerrain
+    from ..terrains import (
+        CsvTerrain,
+        Mounds,
+        MultiSine,
+        PiecewiseLinear,
+        RandomTerrain,
+        ScaledTerrain,
+    )
 
     factors = []
     t = terrain
