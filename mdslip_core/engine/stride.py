@@ -11,7 +11,11 @@ agree with it hopper by hopper:
 * stance: the closed form of eqs 13-27 (corrected eq 21) with the same liftoff
   search as ``mdslip._find_liftoff``: chunks of 32 samples ``t0 + h j``,
   ``h = pi / (32 sqrt k)``, the leg checks (``r <= 0``, ``|theta| >= pi/2``) on the
-  samples up to the first ``F <= 0``, then ``brentq`` on the leg force;
+  samples up to the first ``F <= 0``, then ``brentq`` on the leg force.  The samples
+  are scanned by recurrences (rotation for ``w t``, the Moebius step for theta);
+  every decision closer than ``GUARD`` to its threshold is re-made in closed form and
+  each chunk is verified against the closed form, so the decisions are the closed
+  form's (the bracket, hence the ``brentq`` iterates, are the scalar map's);
 * body clearance on rough terrain at the scalar map's 129 stance samples (skipped
   when a lower bound of the body height is above ``terrain.zmax``);
 * ascent: the liftoff checks of ``hopper._ascend`` and the ballistic apex.
@@ -37,6 +41,8 @@ FLIGHT_HORIZON = 50.0  #: as ``flight.FLIGHT_HORIZON``
 CLEARANCE_SAMPLES = 129  #: as ``hopper._body_clearance``
 CHUNK = 32  #: liftoff search samples per pass, as ``mdslip._find_liftoff``
 SKIP_MARGIN = 1e-9  #: a toe/body this far above ``zmax`` cannot touch the ground
+GUARD = 1e-8  #: fast-scan values this close to a threshold are recomputed in closed form
+VERIFY = 1e-10  #: largest fast-scan error accepted (checked at each chunk's last sample)
 HALF_PI = math.pi / 2
 
 # failure codes (mdslip_core.Failure)
@@ -208,25 +214,129 @@ def _descent(z, yd, y, s, c, kind, tp):
 
 
 @njit(cache=True, error_model="numpy")
+def _scan_exact(p, t0, h):
+    """One chunk of the liftoff search in closed form: (neg, collapse, horizontal)."""
+    neg = -1
+    collapse = False
+    horizontal = False
+    for j in range(CHUNK):
+        f, r, th = _force_r_th(t0 + h * (j + 1.0), p)
+        if r <= 0.0:
+            collapse = True
+        if abs(th) >= HALF_PI:
+            horizontal = True
+        if f <= 0.0:
+            neg = j
+            break
+    return neg, collapse, horizontal
+
+
+@njit(cache=True, error_model="numpy")
+def _pair(t, p):
+    """The projective pair (num, den) of riccati.phi_of_t at t (phi = 2 atan2(num, den))."""
+    q, sq, u0, ha, hb = p[9], p[10], p[11], p[7], p[8]
+    x = sq * t
+    if q > 0.0:
+        ratio = math.sin(x) / x
+        cc = math.cos(x)
+    else:
+        ratio = math.tanh(x) / x
+        cc = 1.0
+    if x == 0.0:
+        ratio = 1.0
+    s = t * ratio
+    return u0 * cc + ha * s, cc - hb * u0 * s
+
+
+@njit(cache=True, error_model="numpy")
+def _scan_fast(p, t0, h, rot, mob):
+    """The chunk of :func:`_scan_exact` by recurrences (no transcendental per sample).
+
+    cos/sin(w t) advance by a rotation and the pair (num, den) by the Moebius matrix
+    of one step (riccati: M(h)^j = M(j h) up to a positive factor, so atan2 keeps the
+    closed form's branch).  A sample whose F or r is within GUARD of zero is
+    re-evaluated in closed form; theta, monotone, is checked at the first and last
+    sample of the prefix only; and the closed form at the last sample must agree to
+    VERIFY (error growth is linear in the step count), otherwise ``ok`` is False and
+    the caller redoes the chunk exactly.  Returns (neg, collapse, horizontal, ok).
+    """
+    w, a0, a1, b0, b1, C0, C1 = p[0], p[1], p[2], p[3], p[4], p[5], p[6]
+    k = p[12]
+    cr, sr = rot
+    m11, m12, m21, cc1, sc1 = mob
+    cw = math.cos(w * t0)
+    sw = math.sin(w * t0)
+    num, den = _pair(t0, p)
+    base = 1.0 - a0
+    neg = -1
+    collapse = False
+    horizontal = False
+    f = r = 0.0
+    t = t0
+    th_first = 0.0
+    for j in range(CHUNK):
+        t = t0 + h * (j + 1.0)
+        cw, sw = cw * cr - sw * sr, sw * cr + cw * sr
+        num, den = m11 * num + m12 * den, m21 * num + m11 * den
+        n2 = num * num
+        d2 = den * den
+        inv = 1.0 / (n2 + d2)
+        if j % 4 == 3:  # keep the projective pair O(1) (any positive factor will do)
+            sc = math.sqrt(inv)
+            num *= sc
+            den *= sc
+            n2 = num * num
+            d2 = den * den
+            inv = 1.0 / (n2 + d2)
+        if j == 0:
+            th_first = 2.0 * math.atan2(num, den) - C1
+        cphi = (d2 - n2) * inv
+        sphi = 2.0 * num * den * inv
+        thd = b0 * cphi + b1
+        spring = a0 * cw + a1 * sw
+        r = base + spring + C0 * t
+        f = cphi * cc1 + sphi * sc1 - r * (thd * thd) - k * spring
+        if abs(f) < GUARD or abs(r) < GUARD:
+            f, r, _ = _force_r_th(t, p)
+        if r <= 0.0:
+            collapse = True
+        if f <= 0.0:
+            neg = j
+            break
+    th_last = 2.0 * math.atan2(num, den) - C1
+    # theta is monotone (autonomous scalar flow), so its samples in the prefix lie
+    # between the first and the last one: |theta| >= pi/2 at some sample iff at an end
+    # (ends within GUARD of pi/2: not decided here, the chunk is redone exactly)
+    horizontal = max(abs(th_first), abs(th_last)) >= HALF_PI
+    near = abs(abs(th_first) - HALF_PI) < GUARD or abs(abs(th_last) - HALF_PI) < GUARD
+    fe, re, the = _force_r_th(t, p)
+    ok = abs(fe - f) <= VERIFY and abs(re - r) <= VERIFY and abs(the - th_last) <= VERIFY \
+        and not near
+    return neg, collapse, horizontal, ok
+
+
+@njit(cache=True, error_model="numpy")
 def _liftoff(p, horizon):
     """(failure, t_liftoff) of mdslip._find_liftoff."""
-    k = p[12]
+    k, w, C1, ha, hb, q, sq = p[12], p[0], p[6], p[7], p[8], p[9], p[10]
     h = math.pi / (32.0 * math.sqrt(k))
+    rot = (math.cos(w * h), math.sin(w * h))
+    x = sq * h  # one Moebius step (riccati._cs at t = h)
+    if q > 0.0:
+        cm, sm = math.cos(x), h * (math.sin(x) / x if x != 0.0 else 1.0)
+    else:
+        cm, sm = 1.0, h * (math.tanh(x) / x if x != 0.0 else 1.0)
+    mob = (cm, ha * sm, -hb * sm, math.cos(C1), math.sin(C1))
+    fast = math.isfinite(cm) and math.isfinite(sm) and math.isfinite(p[3]) \
+        and math.isfinite(p[4]) and math.isfinite(p[11])
     t0 = 0.0
     first = True
     while t0 < horizon:
-        neg = -1
-        collapse = False
-        horizontal = False
-        for j in range(CHUNK):
-            f, r, th = _force_r_th(t0 + h * (j + 1.0), p)
-            if r <= 0.0:
-                collapse = True
-            if abs(th) >= HALF_PI:
-                horizontal = True
-            if f <= 0.0:
-                neg = j
-                break
+        ok = False
+        if fast:
+            neg, collapse, horizontal, ok = _scan_fast(p, t0, h, rot, mob)
+        if not ok:
+            neg, collapse, horizontal = _scan_exact(p, t0, h)
         if first and neg == 0:
             return NO_FLIGHT, math.nan
         if collapse:
