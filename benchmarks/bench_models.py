@@ -41,7 +41,7 @@ from scipy.integrate import solve_ivp
 
 from mdslip_core import MDSLIP, SLIP, TDSLIP, ActiveSLIP, Apex
 from mdslip_core.batch import batch_apex_map
-from mdslip_core.hopper import STANCE_HORIZON
+from mdslip_core.models.hopper import STANCE_HORIZON
 
 try:
     from tqdm.auto import tqdm
@@ -124,7 +124,7 @@ def slip_stance(k, c, x0, rtol, tau0=0.0, t_f=math.inf):
 
 def mdslip_stance(model: MDSLIP, x0, C0, C1, rtol):
     """Eqs 11-12 with the stance law (eqs 13, 21) evaluated on the integrated state."""
-    from mdslip_core.model import PolarState
+    from mdslip_core.state import PolarState
     law = model.stance_law(PolarState(*x0), C0, C1)
     k, c = model.k, model.c
 
@@ -236,7 +236,7 @@ def bench(name: str, model, n_batch: int, seconds: float, repeats: int) -> dict:
 def _rough_terrain():
     """Paper terrain 3 (the roughest multi-sine) if the terrains module provides it."""
     try:
-        from mdslip_core.terrains import paper_terrain
+        from mdslip_core.terrain import paper_terrain
     except ImportError:  # pragma: no cover
         return None
     return paper_terrain(3)

@@ -21,12 +21,11 @@ Conventions (stated once, pinned by ``test/test_conventions.py``)
   the leg is ``F = k (1 + dr_act - r) - c r_dot`` (positive = pushing the body
   away from the toe).  The toe leaves the ground when ``F`` reaches zero (eq 33).
 """
-from .active_slip import ActiveSLIP  # noqa: F401
-from .mdslip import MDSLIP, StanceLaw  # noqa: F401
-from .model import Apex, Failure, PolarState, StrideResult  # noqa: F401
-from .slip import SLIP, TDSLIP  # noqa: F401
-from .terrain import Flat, Terrain  # noqa: F401
-from .terrains import CsvTerrain, RandomTerrain, paper_terrain  # noqa: F401
+from mdslip_core.models.active_slip import ActiveSLIP  # noqa: F401
+from mdslip_core.models.mdslip import MDSLIP, StanceLaw  # noqa: F401
+from mdslip_core.models.slip import SLIP, TDSLIP  # noqa: F401
+from mdslip_core.state import Apex, Failure, PolarState, StrideResult  # noqa: F401
+from mdslip_core.terrain import CsvTerrain, Flat, RandomTerrain, Terrain, paper_terrain  # noqa: F401  # noqa: F401
 
 __all__ = ["Apex", "Failure", "PolarState", "StrideResult", "Flat", "Terrain",
            "SLIP", "TDSLIP", "MDSLIP", "StanceLaw", "ActiveSLIP",

@@ -11,12 +11,12 @@ held constant between samples (zero-order hold), as a real actuator does:
 
   integrated with classical RK4 sub-steps of at most ``max_step``;
 * flight: exact ballistics (eq 1).  From liftoff to the apex the massless leg is
-  retracted (as in :mod:`mdslip_core.flight`); from the apex on it is held at the
+  retracted (as in :mod:`mdslip_core.models.flight`); from the apex on it is held at the
   commanded angle ``theta``, and touchdown is the toe meeting the terrain.
 
 Events, located inside a sub-step by root finding on the RK4 flow:
 touchdown (toe gap = 0), liftoff (leg force F = k(1 + dr_act - r) - c r' = 0,
-eq 33), apex (zdot = 0) and falls (the :class:`~mdslip_core.model.Failure` codes
+eq 33), apex (zdot = 0) and falls (the :class:`~mdslip_core.state.Failure` codes
 of the apex map: body on the ground or r <= 0, |theta| >= pi/2, no liftoff within
 the stance horizon, liftoff without upward or with backward speed, toe below the
 ground at the apex).  :meth:`Plant.advance` stops at the first event so the
@@ -31,9 +31,16 @@ from enum import IntEnum
 import numpy as np
 from scipy.optimize import brentq
 
-from .hopper import STANCE_HORIZON, check_finite
-from .model import Apex, Failure, PolarState, cartesian_to_polar, polar_to_cartesian
-from .terrain import FLAT, Flat, Terrain
+from mdslip_core.models.hopper import STANCE_HORIZON, check_finite
+from mdslip_core.state import (
+    Apex,
+    Command,
+    Failure,
+    PolarState,
+    cartesian_to_polar,
+    polar_to_cartesian,
+)
+from mdslip_core.terrain import FLAT, Flat, Terrain
 
 MAX_STEP = 1e-3  #: longest RK4 sub-step [sqrt(r0/g)]
 
@@ -51,16 +58,6 @@ class Event(IntEnum):
     LIFTOFF = 2
     APEX = 3
     FALL = 4
-
-
-@dataclass(frozen=True)
-class Command:
-    """Actuator command held over a sample: dr_act [r0], tau [m g r0], theta [rad]
-    (the leg angle held in flight)."""
-
-    dr_act: float = 0.0
-    tau: float = 0.0
-    theta: float = 0.0
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,7 @@
 """``apex_planner``: on each apex event, the next stride's controls.
 
 ``planner_mode``: ``blind`` / ``terrain`` run
-:class:`mdslip_core.deadbeat.DeadbeatPlanner` (the numeric inverse of the apex
+:class:`mdslip_core.analysis.deadbeat.DeadbeatPlanner` (the numeric inverse of the apex
 return map) toward the target apex; ``fixed`` publishes the ``fixed_*``
 controls (open loop).  The plan is stamped with the apex it answers; the
 predicted next apex goes to ``PREDICTED_APEX``.  A new target (parameters or
@@ -16,8 +16,8 @@ import math
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 
-from mdslip_core.deadbeat import DeadbeatPlanner
-from mdslip_core.model import Apex
+from mdslip_core.analysis.deadbeat import DeadbeatPlanner
+from mdslip_core.state import Apex
 
 from . import conversions as cv
 from . import topics

@@ -16,10 +16,8 @@ from nav_msgs.msg import Odometry, Path
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension
 
-from mdslip_core.model import Apex, PolarState
-from mdslip_core.plant import Command
-from mdslip_core.terrain import Flat
-from mdslip_core.terrains import CsvTerrain
+from mdslip_core.state import Apex, Command, PolarState
+from mdslip_core.terrain import CsvTerrain, Flat
 from mdslip_core.units import RobotParams, to_dimensionless, to_si
 
 from . import topics

@@ -98,9 +98,9 @@ def robot_params(values: dict) -> RobotParams:
 
 
 def make_model(name: str, p: RobotParams):
-    """The core model of ``name`` with the robot's dimensionless k, c."""
-    from mdslip_core import MDSLIP, SLIP, TDSLIP
-    return {"MDSLIP": MDSLIP, "TDSLIP": TDSLIP, "SLIP": SLIP}[name](p.k, p.c)
+    """The core model of ``name`` with the robot's dimensionless k, c (core registry)."""
+    from mdslip_core.models import make_model as core_model
+    return core_model(name, p.k, p.c)
 
 
 def declare_model_node(node, specs):

@@ -28,8 +28,8 @@ from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
-from mdslip_core.model import Apex, PolarState
-from mdslip_core.plant import Command, Event, Limits, Phase, Plant
+from mdslip_core.plant import Event, Limits, Phase, Plant
+from mdslip_core.state import Apex, Command, PolarState
 
 from . import conversions as cv
 from . import topics

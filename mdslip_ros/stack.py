@@ -19,8 +19,8 @@ from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 
-from mdslip_core.deadbeat import tracking_errors
-from mdslip_core.model import Apex
+from mdslip_core.analysis.deadbeat import tracking_errors
+from mdslip_core.state import Apex
 
 from . import conversions as cv
 from .apex_planner_node import ApexPlanner

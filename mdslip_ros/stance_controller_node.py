@@ -23,7 +23,7 @@ from collections import deque
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from mdslip_core.plant import Command
+from mdslip_core.state import Command
 
 from . import conversions as cv
 from . import topics

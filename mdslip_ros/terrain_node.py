@@ -1,6 +1,6 @@
 """``terrain``: publishes the ground profile (latched) and its RViz marker.
 
-``terrain``: ``paper`` (``terrain_number`` 1-7, :func:`mdslip_core.terrains.paper_terrain`,
+``terrain``: ``paper`` (``terrain_number`` 1-7, :func:`mdslip_core.terrain.paper_terrain`,
 sizes in leg lengths scaled by ``rest_length``), ``flat`` (``flat_height``) or
 ``csv`` (``csv_path``, columns y, z in metres).  The profile is sampled every
 ``profile_spacing`` over ``[profile_start, profile_start + profile_length]`` and
@@ -14,8 +14,7 @@ from geometry_msgs.msg import Point
 from rclpy.node import Node
 from visualization_msgs.msg import Marker, MarkerArray
 
-from mdslip_core.terrain import Flat
-from mdslip_core.terrains import CsvTerrain, paper_terrain
+from mdslip_core.terrain import CsvTerrain, Flat, paper_terrain
 
 from . import conversions as cv
 from . import topics

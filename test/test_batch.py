@@ -29,7 +29,7 @@ class Sine(Terrain):
 
 
 def _paper_terrain(n):
-    terrains = pytest.importorskip("mdslip_core.terrains")
+    terrains = pytest.importorskip("mdslip_core.terrain")
     if not hasattr(terrains, "paper_terrain"):
         pytest.skip("paper terrains not available")
     return terrains.paper_terrain(n)

@@ -9,12 +9,12 @@ from functools import partial
 import numpy as np
 import pytest
 
-from mdslip_core import campaigns as cp
-from mdslip_core.campaign import run_chunked, split
+from mdslip_core.analysis.deadbeat import DeadbeatPlanner, tracking_errors
+from mdslip_core.campaigns import tasks as cp
+from mdslip_core.campaigns.runner import run_chunked, split
 from mdslip_core.cli import main
-from mdslip_core.deadbeat import DeadbeatPlanner, tracking_errors
-from mdslip_core.model import Apex
-from mdslip_core.report import PAPER_OPEN_LOOP, write_report
+from mdslip_core.cli.report import PAPER_OPEN_LOOP, write_report
+from mdslip_core.state import Apex
 
 
 @pytest.fixture(scope="module")
@@ -111,7 +111,7 @@ def test_dask_executor_gives_the_process_pool_results(md_gaits, pool_result):
 # -- gaits and eq 43 --------------------------------------------------------------
 def test_campaign_gaits_are_fixed_points_of_the_scalar_map(md_gaits):
     z, yd, g = md_gaits
-    model = cp.make_model("MD-SLIP")
+    model = cp.paper_model("MD-SLIP")
     ok = np.flatnonzero(np.isfinite(g["theta_td"]))
     assert ok.size >= 12
     for i in ok:
@@ -122,8 +122,8 @@ def test_campaign_gaits_are_fixed_points_of_the_scalar_map(md_gaits):
 
 
 def test_batch_eq43_agrees_with_the_scalar_optimiser():
-    from mdslip_core.optimize import optimise_gait
-    model = cp.make_model("MD-SLIP")
+    from mdslip_core.analysis.optimize import optimise_gait
+    model = cp.paper_model("MD-SLIP")
     apex = Apex(1.02, 2.3)  # the paper's Fig 8 apex
     batch = cp.mdslip_eq43(model, np.array([apex.z]), np.array([apex.ydot]))
     scalar = optimise_gait(model, apex)
@@ -146,7 +146,7 @@ def test_tracking_errors_match_a_hand_computed_case_and_the_scalar_formula():
 
 
 def test_batch_deadbeat_plan_agrees_with_the_scalar_planner():
-    model = cp.make_model("MD-SLIP")
+    model = cp.paper_model("MD-SLIP")
     start, target = Apex(1.4, 2.0), Apex(1.45, 2.1)
     plan = DeadbeatPlanner(model, target).plan(start)  # spare rule "symmetric"
     one = np.array([1.0])
@@ -160,7 +160,7 @@ def test_batch_deadbeat_plan_agrees_with_the_scalar_planner():
 
 
 def test_terrain_aware_md_slip_planner_tracks_exactly_where_blind_does_not():
-    model = cp.make_model("MD-SLIP")
+    model = cp.paper_model("MD-SLIP")
     z, yd = np.array([1.5, 1.8]), np.array([2.0, 3.0])
     terr = cp.paper_terrain(3)
     runs = {m: cp.closed_loop(model, terr, z, yd, (z, yd), 4, m) for m in cp.PLANNER_MODES}
@@ -214,7 +214,7 @@ def test_report_places_our_numbers_beside_the_paper_and_checks_the_claims(tmp_pa
 
 
 def test_report_table7_beside_the_paper_and_tracking_claim(tmp_path):
-    from mdslip_core.report import PAPER_TABLE7
+    from mdslip_core.cli.report import PAPER_TABLE7
     tab = {m: {str(t): {**{k: list(PAPER_TABLE7[m][k][j]) for k in ("P_z", "P_ydot", "P_a")},
                         "failed": 1.0, "n": 3}
                for j, t in enumerate(cp.DEADBEAT_TERRAINS)} for m in cp.MODELS}

@@ -4,8 +4,8 @@ import math
 import numpy as np
 
 from mdslip_core import MDSLIP, SLIP, Apex
-from mdslip_core.model import cartesian_to_polar, polar_to_cartesian
-from mdslip_core.slip import integrate_stance
+from mdslip_core.models.slip import integrate_stance
+from mdslip_core.state import cartesian_to_polar, polar_to_cartesian
 
 
 def test_polar_cartesian_round_trip():
@@ -30,7 +30,7 @@ def test_forward_hop_sweeps_theta_from_positive_to_negative():
 
 
 def test_positive_torque_accelerates_theta_and_does_work_along_theta_dot():
-    from mdslip_core.model import PolarState
+    from mdslip_core.state import PolarState
     td = PolarState(1.0, 0.2, -1.0, -1.0)
     free = integrate_stance(36.0, 0.0, td)
     pushed = integrate_stance(36.0, 0.0, td, torque=lambda t: 0.5)
@@ -40,7 +40,7 @@ def test_positive_torque_accelerates_theta_and_does_work_along_theta_dot():
 
 
 def test_gravity_tips_the_leg_away_from_vertical():
-    from mdslip_core.model import PolarState
+    from mdslip_core.state import PolarState
     out = integrate_stance(36.0, 0.0, PolarState(1.0, 0.1, -0.5, 0.0))
     assert out.sample(0.05)[3] > 0  # theta'' = sin(theta)/r > 0 for theta > 0 at rest
     assert math.isfinite(SLIP(36).apex_map(Apex(1.2, 0.0), 0.1).t_stance)

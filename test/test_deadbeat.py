@@ -6,7 +6,12 @@ import numpy as np
 import pytest
 
 from mdslip_core import MDSLIP, SLIP, TDSLIP, Apex, Flat
-from mdslip_core.deadbeat import SPARE_RULES, DeadbeatPlanner, run_closed_loop, tracking_errors
+from mdslip_core.analysis.deadbeat import (
+    SPARE_RULES,
+    DeadbeatPlanner,
+    run_closed_loop,
+    tracking_errors,
+)
 
 MD = MDSLIP(36.0, 0.96)
 TARGET = Apex(1.3, 2.2)

@@ -2,7 +2,7 @@
 import pytest
 
 from mdslip_core import MDSLIP, SLIP, TDSLIP, Apex
-from mdslip_core.fixed_points import (
+from mdslip_core.analysis.fixed_points import (
     fixed_point,
     mdslip_fixed_point,
     mdslip_symmetric_fixed_point,

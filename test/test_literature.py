@@ -6,8 +6,8 @@ import pytest
 from scipy.integrate import quad
 
 from mdslip_core import SLIP, Apex
-from mdslip_core.model import PolarState
-from mdslip_core.slip import integrate_stance
+from mdslip_core.models.slip import integrate_stance
+from mdslip_core.state import PolarState
 
 
 @pytest.mark.parametrize("k,z", [(20.0, 1.1), (36.0, 1.5), (80.0, 2.0)])

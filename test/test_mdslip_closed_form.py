@@ -6,7 +6,7 @@ import pytest
 from reference import integrate_law
 
 from mdslip_core import MDSLIP, Apex
-from mdslip_core.mdslip import coefficients, touchdown_state
+from mdslip_core.models.mdslip import coefficients, touchdown_state
 
 K, C = 36.0, 0.96
 # (apex z, ydot, theta_td, C0, C1): B2 real (B0^2 > B1^2) and imaginary (B0^2 < B1^2) cases

@@ -4,8 +4,9 @@ import math
 import pytest
 
 from mdslip_core import MDSLIP, SLIP, TDSLIP, Apex, Failure
-from mdslip_core.plant import Command, Event, Limits, Phase, Plant
-from mdslip_core.terrains import paper_terrain
+from mdslip_core.plant import Event, Limits, Phase, Plant
+from mdslip_core.state import Command
+from mdslip_core.terrain import paper_terrain
 
 K, C = 36.0, 0.5
 APEX = Apex(1.2, 1.0)

@@ -17,10 +17,10 @@ from sensor_msgs.msg import JointState  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
 from mdslip_core import MDSLIP, SLIP, TDSLIP, Apex  # noqa: E402
-from mdslip_core.deadbeat import DeadbeatPlanner, run_closed_loop, tracking_errors  # noqa: E402
-from mdslip_core.model import PolarState  # noqa: E402
-from mdslip_core.plant import Command, Phase  # noqa: E402
-from mdslip_core.terrains import paper_terrain  # noqa: E402
+from mdslip_core.analysis.deadbeat import DeadbeatPlanner, run_closed_loop, tracking_errors  # noqa: E402
+from mdslip_core.plant import Phase  # noqa: E402
+from mdslip_core.state import Command, PolarState  # noqa: E402
+from mdslip_core.terrain import paper_terrain  # noqa: E402
 from mdslip_core.units import RobotParams  # noqa: E402
 from mdslip_ros import conversions as cv  # noqa: E402
 from mdslip_ros import topics  # noqa: E402

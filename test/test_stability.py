@@ -3,9 +3,9 @@ import numpy as np
 import pytest
 
 from mdslip_core import MDSLIP, SLIP, Apex
-from mdslip_core.fixed_points import mdslip_symmetric_fixed_point, slip_fixed_point
-from mdslip_core.optimize import family_gait, max_stable_theta, optimise_gait
-from mdslip_core.stability import gait_stability, jacobian, spectral_measure, stability_at
+from mdslip_core.analysis.fixed_points import mdslip_symmetric_fixed_point, slip_fixed_point
+from mdslip_core.analysis.optimize import family_gait, max_stable_theta, optimise_gait
+from mdslip_core.analysis.stability import gait_stability, jacobian, spectral_measure, stability_at
 
 MD = MDSLIP(36.0, 0.96)
 APEX = Apex(1.2, 2.0)
@@ -92,8 +92,8 @@ def test_max_stable_theta_sits_on_the_unit_circle():
 
 
 def test_cli_fixed_points_and_stability_map(tmp_path, capsys):
+    from mdslip_core.analysis.stability import stability_at
     from mdslip_core.cli import main
-    from mdslip_core.stability import stability_at
     out = str(tmp_path)
     assert main(["fixed-points", "--n", "3", "--model", "MD-SLIP", "--workers", "1",
                  "--out", out]) == 0

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from mdslip_core import MDSLIP, Apex
-from mdslip_core.mdslip import touchdown_state
+from mdslip_core.models.mdslip import touchdown_state
 
 
 @pytest.mark.parametrize("z,yd", [(1.2, 1.5), (1.05, 0.6), (1.8, 3.0), (1.5, 2.3)])

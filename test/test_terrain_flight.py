@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from mdslip_core import MDSLIP, SLIP, Apex, Flat, Terrain
-from mdslip_core.flight import apex_to_touchdown
+from mdslip_core.models.flight import apex_to_touchdown
 
 
 class Ramp(Terrain):

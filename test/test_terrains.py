@@ -8,7 +8,7 @@ import pytest
 from scipy.signal import welch
 
 from mdslip_core import MDSLIP, Apex, Flat
-from mdslip_core.terrains import (
+from mdslip_core.terrain import (
     PAPER_PERIOD,
     CsvTerrain,
     Mounds,

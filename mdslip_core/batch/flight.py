@@ -1,6 +1,6 @@
 """Vectorised ballistic descent apex -> toe strike (the batch twin of :mod:`flight`).
 
-Same contact rule and grid as :func:`mdslip_core.flight.apex_to_touchdown`: the toe
+Same contact rule and grid as :func:`mdslip_core.models.flight.apex_to_touchdown`: the toe
 at ``(y + ydot t + sin th, z - t^2/2 - cos th)`` strikes at the first sample ``t_j`` of
 ``linspace(0, t_end, n + 1)`` with a non-positive gap, refined on ``[t_{j-1}, t_j]``.
 Samples whose toe is still above ``terrain.zmax`` cannot be in contact, so the scan
@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .batch_roots import illinois
-from .flight import FLIGHT_HORIZON
-from .model import Failure
-from .terrain import Flat, Terrain
+from mdslip_core.batch.roots import illinois
+from mdslip_core.models.flight import FLIGHT_HORIZON
+from mdslip_core.state import Failure
+from mdslip_core.terrain import Flat, Terrain
 
 SCAN_CHUNK = 16  #: grid samples per hopper evaluated per pass (terrain calls dominate)
 

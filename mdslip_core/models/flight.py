@@ -12,8 +12,8 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
-from .model import Apex, Failure
-from .terrain import Flat, Terrain
+from mdslip_core.state import Apex, Failure
+from mdslip_core.terrain import Flat, Terrain
 
 FLIGHT_HORIZON = 50.0  #: longest descent searched on unbounded terrain [sqrt(r0/g)]
 

@@ -6,9 +6,9 @@ import os
 
 import numpy as np
 
-from ..hopper import check_finite
-from ..mdslip import MDSLIP
-from ..model import Apex
+from mdslip_core.models.hopper import check_finite
+from mdslip_core.models.mdslip import MDSLIP
+from mdslip_core.state import Apex
 
 
 def add_commands(sub) -> None:

@@ -8,8 +8,9 @@
 * MD-SLIP asymmetric family: any two of (theta_td, C0, C1) given the third; the
   family is parameterised by theta_td and starts at the symmetric gait.
 
-The 2x2 solves reuse :meth:`DeadbeatPlanner.solve` with the apex itself as target
-(a fixed point is a deadbeat plan from w* to w*).
+The 2x2 solves use the planner's inverse solver
+(:func:`mdslip_core.analysis.inverse.solve_inverse`) with the apex itself as target: a
+fixed point is a deadbeat plan from w* to w*.
 """
 from __future__ import annotations
 
@@ -19,11 +20,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from .deadbeat import DEFAULT_BOUNDS, DeadbeatPlanner
-from .hopper import check_finite
-from .mdslip import MDSLIP
-from .model import Apex
-from .slip import SLIP, TDSLIP
+from mdslip_core.analysis.inverse import DEFAULT_BOUNDS, apex_error, solve_inverse
+from mdslip_core.models.hopper import check_finite
+from mdslip_core.models.mdslip import MDSLIP
+from mdslip_core.models.slip import SLIP, TDSLIP
+from mdslip_core.state import Apex
 
 FP_TOL = 1e-9  #: max |F(w) - w| accepted as a fixed point
 
@@ -117,8 +118,7 @@ def mdslip_symmetric_fixed_point(model: MDSLIP, apex: Apex) -> FixedPoint:
 
 
 def _solve_fixed(model, apex: Apex, start: dict, free) -> FixedPoint:
-    planner = DeadbeatPlanner(model, apex)
-    values, _ = planner.solve(apex, start, free, {})
+    values, _ = solve_inverse(lambda v: apex_error(model, apex, apex, v), start, free, {})
     ctrl = {n: values[n] for n in model.controls}
     return _finish(model, apex, values["theta_td"], ctrl, False)
 

@@ -6,7 +6,7 @@ import importlib
 import pkgutil
 import sys
 
-from . import commands
+from mdslip_core.cli import commands
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -25,7 +25,3 @@ def main(argv=None) -> int:
     except ValueError as exc:  # bad argument values reach the user as one clear line
         print(f"mdslip {args.command}: error: {exc}", file=sys.stderr)
         return 2
-
-
-if __name__ == "__main__":
-    sys.exit(main())

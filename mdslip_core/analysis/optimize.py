@@ -2,7 +2,7 @@
 
 For a fixed apex w* the gaits through it form a one-parameter family: for each
 touchdown angle theta_td the controls (C0, C1) solve F(w*) = w*
-(:func:`mdslip_core.fixed_points.mdslip_fixed_point`).  The family is followed by
+(:func:`mdslip_core.analysis.fixed_points.mdslip_fixed_point`).  The family is followed by
 continuation from the symmetric gait (theta_sym, C0 = C1 = 0), so eq 43,
 
     min over (theta_td, C0, C1) of max(|lambda_1|, |lambda_2|)  s.t.  F(w*) = w*,
@@ -21,9 +21,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
-from .fixed_points import mdslip_fixed_point, mdslip_symmetric_fixed_point
-from .model import Apex
-from .stability import GaitStability, gait_stability
+from mdslip_core.analysis.fixed_points import mdslip_fixed_point, mdslip_symmetric_fixed_point
+from mdslip_core.analysis.stability import GaitStability, gait_stability
+from mdslip_core.state import Apex
 
 SPAN = 0.35    #: theta_td range searched above theta_sym [rad]
 N_SCAN = 24    #: continuation steps over SPAN

@@ -16,7 +16,7 @@ Partial feedback linearisation, derived here (the paper's eq 21 drops a factor r
   tau = 2 r r' th' - r sin th - B0 r^2 sin(th + C1) th'               (eq 21, corrected)
   B0 = (2 r'_td th'_td - sin th_td) / (sin(th_td + C1) th'_td)  (tau(0) = 0, eq 22)
   B1 = th'_td - B0 cos(th_td + C1)                                     (eq 23)
-  and th(t) is the closed-form flow in :mod:`mdslip_core.riccati` (eqs 24/27).
+  and th(t) is the closed-form flow in :mod:`mdslip_core.models.riccati` (eqs 24/27).
 * leg force  F = k(1 + dr_act - r) - c r' = cos th - r th'^2 - k(A0 cos wt + A1 sin wt);
   liftoff is its first zero for t > 0 (eq 33); F(0) = 0 by construction.
 
@@ -30,9 +30,9 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
-from .hopper import STANCE_HORIZON, HopperModel, StanceOutcome
-from .model import Apex, Failure, PolarState
-from .riccati import phi_of_t
+from mdslip_core.models.hopper import STANCE_HORIZON, HopperModel, StanceOutcome
+from mdslip_core.models.riccati import phi_of_t
+from mdslip_core.state import Apex, Failure, PolarState
 
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(96)
 
@@ -128,7 +128,7 @@ class StanceLaw:
                             self.c, self.C0, self.C1)
 
     def work(self) -> dict:
-        """Stance work terms (see :class:`mdslip_core.model.StrideResult`)."""
+        """Stance work terms (see :class:`mdslip_core.state.StrideResult`)."""
         t_lo = self.t_liftoff
         t = 0.5 * t_lo * (_GL_X + 1.0)
         w = 0.5 * t_lo * _GL_W

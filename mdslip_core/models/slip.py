@@ -17,8 +17,8 @@ import math
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .hopper import STANCE_HORIZON, HopperModel, StanceOutcome
-from .model import Failure, PolarState
+from mdslip_core.models.hopper import STANCE_HORIZON, HopperModel, StanceOutcome
+from mdslip_core.state import Failure, PolarState
 
 RTOL, ATOL = 1e-12, 1e-13
 

@@ -95,3 +95,13 @@ class StrideResult:
     def actuator_work(self) -> float:
         """Net work of both actuators over the stride (leg + hip)."""
         return self.work.get("leg", 0.0) + self.work.get("hip", 0.0)
+
+
+@dataclass(frozen=True)
+class Command:
+    """Actuator command held over a sample: dr_act [r0], tau [m g r0], theta [rad]
+    (the leg angle held in flight)."""
+
+    dr_act: float = 0.0
+    tau: float = 0.0
+    theta: float = 0.0

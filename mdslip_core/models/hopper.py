@@ -11,9 +11,9 @@ from typing import Callable
 
 import numpy as np
 
-from .flight import apex_to_touchdown, liftoff_to_apex
-from .model import Apex, Failure, PolarState, StrideResult, polar_to_cartesian
-from .terrain import FLAT, Flat, Terrain
+from mdslip_core.models.flight import apex_to_touchdown, liftoff_to_apex
+from mdslip_core.state import Apex, Failure, PolarState, StrideResult, polar_to_cartesian
+from mdslip_core.terrain import FLAT, Flat, Terrain
 
 STANCE_HORIZON = 20.0  #: longest stance searched [sqrt(r0/g)]
 

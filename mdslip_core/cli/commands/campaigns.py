@@ -16,14 +16,14 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import campaigns as cp
-from ..campaign import run_chunked
+from mdslip_core.campaigns import tasks as cp
+from mdslip_core.campaigns.runner import run_chunked
+from mdslip_core.cli.progress import factory
 
 QUICK = {"grid": (10, 10), "strides": 100, "flat_strides": 100, "deadbeat_strides": 5,
          "doa_grid": (12, 12), "doa_strides": 100}
 PAPER = {"grid": (100, 100), "strides": 1000, "flat_strides": 1000, "deadbeat_strides": 10,
          "doa_grid": (60, 60), "doa_strides": 300}
-FIG14 = {"terrain": 3, "target": (1.5, 3.2), "strides": 5}
 
 
 def add_commands(sub) -> None:
@@ -146,7 +146,7 @@ def _run(args, name, task, table, config, desc, ex):
     CHUNK_STATS[name] = {}
     return run_chunked(task, table, chunk_size=args.chunk or 1000, out_dir=out_dir(args) / name,
                        config=config, executor=ex, workers=args.workers, resume=args.resume,
-                       desc=desc, stats=CHUNK_STATS[name])
+                       desc=desc, stats=CHUNK_STATS[name], progress=factory())
 
 
 def _save(path: Path, summary: dict) -> None:
@@ -242,36 +242,8 @@ def _deadbeat(args, s, ex) -> dict:
         summary["deadbeat_seconds"][mode] = time.perf_counter() - t0
         np.savez_compressed(out_dir(args) / f"deadbeat_{mode}.npz", **table, **res)
         summary["tables"][mode] = cp.deadbeat_summary(table, res)
-    np.savez_compressed(out_dir(args) / "fig14.npz", **fig14_paths(s["k"], s["c"]))
+    np.savez_compressed(out_dir(args) / "fig14.npz", **cp.fig14_paths(s["k"], s["c"]))
     return summary
-
-
-def fig14_paths(k, c) -> dict:
-    """Fig 14 data: blind deadbeat runs of the three models on terrain 3 toward
-    (z, ydot) = (1.5, 3.2) from that apex, with the body paths of each stride."""
-    out = {}
-    terr = cp.paper_terrain(FIG14["terrain"])
-    zd, ydd = FIG14["target"]
-    for name in cp.MODELS:
-        model = cp.make_model(name, k, c)
-        run = cp.closed_loop(model, terr, np.array([zd]), np.array([ydd]),
-                             (np.array([zd]), np.array([ydd])), FIG14["strides"], "blind")
-        ys, zs = [], []
-        from ..model import Apex
-        for i in range(FIG14["strides"]):
-            if not np.isfinite(run["z"][0, i + 1]):
-                break
-            apex = Apex(run["z"][0, i], run["ydot"][0, i], run["y"][0, i])
-            ctrl = {nm: float(run[f"u_{nm}"][0, i]) for nm in model.controls}
-            th = float(run["u_theta_td"][0, i])
-            res = model.apex_map(apex, th, terrain=terr, trajectory=True, **ctrl)
-            ys.append(res.trajectory["y"])
-            zs.append(res.trajectory["z"])
-        key = name.replace("-", "")
-        out[f"{key}_apex"] = np.stack([run["y"][0], run["z"][0], run["ydot"][0]])
-        out[f"{key}_path"] = np.stack([np.concatenate(ys), np.concatenate(zs)]) if ys \
-            else np.zeros((2, 0))
-    return out
 
 
 def run_doa(args) -> int:
@@ -356,7 +328,7 @@ def _print_tables(summary, table: int) -> None:
 
 
 def run_report(args) -> int:
-    from ..report import write_report
+    from mdslip_core.cli.report import write_report
     out = args.out
     if out is None:
         out = "out/reproduction"

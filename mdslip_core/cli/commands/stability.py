@@ -8,14 +8,15 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from ..fixed_points import fixed_point
-from ..mdslip import MDSLIP
-from ..model import Apex
-from ..optimize import SPAN, max_stable_theta, mdslip_family, optimise_gait
-from ..stability import MAP_MODELS, gait_stability, map_model, stability_map
+from mdslip_core.analysis.fixed_points import fixed_point
+from mdslip_core.analysis.optimize import SPAN, max_stable_theta, mdslip_family, optimise_gait
+from mdslip_core.analysis.stability import gait_stability, stability_map
+from mdslip_core.cli.progress import factory
+from mdslip_core.models import PAPER_C, PAPER_K, PAPER_MODELS, paper_model
+from mdslip_core.models.mdslip import MDSLIP
+from mdslip_core.state import Apex
 
 Z_RANGE, YDOT_RANGE = (1.0, 2.0), (0.0, 3.2)   # Sect. 4 grid
-PAPER_K, PAPER_C = 36.0, 0.96
 K_SWEEP = (15.0, 20.0, 30.0, 36.0, 50.0, 70.0, 100.0)
 DEFAULT_OUT = os.path.join("docs", "figures")
 
@@ -66,7 +67,7 @@ def add_commands(sub) -> None:
                                    "eigenvalues; Fig 5 (symmetric MD-SLIP theta_td) on a grid.")
     p.add_argument("--z", type=_bounded(float, 0.0, 100.0), default=1.2, help="apex height")
     p.add_argument("--ydot", type=_bounded(float, 0.0, 100.0), default=2.0, help="apex speed")
-    p.add_argument("--model", choices=MAP_MODELS + ("all",), default="all")
+    p.add_argument("--model", choices=PAPER_MODELS + ("all",), default="all")
     _common(p, 40, 10)
     p.set_defaults(func=run_fixed_points)
 
@@ -76,7 +77,7 @@ def add_commands(sub) -> None:
                                    "ydot_a in (0, 3.2]: Fig 6 (SLIP vs MD-SLIP), Fig 7 "
                                    "(TD-SLIP vs MD-SLIP); --k-sweep adds the stable fraction "
                                    "for k in [15, 100].  TD-SLIP costs ~2 s per grid point.")
-    p.add_argument("--models", choices=MAP_MODELS, nargs="+", default=list(MAP_MODELS),
+    p.add_argument("--models", choices=PAPER_MODELS, nargs="+", default=list(PAPER_MODELS),
                    help="models to map (Fig 6 needs SLIP and MD-SLIP, Fig 7 TD-SLIP and MD-SLIP)")
     p.add_argument("--k-sweep", action="store_true", help="also sweep k (coarser grid)")
     p.add_argument("--k-values", type=_bounded(float, 1.0, 1e4), nargs="+", default=K_SWEEP)
@@ -143,12 +144,12 @@ def _symmetric_row(job):
 
 def run_fixed_points(args) -> int:
     apex = Apex(args.z, args.ydot)
-    names = MAP_MODELS if args.model == "all" else (args.model,)
+    names = PAPER_MODELS if args.model == "all" else (args.model,)
     print(f"fixed points through apex z={apex.z:g}, ydot={apex.ydot:g} (k={args.k:g})")
     print(f"{'model':8s} {'theta_td[deg]':>13s} {'controls':30s} {'residual':>9s} "
           f"{'|lam| forward':>18s} {'|lam| central':>18s}")
     for name in names:
-        model = map_model(name, args.k, args.c)
+        model = paper_model(name, args.k, args.c)
         fp = fixed_point(model, apex)
         ctrl = ", ".join(f"{k}={v:.5g}" for k, v in fp.controls.items()) or "-"
         if not fp.ok:
@@ -210,7 +211,7 @@ def _fractions(maps):
 def run_stability_map(args) -> int:
     z, yd = _grid(args)
     maps = {n: stability_map(n, z, yd, args.k, args.c, workers=args.workers,
-                             progress=args.progress) for n in args.models}
+                             progress=factory(args.progress)) for n in args.models}
     os.makedirs(args.out, exist_ok=True)
     np.savez(os.path.join(args.out, f"stability_map_k{args.k:g}.npz"), z=z, ydot=yd,
              **{f"rho_{n}": m["rho"] for n, m in maps.items()},
@@ -239,7 +240,7 @@ def _k_sweep(args):
     rows = []
     for k in args.k_values:
         maps = {m: stability_map(m, z, yd, k, args.c, workers=args.workers,
-                                 progress=args.progress) for m in args.models}
+                                 progress=factory(args.progress)) for m in args.models}
         rows.append([k] + [_fractions(maps)[m] for m in args.models])
         print(f"k={k:g}: stable fraction " + ", ".join(
             f"{m} {f:.3f}" for m, f in zip(args.models, rows[-1][1:], strict=True)))

@@ -19,10 +19,10 @@ import math
 
 import numpy as np
 
-from .batch_roots import hermite_root
-from .mdslip import _GL_W, _GL_X, coefficients, stance_power, state
-from .model import Failure
-from .riccati import _cs
+from mdslip_core.batch.roots import hermite_root
+from mdslip_core.models.mdslip import _GL_W, _GL_X, coefficients, stance_power, state
+from mdslip_core.models.riccati import _cs
+from mdslip_core.state import Failure
 
 CHUNK = 32  #: samples per pass, as in the scalar search
 NEWTON_TOL, NEWTON_ITER = 1e-7, 60  #: last Newton step accepted; error after it ~ (w/2) 1e-14

@@ -29,8 +29,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .fixed_points import FixedPoint, fixed_point
-from .model import Apex
+from mdslip_core.analysis.fixed_points import FixedPoint, fixed_point
+from mdslip_core.models import paper_model
+from mdslip_core.state import Apex
 
 METHODS = ("forward", "central", "richardson")
 PAPER_STEP = 1e-5
@@ -120,26 +121,10 @@ def stability_at(model, apex: Apex, method: str = "central", **kwargs) -> GaitSt
 
 
 # -- stability region maps (Figs 6, 7 and the k sweep) -------------------------------------
-MAP_MODELS = ("SLIP", "TD-SLIP", "MD-SLIP")
-
-
-def map_model(name: str, k: float, c: float = 0.96):
-    """The model of a stability map: SLIP with c = 0 (its gaits need energy conservation),
-    TD-SLIP and MD-SLIP with damping ``c`` (MD-SLIP stance cancels c, eq 13)."""
-    from .mdslip import MDSLIP
-    from .slip import SLIP, TDSLIP
-
-    makers = {"SLIP": lambda: SLIP(k, 0.0), "TD-SLIP": lambda: TDSLIP(k, c),
-              "MD-SLIP": lambda: MDSLIP(k, c)}
-    if name not in makers:
-        raise ValueError(f"model must be one of {MAP_MODELS}, got {name!r}")
-    return makers[name]()
-
-
 def _map_row(job) -> tuple[np.ndarray, np.ndarray]:
     """One row (fixed z) of a map: rho and theta_td for each ydot (nan = no gait)."""
     name, k, c, z, ydots, method = job
-    model = map_model(name, k, c)
+    model = paper_model(name, k, c)
     rho, theta = np.full(len(ydots), np.nan), np.full(len(ydots), np.nan)
     guess = None
     for j, yd in enumerate(ydots):
@@ -154,24 +139,40 @@ def _map_row(job) -> tuple[np.ndarray, np.ndarray]:
 
 
 def stability_map(name: str, z_values, ydot_values, k: float = 36.0, c: float = 0.96,
-                  method: str = "central", workers: int = 1, progress: bool = False) -> dict:
+                  method: str = "central", workers: int = 1, progress=None) -> dict:
     """Stability measure ``rho`` (non-neutral max|lambda|) and gait ``theta_td`` on a grid.
 
     Arrays have shape (len(z_values), len(ydot_values)); stable where rho < 1.
-    Rows run on a ProcessPoolExecutor when ``workers > 1``.
+    Rows run on a ProcessPoolExecutor when ``workers > 1``.  ``progress``: a bar factory
+    as in :func:`mdslip_core.campaigns.runner.run_chunked` (None = silent).
     """
     from concurrent.futures import ProcessPoolExecutor
 
-    from tqdm import tqdm
-
-    map_model(name, k, c)  # validates the name and parameters early
+    paper_model(name, k, c)  # validates the name and parameters early
     ydots = [float(v) for v in ydot_values]
     jobs = [(name, k, c, float(z), ydots, method) for z in z_values]
-    bar = dict(total=len(jobs), desc=f"{name} k={k:g}", disable=not progress)
-    if workers > 1:
-        with ProcessPoolExecutor(workers) as pool:
-            rows = list(tqdm(pool.map(_map_row, jobs), **bar))
-    else:
-        rows = [_map_row(j) for j in tqdm(jobs, **bar)]
+    bar = progress(total=len(jobs), initial=0, desc=f"{name} k={k:g}") if progress else None
+    rows = []
+    with ProcessPoolExecutor(workers) if workers > 1 else _InProcess() as pool:
+        for row in pool.map(_map_row, jobs):
+            rows.append(row)
+            if bar is not None:
+                bar.update(1)
+    if bar is not None:
+        bar.close()
     return {"z": np.asarray(z_values, float), "ydot": np.asarray(ydots),
             "rho": np.array([r[0] for r in rows]), "theta_td": np.array([r[1] for r in rows])}
+
+
+class _InProcess:
+    """``map`` in this process, with the context-manager face of an executor."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+    @staticmethod
+    def map(func, jobs):
+        return map(func, jobs)

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .campaigns import DEADBEAT_TERRAINS, MODELS, NO_FIXED_POINT, TERRAINS
-from .model import Failure
+from mdslip_core.campaigns.tasks import DEADBEAT_TERRAINS, MODELS, NO_FIXED_POINT, TERRAINS
+from mdslip_core.state import Failure
 
 #: Tables 4-6 of the paper [%]: {table: {model: (terrain 1, ..., terrain 7)}}
 PAPER_OPEN_LOOP = {
@@ -203,8 +203,7 @@ def fig14(data_path: Path, path: Path) -> Path | None:
     """Fig 14: blind deadbeat runs of the three models on terrain 3, target (1.5, 3.2)."""
     if not data_path.exists():
         return None
-    from .campaigns import paper_terrain
-    from .commands.campaigns import FIG14
+    from mdslip_core.campaigns.tasks import FIG14, paper_terrain
     plt = _plt()
     data = np.load(data_path)
     fig, ax = plt.subplots(figsize=(9, 3.4))
@@ -349,7 +348,7 @@ def _header(out: Path, ol, db) -> list[str]:
               "Unknowns: SLIP theta_td (least squares, 1 unknown for 2 targets), TD-SLIP "
               "(theta_td, alpha), MD-SLIP (C0, C1) with theta_td the symmetric-gait angle "
               "of the current apex (eqs 34-36; the spare degree of freedom, rule "
-              "'symmetric' of `mdslip_core.deadbeat`). The blind planner predicts from "
+              "'symmetric' of `mdslip_core.analysis.deadbeat`). The blind planner predicts from "
               "(z_a, ydot_a) on flat ground at height 0 as the paper; the terrain-aware one "
               "predicts on the true terrain at the true position. P_z, P_ydot, P_a are eqs "
               "44-46 over apexes 1..n of a run; mean ± std are over the runs that complete all "

@@ -5,7 +5,7 @@ Every hopper is advanced with the 12-stage, 8th-order Dormand-Prince tableau of
 max(sqrt(k), 1.5 max(|th'_td|, sqrt|tau0|) / r_min^2)`` (spring, swing and torque
 time scales, the swing at the expected deepest compression r_min);
 cos th and sin th ride along as states.  After each step the three terminal events
-of :func:`mdslip_core.slip.integrate_stance` are tested for a downward sign change
+of :func:`mdslip_core.models.slip.integrate_stance` are tested for a downward sign change
 (as ``solve_ivp`` does): leg force ``k(1 - r) - c r'`` (liftoff), ``cos th`` (leg
 horizontal) and ``r`` (collapse).
 A crossing is located by Newton on the length ``s`` of a genuine DOP853 step from
@@ -22,9 +22,9 @@ import math
 import numpy as np
 from scipy.integrate import DOP853
 
-from .batch_roots import hermite_root, illinois
-from .model import Failure, PolarState
-from .slip import TDSLIP
+from mdslip_core.batch.roots import hermite_root, illinois
+from mdslip_core.models.slip import TDSLIP
+from mdslip_core.state import Failure, PolarState
 
 STEP = 0.3  #: fixed step x rate (0.4 already gives ~7e-8 against the scalar map)
 _A, _B, _C = DOP853.A, DOP853.B, DOP853.C

@@ -20,9 +20,9 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
-from .hopper import HopperModel, StanceOutcome
-from .model import Failure, PolarState
-from .riccati import phi_of_t
+from mdslip_core.models.hopper import HopperModel, StanceOutcome
+from mdslip_core.models.riccati import phi_of_t
+from mdslip_core.state import Failure, PolarState
 
 
 class ActiveSLIP(HopperModel):

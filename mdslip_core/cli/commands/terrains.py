@@ -7,7 +7,7 @@ import os
 
 import numpy as np
 
-from ..terrains import (
+from mdslip_core.terrain import (
     PAPER_SAMPLES,
     PAPER_TABLE3,
     CsvTerrain,

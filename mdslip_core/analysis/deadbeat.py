@@ -42,19 +42,15 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
-from .hopper import check_finite
-from .mdslip import MDSLIP
-from .model import Apex, Failure
-from .terrain import FLAT, Terrain
+from mdslip_core.analysis.inverse import DEFAULT_BOUNDS, apex_error, solve_inverse
+from mdslip_core.models.hopper import check_finite
+from mdslip_core.models.mdslip import MDSLIP
+from mdslip_core.state import Apex, Failure
+from mdslip_core.terrain import FLAT, Terrain
 
 MODES = ("blind", "terrain")
 SPARE_RULES = ("symmetric", "C0=0", "C1=0", "min-change")
-#: default search box per unknown (dimensionless; theta_td in rad)
-DEFAULT_BOUNDS = {"theta_td": (1e-3, 1.35), "alpha": (-5.0, 5.0), "C0": (-3.0, 3.0),
-                  "C1": (-0.8, 0.8)}
-FAIL_RESIDUAL = 10.0  #: residual component used when a predicted stride fails
 TOL = 1e-8            #: residual below which a plan counts as exact (ok=True)
 
 
@@ -128,11 +124,8 @@ class DeadbeatPlanner:
 
     def error(self, apex: Apex, values: dict) -> np.ndarray | None:
         """Relative apex error e(u) of the prediction, or None if the stride fails."""
-        res = self.predict(apex, values)
-        if not res.ok:
-            return None
-        t = self.target
-        return np.array([(res.apex.z - t.z) / t.z, (res.apex.ydot - t.ydot) / t.ydot])
+        return apex_error(self.model, self._observed(apex), self.target, values,
+                          self.predict_terrain)
 
     # -- planning ------------------------------------------------------------
     def plan(self, apex: Apex) -> Plan:
@@ -207,77 +200,8 @@ class DeadbeatPlanner:
     def solve(self, apex: Apex, start: dict, free, fixed):
         """Minimise |e(u)| over the unknowns named in ``free`` (others from ``fixed``, then
         ``start``), inside ``bounds``, starting at ``start``; returns (values, |e|)."""
-        free = tuple(free)
-
-        def values_of(x):
-            return {**start, **fixed, **dict(zip(free, (float(v) for v in x), strict=True))}
-
-        def fun(x):
-            e = self.error(apex, values_of(x))
-            return np.full(2, FAIL_RESIDUAL) if e is None else e
-
-        lo = np.array([self.bounds[n][0] for n in free])
-        hi = np.array([self.bounds[n][1] for n in free])
-        x0 = np.clip([start[n] for n in free], lo + 1e-12, hi - 1e-12)
-        if len(free) == 1:
-            sol = minimize_scalar(lambda x: float(fun([x]) @ fun([x])), bounds=(lo[0], hi[0]),
-                                  method="bounded", options={"xatol": 1e-12})
-            x = np.array([sol.x])
-            if float(fun(x) @ fun(x)) > float(fun(x0) @ fun(x0)):
-                x = x0
-        else:
-            x = _gauss_newton(fun, x0, lo, hi)
-        e = fun(x)
-        return values_of(x), float(np.linalg.norm(e))
-
-
-def _gauss_newton(fun, x0, lo, hi, max_iter=30, rel_step=1e-7, ftol=1e-14, max_nfev=80):
-    """Damped Gauss-Newton/Broyden iteration on ``fun`` inside the box [lo, hi].
-
-    The Jacobian is a forward difference, refreshed only when a Broyden-updated
-    step fails; the step is the minimum-norm least-squares solution (``lstsq``), so
-    square, under- and over-determined systems all work.  Steps are halved (up to 8
-    times) until |e| decreases; failed strides (FAIL_RESIDUAL) are thereby rejected.
-    Stops at |e| < ``ftol`` (the noise floor of the integrated maps is ~1e-14) or after
-    about ``max_nfev`` evaluations of ``fun``.
-    """
-    calls = [0]
-    raw = fun
-
-    def fun(x):
-        calls[0] += 1
-        return raw(x)
-
-    x = np.asarray(x0, float)
-    e = fun(x)
-    jac, fresh = _fd_jacobian(fun, x, e, hi, rel_step), True
-    for _ in range(max_iter):
-        norm = float(np.linalg.norm(e))
-        if norm < ftol or calls[0] >= max_nfev:
-            break
-        step = np.linalg.lstsq(jac, -e, rcond=None)[0]
-        for halving in range(9):
-            xn = np.clip(x + 0.5**halving * step, lo, hi)
-            en = fun(xn)
-            if float(np.linalg.norm(en)) < norm:
-                break
-        else:
-            if fresh:
-                break
-            jac, fresh = _fd_jacobian(fun, x, e, hi, rel_step), True
-            continue
-        s_, y_ = xn - x, en - e
-        if s_ @ s_ > 0.0:
-            jac = jac + np.outer(y_ - jac @ s_, s_) / (s_ @ s_)
-        x, e, fresh = xn, en, False
-    return x
-
-
-def _fd_jacobian(fun, x, e, hi, rel_step):
-    h = rel_step * np.maximum(1.0, np.abs(x))
-    h = np.where(x + h > hi, -h, h)
-    return np.column_stack([(fun(x + h[i] * np.eye(x.size)[i]) - e) / h[i]
-                            for i in range(x.size)])
+        return solve_inverse(lambda values: self.error(apex, values), start, free, fixed,
+                             self.bounds)
 
 
 def tracking_errors(apexes, target: Apex) -> dict:

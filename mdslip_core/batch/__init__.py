@@ -17,13 +17,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import batch_mdslip, batch_ode
-from .batch_flight import touchdown
-from .hopper import HopperModel
-from .mdslip import MDSLIP, coefficients, state
-from .model import Failure, polar_to_cartesian
-from .slip import SLIP, TDSLIP
-from .terrain import FLAT, Flat, Terrain
+from mdslip_core.batch import mdslip as batch_mdslip
+from mdslip_core.batch import ode as batch_ode
+from mdslip_core.batch.flight import touchdown
+from mdslip_core.models.hopper import HopperModel
+from mdslip_core.models.mdslip import MDSLIP, coefficients, state
+from mdslip_core.models.slip import SLIP, TDSLIP
+from mdslip_core.state import Failure, polar_to_cartesian
+from mdslip_core.terrain import FLAT, Flat, Terrain
 
 CLEARANCE_SAMPLES = 129  #: stance samples of the body-clearance check (as in hopper.py)
 

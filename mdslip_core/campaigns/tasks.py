@@ -3,10 +3,10 @@
 Everything is dimensionless (Table 1).  Models are named ``SLIP`` (conservative,
 c = 0, as the paper's SLIP), ``TD-SLIP`` and ``MD-SLIP`` (both k = 36, c = 0.96).
 Each campaign is a picklable *task* on a chunk of an initial-condition table,
-run by :func:`mdslip_core.campaign.run_chunked`; this module holds the tasks,
+run by :func:`mdslip_core.campaigns.runner.run_chunked`; this module holds the tasks,
 the tables they run on and the reductions into the paper's tables.
 
-Failure codes are :class:`mdslip_core.model.Failure` values, plus
+Failure codes are :class:`mdslip_core.state.Failure` values, plus
 :data:`NO_FIXED_POINT` (-1) for an initial condition whose model has no
 fixed-point controls (counted as a failure in Tables 4-6).
 """
@@ -17,15 +17,12 @@ import warnings
 
 import numpy as np
 
-from .batch import batch_apex_map
-from .mdslip import MDSLIP
-from .model import Failure
-from .slip import SLIP, TDSLIP
-from .terrain import FLAT
-from .terrains import paper_terrain
+from mdslip_core.batch import batch_apex_map
+from mdslip_core.models import MDSLIP, PAPER_C, PAPER_K, PAPER_MODELS, paper_model
+from mdslip_core.state import Apex, Failure
+from mdslip_core.terrain import FLAT, paper_terrain
 
-PAPER_K, PAPER_C = 36.0, 0.96
-MODELS = ("SLIP", "TD-SLIP", "MD-SLIP")
+MODELS = PAPER_MODELS
 TERRAINS = tuple(range(1, 8))            #: Tables 4-6
 DEADBEAT_TERRAINS = tuple(range(2, 8))   #: Table 7
 Z_RANGE, YDOT_RANGE = (1.01, 2.0), (0.032, 3.2)
@@ -35,17 +32,6 @@ CONTROL_NAMES = ("theta_td", "alpha", "C0", "C1")
 
 
 # -- building blocks ----------------------------------------------------------
-def make_model(name: str, k: float = PAPER_K, c: float = PAPER_C):
-    """The campaign model ``name``: SLIP is conservative (c = 0) as in the paper."""
-    if name == "SLIP":
-        return SLIP(k, 0.0)
-    if name == "TD-SLIP":
-        return TDSLIP(k, c)
-    if name == "MD-SLIP":
-        return MDSLIP(k, c)
-    raise ValueError(f"model must be one of {MODELS}, got {name!r}")
-
-
 def ic_grid(nz: int = 100, nydot: int = 100, z_range=Z_RANGE, ydot_range=YDOT_RANGE):
     """Flattened (z, ydot) arrays of the paper's linearly spaced IC grid (z major)."""
     for name, n in (("nz", nz), ("nydot", nydot)):
@@ -135,7 +121,7 @@ def open_loop_task(chunk: dict, k: float = PAPER_K, c: float = PAPER_C, n_rough:
     out = {"fail1": np.zeros(n, int), "step1": np.zeros(n, int), "fail2": np.zeros(n, int),
            "step2": np.zeros(n, int), "z_f": np.full(n, np.nan), "ydot_f": np.full(n, np.nan)}
     for (m, t), idx in _groups(chunk):
-        model = make_model(MODELS[m], k, c)
+        model = paper_model(MODELS[m], k, c)
         th = np.asarray(chunk["theta_td"], float)[idx]
         has = np.isfinite(th)
         out["fail1"][idx[~has]] = NO_FIXED_POINT
@@ -198,7 +184,8 @@ def open_loop_tables(table: dict, res: dict, tol: float = GAIT_TOL) -> dict:
 def planner_unknowns(model) -> tuple[str, ...]:
     """Unknowns of the deadbeat inverse: SLIP theta_td, TD-SLIP (theta_td, alpha),
     MD-SLIP (C0, C1) with theta_td the symmetric-gait angle of the current apex (the
-    spare-DoF rule "symmetric", default of :class:`mdslip_core.deadbeat.DeadbeatPlanner`)."""
+    spare-DoF rule "symmetric", default of
+    :class:`mdslip_core.analysis.deadbeat.DeadbeatPlanner`)."""
     if isinstance(model, MDSLIP):
         return ("C0", "C1")
     return ("theta_td",) + tuple(model.controls)
@@ -212,10 +199,10 @@ def batch_plan(model, z, ydot, y, target, guess: dict, pred_terrain=FLAT, iters:
     ``target`` = (z_d, ydot_d) arrays.  Minimises |e|,
     e = ((z1 - z_d)/z_d, (ydot1 - ydot_d)/ydot_d), as :class:`deadbeat.DeadbeatPlanner`
     does, over the unknowns ``names`` (default :func:`planner_unknowns`) boxed by
-    ``deadbeat.DEFAULT_BOUNDS``; ``fixed`` holds the other controls (default 0).
+    ``inverse.DEFAULT_BOUNDS``; ``fixed`` holds the other controls (default 0).
     Returns (unknowns dict of arrays, residual |e|; inf where the guess stride fails).
     """
-    from .deadbeat import DEFAULT_BOUNDS
+    from mdslip_core.analysis.inverse import DEFAULT_BOUNDS
     names = tuple(names or planner_unknowns(model))
     zd, ydd = (np.asarray(a, float) for a in target)
     lo = np.array([DEFAULT_BOUNDS[n][0] for n in names])
@@ -374,7 +361,7 @@ def gait_controls(name: str, z, ydot, k: float = PAPER_K, c: float = PAPER_C) ->
     ``theta_td`` is nan where no fixed point was found (|e| > FP_RTOL).
     """
     z, ydot = np.asarray(z, float), np.asarray(ydot, float)
-    model = make_model(name, k, c)
+    model = paper_model(name, k, c)
     zero = np.zeros_like(z)
     out = {"alpha": zero.copy(), "C0": zero.copy(), "C1": zero.copy()}
     if name == "MD-SLIP":
@@ -598,7 +585,7 @@ def deadbeat_task(chunk: dict, k: float = PAPER_K, c: float = PAPER_C, n_strides
     out = {key: np.full(n, np.nan) for key in ("P_z", "P_ydot", "P_a", "plan_residual")}
     out["failure"], out["strides"] = np.zeros(n, int), np.zeros(n, int)
     for (m, t), idx in _groups(chunk):
-        model = make_model(MODELS[m], k, c)
+        model = paper_model(MODELS[m], k, c)
         col = {key: np.asarray(chunk[key], float)[idx] for key in ("z0", "ydot0", "zd", "ydd")}
         run = closed_loop(model, paper_terrain(t), col["z0"], col["ydot0"],
                           (col["zd"], col["ydd"]), n_strides, mode)
@@ -653,7 +640,7 @@ def doa_task(chunk: dict, model_name: str, gait: dict, k: float = PAPER_K, c: fl
     fixed controls of ``gait`` (scalars ``z``, ``ydot``, ``theta_td``, ``alpha``, ``C0``,
     ``C1``).  Returns ``survived`` (no failure), ``converged`` (||w_n - w*|| < tol),
     ``dist`` and the failure code."""
-    model = make_model(model_name, k, c)
+    model = paper_model(model_name, k, c)
     z0, yd0 = np.asarray(chunk["z0"], float), np.asarray(chunk["ydot0"], float)
     n = len(z0)
     ctrl = {nm: np.full(n, float(gait[nm])) for nm in model.controls}
@@ -686,7 +673,7 @@ def energy_task(chunk: dict, k: float = PAPER_K, c: float = PAPER_C) -> dict:
     out = {key: np.full(n, np.nan) for key in keys}
     models = np.asarray(chunk["model"], int)
     for m in np.unique(models):
-        model = make_model(MODELS[m], k, c)
+        model = paper_model(MODELS[m], k, c)
         idx = np.flatnonzero((models == m) & np.isfinite(np.asarray(chunk["theta_td"], float)))
         if idx.size == 0:
             continue
@@ -701,4 +688,35 @@ def energy_task(chunk: dict, k: float = PAPER_K, c: float = PAPER_C) -> dict:
         out["balance"][idx[good]] = gain[good]
     out["balance"] = out["leg"] + out["hip"] - out["damping"] - out["unload"] - out["balance"]
     out["cot"] = out["positive"] / out["stride"]
+    return out
+
+
+# -- Fig 14 ------------------------------------------------------------------
+FIG14 = {"terrain": 3, "target": (1.5, 3.2), "strides": 5}  #: the paper's Fig 14 run
+
+
+def fig14_paths(k, c) -> dict:
+    """Fig 14 data: blind deadbeat runs of the three models on terrain 3 toward
+    (z, ydot) = (1.5, 3.2) from that apex, with the body paths of each stride."""
+    out = {}
+    terr = paper_terrain(FIG14["terrain"])
+    zd, ydd = FIG14["target"]
+    for name in MODELS:
+        model = paper_model(name, k, c)
+        run = closed_loop(model, terr, np.array([zd]), np.array([ydd]),
+                             (np.array([zd]), np.array([ydd])), FIG14["strides"], "blind")
+        ys, zs = [], []
+        for i in range(FIG14["strides"]):
+            if not np.isfinite(run["z"][0, i + 1]):
+                break
+            apex = Apex(run["z"][0, i], run["ydot"][0, i], run["y"][0, i])
+            ctrl = {nm: float(run[f"u_{nm}"][0, i]) for nm in model.controls}
+            th = float(run["u_theta_td"][0, i])
+            res = model.apex_map(apex, th, terrain=terr, trajectory=True, **ctrl)
+            ys.append(res.trajectory["y"])
+            zs.append(res.trajectory["z"])
+        key = name.replace("-", "")
+        out[f"{key}_apex"] = np.stack([run["y"][0], run["z"][0], run["ydot"][0]])
+        out[f"{key}_path"] = np.stack([np.concatenate(ys), np.concatenate(zs)]) if ys \
+            else np.zeros((2, 0))
     return out

@@ -16,17 +16,11 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import sys
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
-
-try:
-    from tqdm.auto import tqdm
-except ImportError:  # pragma: no cover - tqdm is in the plot/test extras
-    tqdm = None
 
 MANIFEST = "manifest.json"
 
@@ -58,7 +52,7 @@ def _rows(table: dict) -> int:
 def run_chunked(task: Callable[[dict], dict], table: dict, *, chunk_size: int = 256,
                 out_dir: str | os.PathLike | None = None, config: dict | None = None,
                 executor: Executor | None = None, workers: int | None = None,
-                resume: bool = True, desc: str = "campaign", progress: bool | None = None,
+                resume: bool = True, desc: str = "campaign", progress: Callable | None = None,
                 stats: dict | None = None) -> dict:
     """Run ``task`` over ``table`` in chunks; return the concatenated result columns.
 
@@ -68,7 +62,9 @@ def run_chunked(task: Callable[[dict], dict], table: dict, *, chunk_size: int = 
     ``ProcessPoolExecutor(workers)`` is created (``workers=None`` = all cores),
     and ``workers=1`` runs in this process.  ``out_dir``: where chunks are saved
     (None = keep in memory only).  ``resume=False`` discards saved chunks.  ``stats``
-    (a dict) receives ``loaded`` and ``computed`` chunk counts.
+    (a dict) receives ``loaded`` and ``computed`` chunk counts.  ``progress``: a bar
+    factory ``progress(total=, initial=, desc=)`` returning an object with ``update(n)``
+    and ``close()`` (``mdslip_core.cli.progress.bar`` draws tqdm bars); None = silent.
     """
     chunks = split(table, chunk_size)
     config = {"config": config or {}, "chunk_size": int(chunk_size), "rows": _rows(table),
@@ -80,7 +76,7 @@ def run_chunked(task: Callable[[dict], dict], table: dict, *, chunk_size: int = 
     todo = [i for i in range(len(chunks)) if i not in results]
     if stats is not None:
         stats.update(loaded=len(results), computed=len(todo))
-    bar = _bar(len(chunks), len(results), desc, progress)
+    bar = progress(total=len(chunks), initial=len(results), desc=desc) if progress else None
     try:
         for i, res in _execute(task, chunks, todo, executor, workers):
             res = {k: np.asarray(v) for k, v in res.items()}
@@ -166,9 +162,3 @@ def _load_saved(out: Path, n: int) -> dict:
                 saved[i] = {k: data[k] for k in data.files}
     return saved
 
-
-def _bar(total, done, desc, progress):
-    if tqdm is None:
-        return None
-    disable = (not sys.stderr.isatty()) if progress is None else not progress
-    return tqdm(total=total, initial=done, desc=desc, unit="chunk", disable=disable)

@@ -1,0 +1,297 @@
+"""Sampled terrains: user profiles from CSV files or arrays (linear interpolation) and
+seeded random band-limited profiles."""
+from __future__ import annotations
+
+import csv
+import math
+import numbers
+import os
+
+import numpy as np
+
+from mdslip_core.terrain.shapes import (
+    TWO_PI,
+    PeriodicTerrain,
+    _as_array,
+    _finite,
+    pl_moments,
+    pl_resolution,
+)
+
+
+# --------------------------------------------------------------------------- CSV terrains
+class TerrainFileError(ValueError):
+    """A malformed terrain file; the message names the file and the line."""
+
+
+class CsvTerrain(PeriodicTerrain):
+    """Linear interpolation through user samples ``(y_i, z_i)`` [r0], ``y`` strictly increasing.
+
+    ``outside`` chooses the behaviour beyond the sampled range:
+
+    * ``"hold"`` (default): the end values continue as level ground, so
+      ``height(y) = z_0`` for ``y < y_0`` and ``z_n`` for ``y > y_n``.  Statistics
+      are over the sampled range ``[y_0, y_n]``.
+    * ``"periodic"``: the profile repeats with ``period`` (default ``y_n - y_0``,
+      which needs ``z_n == z_0``; a longer period closes the profile with a straight
+      segment from ``(y_n, z_n)`` to ``(y_0 + period, z_0)``).  Statistics are over one period.
+    """
+
+    name = "csv"
+
+    def __init__(self, y, z, outside: str = "hold", period: float | None = None,
+                 source: str = "<arrays>"):
+        y = np.asarray(y, float)
+        z = np.asarray(z, float)
+        if y.ndim != 1 or y.shape != z.shape:
+            raise ValueError(f"{source}: y and z must be 1-D of equal length")
+        if y.size < 2:
+            raise ValueError(f"{source}: a terrain needs at least 2 points, got {y.size}")
+        if not (np.all(np.isfinite(y)) and np.all(np.isfinite(z))):
+            raise ValueError(f"{source}: y and z must be finite (no NaN/inf)")
+        if np.any(np.diff(y) <= 0.0):
+            i = int(np.flatnonzero(np.diff(y) <= 0.0)[0]) + 1
+            raise ValueError(f"{source}: y must increase strictly (point {i}: y = {y[i]!r} "
+                             f"after {y[i - 1]!r})")
+        if outside not in ("hold", "periodic"):
+            raise ValueError(f"outside must be 'hold' or 'periodic', got {outside!r}")
+        self.y, self.z, self.outside, self.source = y, z, outside, source
+        span = float(y[-1] - y[0])
+        if outside == "periodic":
+            P = span if period is None else _finite("period", period, 0.0, lo_open=True)
+            if P < span:
+                raise ValueError(f"{source}: period {P} is shorter than the sampled span {span}")
+            if P == span and z[-1] != z[0]:
+                raise ValueError(f"{source}: periodic repeat needs the last z ({z[-1]!r}) to "
+                                 f"equal the first ({z[0]!r}); or pass period > {span} to close "
+                                 "the profile with a straight segment")
+            if P > span:
+                self._ky = np.append(y, y[0] + P) - y[0]
+                self._kz = np.append(z, z[0])
+            else:
+                self._ky, self._kz = y - y[0], z.copy()
+            self.period = P
+            self.resolution = pl_resolution(self._ky, self._kz, periodic=True)
+        else:
+            if period is not None:
+                raise ValueError("period applies only with outside='periodic'")
+            self.period = math.inf
+            self.resolution = pl_resolution(y, z)
+        self.zmin, self.zmax = float(z.min()), float(z.max())
+
+    @classmethod
+    def from_file(cls, path, outside: str = "hold", period: float | None = None,
+                  delimiter: str | None = None) -> "CsvTerrain":
+        """Read two columns ``y, z`` [r0]; an optional first header line; ``#`` comments.
+
+        Columns are split on ``delimiter`` (default: ``,`` if the line has one, else
+        whitespace).  Raises :class:`TerrainFileError` naming the file and line.
+        """
+        path = os.fspath(path)
+        try:
+            with open(path, newline="", encoding="utf-8-sig") as fh:
+                lines = fh.read().splitlines()
+        except OSError as exc:
+            raise TerrainFileError(f"{path}: cannot read terrain file ({exc.strerror})") from None
+        except UnicodeDecodeError:
+            raise TerrainFileError(f"{path}: not a text file") from None
+        ys, zs = [], []
+        first = _first_content_line(lines)
+        for lineno, raw in enumerate(lines, start=1):
+            text = raw.split("#", 1)[0].strip()
+            if not text:
+                continue
+            if delimiter is not None:
+                fields = next(csv.reader([text], delimiter=delimiter))
+            elif "," in text:
+                fields = next(csv.reader([text]))
+            else:
+                fields = text.split()
+            fields = [f.strip() for f in fields]
+            try:
+                vals = [float(f) for f in fields]
+            except ValueError:
+                header = lineno == first and not any(_is_float(f) for f in fields)
+                if header:
+                    continue  # a header line: the first content line, no numeric field
+                bad = next(f for f in fields if not _is_float(f))
+                raise TerrainFileError(f"{path}:{lineno}: non-numeric value {bad!r} "
+                                       f"in line {raw.strip()!r}") from None
+            if len(vals) != 2:
+                raise TerrainFileError(f"{path}:{lineno}: expected 2 columns (y, z), got "
+                                       f"{len(vals)} in line {raw.strip()!r}")
+            if not all(math.isfinite(v) for v in vals):
+                raise TerrainFileError(f"{path}:{lineno}: NaN or infinite value in line "
+                                       f"{raw.strip()!r}")
+            if ys and vals[0] <= ys[-1][0]:
+                raise TerrainFileError(f"{path}:{lineno}: y must increase strictly, got "
+                                       f"{vals[0]!r} after {ys[-1][0]!r} (line {ys[-1][1]})")
+            ys.append((vals[0], lineno))
+            zs.append(vals[1])
+        if len(ys) < 2:
+            raise TerrainFileError(f"{path}: a terrain needs at least 2 data points, "
+                                   f"found {len(ys)}")
+        try:
+            return cls([v for v, _ in ys], zs, outside=outside, period=period, source=path)
+        except TerrainFileError:
+            raise
+        except ValueError as exc:
+            msg = str(exc)
+            raise TerrainFileError(msg if msg.startswith(path) else f"{path}: {msg}") from None
+
+    def to_file(self, path, header: bool = True) -> None:
+        """Write the samples as ``y,z`` CSV (exact round trip with :meth:`from_file`)."""
+        with open(path, "w") as fh:
+            if header:
+                fh.write("y,z\n")
+            for a, b in zip(self.y, self.z, strict=True):
+                fh.write(f"{float(a)!r},{float(b)!r}\n")
+
+    def height(self, y):
+        y = _as_array(y)
+        if self.outside == "periodic":
+            return np.interp(np.mod(y - self.y[0], self.period), self._ky, self._kz)
+        return np.interp(y, self.y, self.z)
+
+    def moments(self):
+        if self.outside == "periodic":
+            i1, i2 = pl_moments(self._ky, self._kz)
+            return i1 / self.period, i2 / self.period
+        i1, i2 = pl_moments(self.y, self.z)
+        span = self.y[-1] - self.y[0]
+        return i1 / span, i2 / span
+
+    def affine(self, scale, offset=0.0):
+        return CsvTerrain(self.y, scale * self.z + offset, self.outside,
+                          None if self.outside == "hold" else self.period, self.source)
+
+    def __repr__(self):
+        return f"CsvTerrain({self.source!r}, {self.y.size} points, outside={self.outside!r})"
+
+
+def _is_float(s):
+    try:
+        float(s)
+        return True
+    except ValueError:
+        return False
+
+
+def _first_content_line(lines):
+    for i, raw in enumerate(lines, start=1):
+        if raw.split("#", 1)[0].strip():
+            return i
+    return 0
+
+
+# --------------------------------------------------------------------------- random terrains
+SPECTRA = ("lowpass", "bandpass")
+
+
+class RandomTerrain(PeriodicTerrain):
+    """Seeded random periodic terrain with an exact mean and variance.
+
+    A random-phase sum of the harmonics ``f_n = n / period`` with amplitudes
+    ``sqrt(S(f_n))`` is synthesised on a grid of step ``dy`` and linearly
+    interpolated (periodic); the result is shifted and scaled so that the *exact*
+    mean and variance of the interpolated profile equal ``mean`` and ``variance``.
+
+    ``spectrum``: shape of the height PSD ``S(f)`` (``f`` in cycles/r0,
+    ``fc = 1/corner_wavelength``):
+
+    * ``"lowpass"``: ``1 / (1 + (f/fc)**(2*order))`` (Butterworth, flat below fc);
+    * ``"bandpass"``: ``exp(-((f - fc) / (bandwidth * fc))**2 / 2)`` (peak at the corner);
+    * a callable ``S(f) -> array >= 0``.
+
+    Harmonics above ``1/min_wavelength`` (default ``corner_wavelength / 8``) are
+    omitted; ``dy`` defaults to ``min_wavelength / 8``.  The same arguments and
+    ``seed`` always give the same terrain.
+    """
+
+    name = "random"
+
+    def __init__(self, mean: float = 0.0, variance: float = 0.0025,
+                 corner_wavelength: float = 1.0, seed: int = 0, period: float = 64.0,
+                 spectrum="lowpass", order: int = 2, bandwidth: float = 0.25,
+                 min_wavelength: float | None = None, dy: float | None = None):
+        self.mean = _finite("mean", mean)
+        self.variance = _finite("variance", variance, 0.0)
+        lc = _finite("corner_wavelength", corner_wavelength, 0.0, lo_open=True)
+        self.period = _finite("period", period, 0.0, lo_open=True)
+        if self.period < lc:
+            raise ValueError(f"period ({self.period}) must be >= corner_wavelength ({lc})")
+        if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
+            raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+        lmin = lc / 8.0 if min_wavelength is None else _finite(
+            "min_wavelength", min_wavelength, 0.0, lo_open=True)
+        if lmin > lc:
+            raise ValueError(f"min_wavelength ({lmin}) must be <= corner_wavelength ({lc})")
+        step = lmin / 8.0 if dy is None else _finite("dy", dy, 0.0, lo_open=True)
+        n = int(math.ceil(self.period / step))
+        if n > 2**24:
+            raise ValueError(f"grid of {n} points is too fine; raise dy or min_wavelength")
+        if 2.0 * self.period / n > lmin:
+            raise ValueError(f"dy must be <= min_wavelength / 2 = {lmin / 2}")
+        fc = 1.0 / lc
+        f = np.arange(1, n // 2) / self.period
+        f = f[f <= 1.0 / lmin * (1 + 1e-12)]
+        if callable(spectrum):
+            S = np.asarray(spectrum(f), float)
+            if S.shape != f.shape or not np.all(np.isfinite(S)) or np.any(S < 0):
+                raise ValueError("spectrum(f) must return finite values >= 0, one per frequency")
+        elif spectrum == "lowpass":
+            if isinstance(order, bool) or not isinstance(order, numbers.Integral) or order < 1:
+                raise ValueError(f"order must be a positive integer, got {order!r}")
+            S = 1.0 / (1.0 + (f / fc) ** (2 * order))
+        elif spectrum == "bandpass":
+            bw = _finite("bandwidth", bandwidth, 0.0, lo_open=True)
+            S = np.exp(-0.5 * ((f - fc) / (bw * fc)) ** 2)
+        else:
+            raise ValueError(f"spectrum must be one of {SPECTRA} or a callable, got {spectrum!r}")
+        if not np.any(S > 0):
+            raise ValueError("spectrum is zero at every harmonic of the period")
+        self.seed, self.corner_wavelength, self.min_wavelength = int(seed), lc, lmin
+        self.spectrum = spectrum
+        rng = np.random.default_rng(self.seed)
+        phase = rng.uniform(0.0, TWO_PI, f.size)
+        spec = np.zeros(n // 2 + 1, complex)
+        spec[1:1 + f.size] = np.sqrt(S) * np.exp(1j * phase)
+        x = np.fft.irfft(spec, n)
+        self._ky = np.linspace(0.0, self.period, n + 1)
+        xk = np.append(x, x[0])
+        i1, i2 = pl_moments(self._ky, xk)
+        m0, v0 = i1 / self.period, i2 / self.period - (i1 / self.period) ** 2
+        s = math.sqrt(self.variance / v0) if v0 > 0 else 0.0
+        self._kz = self.mean + s * (xk - m0)
+        self._kz[-1] = self._kz[0]
+        self.frequencies, self.psd_shape = f, S
+        self.zmin, self.zmax = float(self._kz.min()), float(self._kz.max())
+        self.resolution = pl_resolution(self._ky, self._kz, periodic=True)
+        self.design_wavelengths = (lc,) if spectrum == "bandpass" else ()
+
+    def height(self, y):
+        # uniform grid: direct indexing instead of np.interp's binary search
+        y = _as_array(y)
+        n = self._kz.size - 1
+        u = np.mod(y, self.period) * (n / self.period)
+        i = np.minimum(u.astype(np.intp), n - 1)
+        u -= i
+        z0 = self._kz[i]
+        return z0 + u * (self._kz[i + 1] - z0)
+
+    def moments(self):
+        i1, i2 = pl_moments(self._ky, self._kz)
+        return i1 / self.period, i2 / self.period
+
+    def affine(self, scale, offset=0.0):
+        t = object.__new__(RandomTerrain)
+        t.__dict__.update(self.__dict__)
+        t._kz = scale * self._kz + offset
+        t.zmin, t.zmax = float(t._kz.min()), float(t._kz.max())
+        t.mean, t.variance = scale * self.mean + offset, scale * scale * self.variance
+        return t
+
+    def __repr__(self):
+        return (f"RandomTerrain(mean={self.mean}, variance={self.variance}, "
+                f"corner_wavelength={self.corner_wavelength}, seed={self.seed}, "
+                f"period={self.period}, spectrum={self.spectrum!r})")
