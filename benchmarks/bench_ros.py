@@ -7,7 +7,7 @@ Modes: ``in_process`` (mdslip_ros.stack.Stack on one EventsExecutor), ``in_proce
 subprocesses, watched by a probe node) and ``cross_process_bag`` (plus the recorder
 executable). The factor is measured in steady hopping, between the first and the last
 apex: (sim time between them) / (wall time between them). Goals: >= 10x in one process,
->= 2x across processes. DDS stays on loopback in a private domain (test/conftest.py).
+>= 2x across processes. DDS stays on loopback in a private domain (test/ros/conftest.py).
 """
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ import tempfile
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test" / "ros"))
 import conftest  # noqa: E402,F401  (ROS env: loopback discovery, private domain, log dir)
 import rclpy  # noqa: E402
 from ros_procs import (  # noqa: E402

@@ -4,7 +4,7 @@ Pure numpy/scipy; never imports rclpy. Everything here is dimensionless
 (paper Table 1): lengths in leg rest lengths r0, time in sqrt(r0/g), mass in m.
 Conversions to SI live in :mod:`mdslip_core.units` only.
 
-Conventions (stated once, pinned by ``test/test_conventions.py``)
+Conventions (stated once, pinned by ``test/core/test_conventions.py``)
 -----------------------------------------------------------------
 * World frame: ``y`` horizontal, positive in the direction of travel; ``z`` up.
   Gravity is ``(0, -1)``.

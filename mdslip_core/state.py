@@ -91,11 +91,6 @@ class StrideResult:
     work: dict = field(default_factory=dict)
     trajectory: dict | None = None
 
-    @property
-    def actuator_work(self) -> float:
-        """Net work of both actuators over the stride (leg + hip)."""
-        return self.work.get("leg", 0.0) + self.work.get("hip", 0.0)
-
 
 @dataclass(frozen=True)
 class Command:

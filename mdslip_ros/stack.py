@@ -30,7 +30,6 @@ from .terrain_node import TerrainNode
 
 NODES = {"terrain": TerrainNode, "apex_planner": ApexPlanner,
          "stance_controller": StanceController, "simulator": Simulator}
-ROBOT_KEYS = ("mass", "rest_length", "stiffness", "damping", "gravity")
 MODEL_NODES = ("apex_planner", "stance_controller")
 
 

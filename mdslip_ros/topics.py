@@ -25,7 +25,6 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64MultiArray
-from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
 # frames (REP 105) ---------------------------------------------------------------
@@ -67,12 +66,9 @@ TYPES = {
     TARGET_APEX: Odometry, TERRAIN_PROFILE: Path, TERRAIN_MARKERS: MarkerArray,
     HOPPER_MARKERS: MarkerArray, DIAGNOSTICS: DiagnosticArray, CLOCK: Clock,
 }
-SERVICES = {RESET_SERVICE: Trigger}
 
 #: layout of FORWARD_COMMAND.data (ros2_control multi-interface forward command controller)
 COMMAND_LAYOUT = ("leg_actuator/position", "hip/position", "hip/effort")
-#: SI units of COMMAND_LAYOUT entries
-COMMAND_UNITS = ("m", "rad", "N m")
 
 #: PLAN field names per model; units theta_td [rad], C0 [m/s], C1 [rad], alpha [W]
 PLAN_FIELDS = {
@@ -104,26 +100,6 @@ QOS = {
     FORWARD_COMMAND: COMMAND_QOS, PLAN: COMMAND_QOS, PREDICTED_APEX: STATE_QOS,
     TARGET_APEX: COMMAND_QOS, TERRAIN_PROFILE: LATCHED_QOS, TERRAIN_MARKERS: LATCHED_QOS,
     HOPPER_MARKERS: MARKER_QOS, DIAGNOSTICS: DIAGNOSTICS_QOS, CLOCK: CLOCK_QOS,
-}
-
-#: who publishes / consumes each topic (the stack's nodes; "driver" = a real robot)
-PUBLISHERS = {
-    ODOM: ("simulator", "driver"), LEG_STATE: ("simulator", "driver"),
-    CONTACT: ("simulator", "driver"), TOUCHDOWN: ("simulator", "driver"),
-    LIFTOFF: ("simulator", "driver"), APEX: ("simulator", "driver"),
-    LEG_COMMAND: ("stance_controller",), FORWARD_COMMAND: ("stance_controller",),
-    PLAN: ("apex_planner",), PREDICTED_APEX: ("apex_planner",), TARGET_APEX: ("user",),
-    TERRAIN_PROFILE: ("terrain",), TERRAIN_MARKERS: ("terrain",),
-    HOPPER_MARKERS: ("simulator",), DIAGNOSTICS: ("all nodes",), CLOCK: ("simulator",),
-}
-CONSUMERS = {
-    ODOM: ("recorder",), LEG_STATE: ("stance_controller",), CONTACT: ("recorder",),
-    TOUCHDOWN: ("stance_controller",), LIFTOFF: ("stance_controller",),
-    APEX: ("apex_planner",), LEG_COMMAND: ("simulator", "driver"),
-    FORWARD_COMMAND: ("simulator", "driver"), PLAN: ("stance_controller", "simulator"),
-    PREDICTED_APEX: ("recorder",), TARGET_APEX: ("apex_planner",),
-    TERRAIN_PROFILE: ("simulator", "apex_planner"), TERRAIN_MARKERS: ("rviz",),
-    HOPPER_MARKERS: ("rviz",), DIAGNOSTICS: ("recorder",), CLOCK: ("all nodes",),
 }
 
 #: topics the recorder writes by default (everything published on a stack run)

@@ -20,7 +20,7 @@ eigenvector:
   gaits of one theta_td form the curve again.
 
 For such gaits stability is decided by the other eigenvalue (as in the paper,
-Sect. 4.1); :func:`is_stable` drops the eigenvalue nearest 1 when ``neutral``.
+Sect. 4.1); :func:`spectral_measure` drops the eigenvalue nearest 1 when ``neutral``.
 """
 from __future__ import annotations
 
@@ -92,11 +92,6 @@ def spectral_measure(eigenvalues, neutral: bool) -> float:
     if neutral and lam.size:
         lam = np.delete(lam, np.argmin(np.abs(lam - 1.0)))
     return float(np.max(np.abs(lam))) if lam.size else math.nan
-
-
-def is_stable(eigenvalues, neutral: bool = False) -> bool:
-    """Local asymptotic stability (relative to the gait family when ``neutral``)."""
-    return spectral_measure(eigenvalues, neutral) < 1.0
 
 
 def gait_stability(model, fp: FixedPoint, method: str = "central",

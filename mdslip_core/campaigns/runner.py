@@ -25,12 +25,6 @@ import numpy as np
 MANIFEST = "manifest.json"
 
 
-def fingerprint(config: dict) -> str:
-    """Stable short hash of a JSON-serialisable campaign configuration."""
-    text = json.dumps(config, sort_keys=True, default=str)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
-
-
 def split(table: dict, chunk_size: int) -> list[dict]:
     """Cut a table of equal-length 1-D arrays into consecutive row chunks."""
     if not table:

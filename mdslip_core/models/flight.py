@@ -8,6 +8,7 @@ assumed to clear the ground during ascent (massless leg, retracted).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from scipy.optimize import brentq
@@ -18,11 +19,24 @@ from mdslip_core.terrain import Flat, Terrain
 FLIGHT_HORIZON = 50.0  #: longest descent searched on unbounded terrain [sqrt(r0/g)]
 
 
+class Touchdown(NamedTuple):
+    """Body state at toe strike: descent time ``t``, body ``(y, z, ydot, zdot)``, toe
+    ``(y_toe, z_toe)`` [r0, sqrt(g r0)]; ``failure`` is Failure.NONE on success."""
+
+    t: float
+    y: float
+    z: float
+    ydot: float
+    zdot: float
+    y_toe: float
+    z_toe: float
+    failure: Failure
+
+
 def apex_to_touchdown(apex: Apex, theta_td: float, terrain: Terrain):
     """Descent from ``apex`` to toe strike.
 
-    Returns ``(t, y, z, ydot, zdot, y_toe, z_toe, failure)`` with the body state
-    at touchdown.  ``failure`` is :class:`Failure.NONE` on success.
+    Returns a :class:`Touchdown` (nan fields and the failure code if there is none).
     """
     s, c = math.sin(theta_td), math.cos(theta_td)
 
@@ -39,12 +53,13 @@ def apex_to_touchdown(apex: Apex, theta_td: float, terrain: Terrain):
         if t is None:
             return _no_td(Failure.NO_TOUCHDOWN)
     y = apex.y + apex.ydot * t
-    return t, y, apex.z - 0.5 * t * t, apex.ydot, -t, y + s, apex.z - 0.5 * t * t - c, Failure.NONE
+    z = apex.z - 0.5 * t * t
+    return Touchdown(t, y, z, apex.ydot, -t, y + s, z - c, Failure.NONE)
 
 
 def _no_td(failure):
     nan = float("nan")
-    return nan, nan, nan, nan, nan, nan, nan, failure
+    return Touchdown(nan, nan, nan, nan, nan, nan, nan, failure)
 
 
 def _first_root(gap, apex: Apex, terrain: Terrain, theta_td: float):

@@ -1,6 +1,6 @@
 """Private ROS domain ids for tests.
 
-Every test marked ``ros`` (test/conftest.py) and every fixture that opens a graph of its
+Every test marked ``ros`` (test/ros/conftest.py) and every fixture that opens a graph of its
 own (``with private_domain():``) runs on a ROS domain id that no other test uses at the
 same time on this machine: ids 1-100 (Fast DDS ports below the ephemeral range) are
 claimed with an exclusive ``flock`` under the temp dir, so test sessions running side by

@@ -1,7 +1,7 @@
 """The installed executables hop across processes and survive a killed planner or controller.
 
 terrain, simulator, stance_controller and apex_planner run as subprocesses (venv
-console scripts) on the private domain from test/conftest.py; a probe node watches the
+console scripts) on the private domain from test/ros/conftest.py; a probe node watches the
 apex events, plans, /diagnostics and /clock. A node is killed with SIGKILL (a crash) and
 started again: the simulator must keep advancing (holding the last command and saying so
 on /diagnostics) and the hopper must hop at the target apex again once the node is back.

@@ -532,7 +532,7 @@ def test_config_yaml_matches_declared_parameters(ctx):
 
     from mdslip_ros.params import ROBOT
     from mdslip_ros.stack import NODES
-    cfg = yaml.safe_load((pathlib.Path(__file__).parents[1] / "config/hopper.yaml").read_text())
+    cfg = yaml.safe_load((pathlib.Path(__file__).parents[2] / "config/hopper.yaml").read_text())
     common = cfg["/**"]["ros__parameters"]
     assert set(common) == {s.name for s in ROBOT}
     for name, cls in NODES.items():

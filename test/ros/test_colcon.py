@@ -29,7 +29,7 @@ from std_msgs.msg import Bool  # noqa: E402
 
 from mdslip_ros import bag  # noqa: E402
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 COLCON = Path(sys.executable).parent / "colcon"
 PKG = "mdslip_ros"
 _SKIP = shutil.ignore_patterns(".venv", ".git", "__pycache__", "*.egg-info", "out", "build",

@@ -1,6 +1,6 @@
 """Test helpers for ROS tests: node executables as subprocesses, a private rclpy context.
 
-Subprocesses inherit the environment test/conftest.py set up (private ROS_DOMAIN_ID,
+Subprocesses inherit the environment test/ros/conftest.py set up (private ROS_DOMAIN_ID,
 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, ROS_LOG_DIR, AMENT_PREFIX_PATH).
 """
 from __future__ import annotations
