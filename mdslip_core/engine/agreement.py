@@ -26,7 +26,7 @@ def draw(n, seed=0, sym_scan=400):
     Where the symmetric angle does not exist (nan) the centre is U(0.1, 0.7) instead;
     ``has_sym`` marks which.
     """
-    from .. import MDSLIP, Apex
+    from mdslip_core import MDSLIP, Apex
 
     rng = np.random.default_rng(seed)
     z = rng.uniform(1.01, 2.0, n)
@@ -45,7 +45,7 @@ def draw(n, seed=0, sym_scan=400):
 
 def scalar_map(inp, terrain):
     """The scalar map's (z, ydot, y, t_stance) rows and failure codes."""
-    from .. import MDSLIP, Apex
+    from mdslip_core import MDSLIP, Apex
 
     n = inp["z"].size
     vals = np.full((4, n), np.nan)
@@ -81,7 +81,7 @@ def compare(inp, terrain):
 
 
 def main(argv=None):
-    from .. import paper_terrain
+    from mdslip_core import paper_terrain
 
     argv = sys.argv[1:] if argv is None else argv
     n = int(argv[0]) if argv else 1000

@@ -242,7 +242,7 @@ _FLAT_CODE = None
 def _flat():
     global _FLAT_CODE
     if _FLAT_CODE is None:
-        from ..terrain import FLAT
+        from mdslip_core import Flat
 
-        _FLAT_CODE = encode(FLAT)
+        _FLAT_CODE = encode(Flat())
     return _FLAT_CODE

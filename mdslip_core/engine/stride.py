@@ -14,15 +14,18 @@ agree with it hopper by hopper:
   samples up to the first ``F <= 0``, then ``brentq`` on the leg force.  The samples
   are scanned by recurrences (rotation for ``w t``, the Moebius step for theta);
   every decision closer than ``GUARD`` to its threshold is re-made in closed form and
-  each chunk is verified against the closed form, so the decisions are the closed
-  form's (the bracket, hence the ``brentq`` iterates, are the scalar map's);
+  each chunk is verified against the closed form, so the decisions, hence the
+  liftoff bracket, are the closed form's.  The root in the bracket: safeguarded
+  Newton on the closed-form F from a cubic Hermite guess (2-3 evaluations instead of
+  brentq's ~10; brentq where a chunk had to be redone in closed form);
 * body clearance on rough terrain at the scalar map's 129 stance samples (skipped
   when a lower bound of the body height is above ``terrain.zmax``);
 * ascent: the liftoff checks of ``hopper._ascend`` and the ballistic apex.
 
-The only differences from the scalar map are in ``tan``, ``tanh`` and ``atan2``
-(numpy uses SVML on AVX-512 machines, numba the C library; both are within an ulp
-or two), so results agree to rounding, not bit for bit.
+Differences from the scalar map: the liftoff root finder (Newton instead of
+brentq, both converged to rounding) and ``tan``, ``tanh``, ``atan2`` (numpy uses
+SVML on AVX-512 machines, numba the C library; both within an ulp or two), so
+results agree to rounding (~1e-14), not bit for bit.
 
 Failure codes are the integers of :class:`mdslip_core.Failure`.  Kernels use
 ``error_model="numpy"`` (IEEE division: x/0 gives inf/nan as in numpy, no exception).
@@ -43,6 +46,8 @@ CHUNK = 32  #: liftoff search samples per pass, as ``mdslip._find_liftoff``
 SKIP_MARGIN = 1e-9  #: a toe/body this far above ``zmax`` cannot touch the ground
 GUARD = 1e-8  #: fast-scan values this close to a threshold are recomputed in closed form
 VERIFY = 1e-10  #: largest fast-scan error accepted (checked at each chunk's last sample)
+NEWTON_STEP = 1e-8  #: liftoff Newton stops after a relative step below this: the error
+#: left is ~ |F''/(2 F')| step^2 ~ 1e-16 t (quadratic convergence)
 HALF_PI = math.pi / 2
 
 # failure codes (mdslip_core.Failure)
@@ -55,7 +60,7 @@ _GAP, _FORCE = 0, 1  # what _brentq solves
 # --------------------------------------------------------------------------- closed form
 @njit(cache=True, error_model="numpy")
 def _stance_consts(k, rd_td, th_td, thd_td, C0, C1):
-    """(w, A0, A1, B0, B1, C0, C1, a/2, b/2, s^2, |s|, u0, k) for :func:`_state`."""
+    """(w, A0, A1, B0, B1, C0, C1, a/2, b/2, s^2, |s|, u0, k, cos C1, sin C1)."""
     w = math.sqrt(k)
     a0 = (math.cos(th_td) - thd_td * thd_td) / k
     a1 = (rd_td - C0) / w
@@ -65,13 +70,13 @@ def _stance_consts(k, rd_td, th_td, thd_td, C0, C1):
     b = b1 - b0
     q = 0.25 * a * b
     return (w, a0, a1, b0, b1, C0, C1, 0.5 * a, 0.5 * b, q, math.sqrt(abs(q)),
-            math.tan(0.5 * (th_td + C1)), k)
+            math.tan(0.5 * (th_td + C1)), k, math.cos(C1), math.sin(C1))
 
 
 @njit(cache=True, error_model="numpy")
 def _state(t, p):
     """(r, theta, rdot, thetadot, cos wt, sin wt) at stance time t (mdslip.state)."""
-    w, a0, a1, b0, b1, C0, C1, ha, hb, q, sq, u0, _ = p
+    w, a0, a1, b0, b1, C0, C1, ha, hb, q, sq, u0 = p[:12]
     cw = math.cos(w * t)
     sw = math.sin(w * t)
     r = 1.0 - a0 + a0 * cw + a1 * sw + C0 * t
@@ -97,6 +102,54 @@ def _force_r_th(t, p):
     r, th, _, thd, cw, sw = _state(t, p)
     a0, a1, k = p[1], p[2], p[12]
     return math.cos(th) - r * (thd * thd) - k * (a0 * cw + a1 * sw), r, th
+
+
+@njit(cache=True, error_model="numpy")
+def _pair(t, p):
+    """The projective pair (num, den) of riccati.phi_of_t at t (phi = 2 atan2(num, den))."""
+    q, sq, u0, ha, hb = p[9], p[10], p[11], p[7], p[8]
+    x = sq * t
+    if q > 0.0:
+        ratio = math.sin(x) / x
+        cc = math.cos(x)
+    else:
+        ratio = math.tanh(x) / x
+        cc = 1.0
+    if x == 0.0:
+        ratio = 1.0
+    s = t * ratio
+    return u0 * cc + ha * s, cc - hb * u0 * s
+
+
+@njit(cache=True, error_model="numpy")
+def _fast_state(t, p):
+    """The closed form with cos/sin phi taken algebraically from the pair (no atan2, no
+    cos phi): (r, r' - C0, cos phi, sin phi, theta', cos wt, sin wt, num, den)."""
+    w, a0, a1, b0, b1, C0 = p[0], p[1], p[2], p[3], p[4], p[5]
+    cw = math.cos(w * t)
+    sw = math.sin(w * t)
+    num, den = _pair(t, p)
+    n2 = num * num
+    d2 = den * den
+    inv = 1.0 / (n2 + d2)
+    cphi = (d2 - n2) * inv
+    sphi = 2.0 * num * den * inv
+    r = 1.0 - a0 + a0 * cw + a1 * sw + C0 * t
+    return r, w * (a1 * cw - a0 * sw), cphi, sphi, b0 * cphi + b1, cw, sw, num, den
+
+
+@njit(cache=True, error_model="numpy")
+def _force_rate(t, p):
+    """Leg force F and dF/dt from :func:`_fast_state` (for root finding and checks).
+
+    dF/dt = -sin th th' - r' th'^2 - 2 r th' th'' - k (r' - C0), th'' = -B0 sin phi th'.
+    """
+    r, rd0, cphi, sphi, thd, cw, sw, _, _ = _fast_state(t, p)
+    a0, a1, b0, C0, k, cc1, sc1 = p[1], p[2], p[3], p[5], p[12], p[13], p[14]
+    f = cphi * cc1 + sphi * sc1 - r * (thd * thd) - k * (a0 * cw + a1 * sw)
+    df = (-(sphi * cc1 - cphi * sc1) * thd - (rd0 + C0) * thd * thd
+          + 2.0 * r * thd * thd * b0 * sphi - k * rd0)
+    return f, df
 
 
 # --------------------------------------------------------------------------- root finding
@@ -232,24 +285,7 @@ def _scan_exact(p, t0, h):
 
 
 @njit(cache=True, error_model="numpy")
-def _pair(t, p):
-    """The projective pair (num, den) of riccati.phi_of_t at t (phi = 2 atan2(num, den))."""
-    q, sq, u0, ha, hb = p[9], p[10], p[11], p[7], p[8]
-    x = sq * t
-    if q > 0.0:
-        ratio = math.sin(x) / x
-        cc = math.cos(x)
-    else:
-        ratio = math.tanh(x) / x
-        cc = 1.0
-    if x == 0.0:
-        ratio = 1.0
-    s = t * ratio
-    return u0 * cc + ha * s, cc - hb * u0 * s
-
-
-@njit(cache=True, error_model="numpy")
-def _scan_fast(p, t0, h, rot, mob):
+def _scan_fast(p, t0, h, rot, mob, state):
     """The chunk of :func:`_scan_exact` by recurrences (no transcendental per sample).
 
     cos/sin(w t) advance by a rotation and the pair (num, den) by the Moebius matrix
@@ -258,20 +294,23 @@ def _scan_fast(p, t0, h, rot, mob):
     re-evaluated in closed form; theta, monotone, is checked at the first and last
     sample of the prefix only; and the closed form at the last sample must agree to
     VERIFY (error growth is linear in the step count), otherwise ``ok`` is False and
-    the caller redoes the chunk exactly.  Returns (neg, collapse, horizontal, ok).
+    the caller redoes the chunk exactly.
+
+    ``state`` is (cos w t0, sin w t0, num, den) at t0, carried from chunk to chunk.
+    Returns (neg, collapse, horizontal, ok, F, F', F, F', state) with F, F' at the
+    last two samples (previous, last) for the root's starting guess.
     """
     w, a0, a1, b0, b1, C0, C1 = p[0], p[1], p[2], p[3], p[4], p[5], p[6]
     k = p[12]
     cr, sr = rot
-    m11, m12, m21, cc1, sc1 = mob
-    cw = math.cos(w * t0)
-    sw = math.sin(w * t0)
-    num, den = _pair(t0, p)
+    m11, m12, m21 = mob
+    cc1, sc1 = p[13], p[14]
+    cw, sw, num, den = state
     base = 1.0 - a0
     neg = -1
     collapse = False
-    horizontal = False
-    f = r = 0.0
+    f = r = df = 0.0
+    f_prev = df_prev = math.nan
     t = t0
     th_first = 0.0
     for j in range(CHUNK):
@@ -281,13 +320,6 @@ def _scan_fast(p, t0, h, rot, mob):
         n2 = num * num
         d2 = den * den
         inv = 1.0 / (n2 + d2)
-        if j % 4 == 3:  # keep the projective pair O(1) (any positive factor will do)
-            sc = math.sqrt(inv)
-            num *= sc
-            den *= sc
-            n2 = num * num
-            d2 = den * den
-            inv = 1.0 / (n2 + d2)
         if j == 0:
             th_first = 2.0 * math.atan2(num, den) - C1
         cphi = (d2 - n2) * inv
@@ -295,7 +327,12 @@ def _scan_fast(p, t0, h, rot, mob):
         thd = b0 * cphi + b1
         spring = a0 * cw + a1 * sw
         r = base + spring + C0 * t
+        f_prev, df_prev = f, df
         f = cphi * cc1 + sphi * sc1 - r * (thd * thd) - k * spring
+        # dF/dt = -sin th th' - r' th'^2 - 2 r th' th'' - k (r' - C0), th'' = -B0 sin phi th'
+        rd0 = w * (a1 * cw - a0 * sw)
+        df = (-(sphi * cc1 - cphi * sc1) * thd - (rd0 + C0) * thd * thd
+              + 2.0 * r * thd * thd * b0 * sphi - k * rd0)
         if abs(f) < GUARD or abs(r) < GUARD:
             f, r, _ = _force_r_th(t, p)
         if r <= 0.0:
@@ -304,21 +341,77 @@ def _scan_fast(p, t0, h, rot, mob):
             neg = j
             break
     th_last = 2.0 * math.atan2(num, den) - C1
+    sc = 1.0 / math.sqrt(num * num + den * den)  # keep the projective pair O(1): it
+    num *= sc  # grows by at most |M(h)| per step (an overflow fails the verification)
+    den *= sc
+    # verify against the closed form at the last sample: F, r and the pair's direction
+    # (the direction, not phi mod 2 pi, fixes theta's branch)
+    r_e, _, _, _, _, _, _, n_e, d_e = _fast_state(t, p)
+    f_e, _ = _force_rate(t, p)
+    sc = 1.0 / math.sqrt(n_e * n_e + d_e * d_e)
+    ok = abs(f_e - f) <= VERIFY and abs(r_e - r) <= VERIFY \
+        and abs(n_e * sc - num) <= VERIFY and abs(d_e * sc - den) <= VERIFY
     # theta is monotone (autonomous scalar flow), so its samples in the prefix lie
     # between the first and the last one: |theta| >= pi/2 at some sample iff at an end
     # (ends within GUARD of pi/2: not decided here, the chunk is redone exactly)
     horizontal = max(abs(th_first), abs(th_last)) >= HALF_PI
     near = abs(abs(th_first) - HALF_PI) < GUARD or abs(abs(th_last) - HALF_PI) < GUARD
-    fe, re, the = _force_r_th(t, p)
-    ok = abs(fe - f) <= VERIFY and abs(re - r) <= VERIFY and abs(the - th_last) <= VERIFY \
-        and not near
-    return neg, collapse, horizontal, ok
+    ok = ok and not near
+    return neg, collapse, horizontal, ok, f_prev, df_prev, f, df, (cw, sw, num, den)
+
+
+@njit(cache=True, error_model="numpy")
+def _hermite_guess(lo, hi, f0, f1, d0, d1):
+    """Root in [lo, hi] of the cubic Hermite interpolant of (F, F') at the ends."""
+    dt = hi - lo
+    m0 = d0 * dt
+    m1 = d1 * dt
+    s = f0 / (f0 - f1)
+    s = min(max(s, 0.0), 1.0)
+    for _ in range(4):
+        s2 = s * s
+        s3 = s2 * s
+        pv = ((2 * s3 - 3 * s2 + 1) * f0 + (s3 - 2 * s2 + s) * m0 + (3 * s2 - 2 * s3) * f1
+              + (s3 - s2) * m1)
+        dp = (6 * s2 - 6 * s) * (f0 - f1) + (3 * s2 - 4 * s + 1) * m0 + (3 * s2 - 2 * s) * m1
+        s = min(max(s - pv / dp, 0.0), 1.0)
+    if not math.isfinite(s):
+        s = 0.5
+    return lo + s * dt
+
+
+@njit(cache=True, error_model="numpy")
+def _newton_root(p, lo, hi, x):
+    """Leg-force root in [lo, hi] (F(lo) > 0 >= F(hi)) by safeguarded Newton from x.
+
+    The bracket shrinks with the sign of F; a step leaving it bisects.  Converged after
+    a Newton step below NEWTON_STEP x: quadratic convergence leaves an error of order
+    (F''/F') step^2, below rounding.
+    """
+    for _ in range(200):
+        f, df = _force_rate(x, p)
+        if f == 0.0:
+            return x
+        if f > 0.0:
+            lo = x
+        else:
+            hi = x
+        xn = x - f / df
+        if xn >= lo and xn <= hi:  # (a step below an ulp gives xn == x == lo or hi)
+            if abs(xn - x) <= NEWTON_STEP * x:
+                return xn
+        else:
+            xn = 0.5 * (lo + hi)
+            if xn <= lo or xn >= hi:
+                return x  # the bracket is down to adjacent floats
+        x = xn
+    return x
 
 
 @njit(cache=True, error_model="numpy")
 def _liftoff(p, horizon):
     """(failure, t_liftoff) of mdslip._find_liftoff."""
-    k, w, C1, ha, hb, q, sq = p[12], p[0], p[6], p[7], p[8], p[9], p[10]
+    k, w, ha, hb, q, sq = p[12], p[0], p[7], p[8], p[9], p[10]
     h = math.pi / (32.0 * math.sqrt(k))
     rot = (math.cos(w * h), math.sin(w * h))
     x = sq * h  # one Moebius step (riccati._cs at t = h)
@@ -326,16 +419,20 @@ def _liftoff(p, horizon):
         cm, sm = math.cos(x), h * (math.sin(x) / x if x != 0.0 else 1.0)
     else:
         cm, sm = 1.0, h * (math.tanh(x) / x if x != 0.0 else 1.0)
-    mob = (cm, ha * sm, -hb * sm, math.cos(C1), math.sin(C1))
+    mob = (cm, ha * sm, -hb * sm)
     fast = math.isfinite(cm) and math.isfinite(sm) and math.isfinite(p[3]) \
         and math.isfinite(p[4]) and math.isfinite(p[11])
     t0 = 0.0
     first = True
+    f_end = d_end = math.nan  # F, F' at the last sample of the previous chunk
+    state = (1.0, 0.0, p[11], 1.0)  # cos w t, sin w t, num, den at t = 0
     while t0 < horizon:
         ok = False
         if fast:
-            neg, collapse, horizontal, ok = _scan_fast(p, t0, h, rot, mob)
+            neg, collapse, horizontal, ok, f_a, d_a, f_b, d_b, state = _scan_fast(
+                p, t0, h, rot, mob, state)
         if not ok:
+            fast = False  # the rest of this stance in closed form
             neg, collapse, horizontal = _scan_exact(p, t0, h)
         if first and neg == 0:
             return NO_FLIGHT, math.nan
@@ -346,26 +443,37 @@ def _liftoff(p, horizon):
         if neg >= 0:
             lo = t0 + h * float(neg) if neg > 0 else t0
             hi = t0 + h * (neg + 1.0)
-            t_lo = _brentq(_FORCE, p, FLAT, np.empty(0), lo, hi, 1e-15, 1e-15, 200)
+            if ok:
+                if neg == 0:
+                    f_a, d_a = f_end, d_end
+                x0 = _hermite_guess(lo, hi, f_a, f_b, d_a, d_b)
+                t_lo = _newton_root(p, lo, hi, x0)
+            else:  # rare: the scalar map's own root finder
+                t_lo = _brentq(_FORCE, p, FLAT, np.empty(0), lo, hi, 1e-15, 1e-15, 200)
             if t_lo <= horizon:
                 return NONE, t_lo
             return NO_LIFTOFF, math.nan
+        if ok:
+            f_end, d_end = f_b, d_b
+        else:
+            f_end = d_end = math.nan
         first = False
         t0 = t0 + h * float(CHUNK)
     return NO_LIFTOFF, math.nan
 
 
 @njit(cache=True, error_model="numpy")
-def _body_hits(p, t_lo, th_lo, y_toe, z_toe, kind, tp):
-    """hopper._body_clearance: body on/below the ground at one of the 129 samples."""
+def _body_hits(p, t_lo, cmin, y_toe, z_toe, kind, tp):
+    """hopper._body_clearance: body on/below the ground at one of the 129 samples.
+
+    ``cmin = min(cos th_td, cos th_lo)``: theta is monotone (autonomous scalar flow) and
+    inside (-pi/2, pi/2), so cos theta >= cmin on [0, t_lo]; with r >= 1 - A0 -
+    |(A0, A1)| + min(0, C0 t_lo) (eq 19) that bounds the body height from below.
+    """
     zmax = tp[1]
     a0, a1, C0 = p[1], p[2], p[5]
-    # r >= 1 - A0 - |(A0, A1)| + min(0, C0 t_lo) (eq 19) and theta is monotone
-    # (autonomous scalar flow), so cos theta >= min(cos th_td, cos th_lo) on [0, t_lo]
     r_lb = 1.0 - a0 - math.hypot(a0, a1) + min(0.0, C0 * t_lo)
-    th_td = 2.0 * math.atan(p[11]) - p[6]
-    cmin = min(math.cos(th_td), math.cos(th_lo))
-    if r_lb >= 0.0 and cmin >= 0.0 and z_toe + r_lb * cmin > zmax + SKIP_MARGIN:
+    if r_lb >= 0.0 and cmin >= 1e-6 and z_toe + r_lb * cmin > zmax + SKIP_MARGIN:
         return False
     n = CLEARANCE_SAMPLES - 1
     for j in range(CLEARANCE_SAMPLES):
@@ -407,16 +515,16 @@ def stride(z, ydot, y, theta_td, C0, C1, k, c, kind, tp, horizon):
     fail, t_lo = _liftoff(p, horizon)
     if fail != NONE:
         return nan, nan, nan, fail, nan, t_d, nan
-    r, th, rd, thd, _, _ = _state(t_lo, p)
-    if not (kind == FLAT and tp[3] == 0.0):
-        if _body_hits(p, t_lo, th, y_toe, z_toe, kind, tp):
-            return nan, nan, nan, BODY_HIT_GROUND, t_lo, t_d, nan
+    r, th, rd, thd, _, _ = _state(t_lo, p)  # liftoff state, the scalar map's formulas
     sn = math.sin(th)
     cs = math.cos(th)
-    dy = -r * sn
-    dz = r * cs
     yd = -rd * sn - r * cs * thd
     zdot = rd * cs - r * sn * thd
+    if not (kind == FLAT and tp[3] == 0.0):
+        if _body_hits(p, t_lo, min(co, cs), y_toe, z_toe, kind, tp):
+            return nan, nan, nan, BODY_HIT_GROUND, t_lo, t_d, nan
+    dy = -r * sn
+    dz = r * cs
     if yd < 0.0:
         return nan, nan, nan, FORWARD_REVERSAL, t_lo, t_d, nan
     if zdot <= 0.0:

@@ -37,16 +37,8 @@ def encode(terrain) -> tuple[int, np.ndarray]:
     Classes are matched exactly (a subclass may override ``height``, so it is refused
     rather than silently evaluated as its parent).
     """
-    from ..terrain import Flat
-    from ..terrains import (
-        CsvTerrain,
-        Mounds,
-        MultiSine,
-        PiecewiseLinear,
-        RandomTerrain,
-        ScaledTerrain,
-    )
-
+    Flat, MultiSine, Mounds, PiecewiseLinear, CsvTerrain, RandomTerrain, ScaledTerrain = \
+        _classes()
     factors = []
     t = terrain
     while type(t) is ScaledTerrain:
@@ -81,6 +73,16 @@ def encode(terrain) -> tuple[int, np.ndarray]:
     head = [float(terrain.zmin), float(terrain.zmax), float(terrain.resolution), len(factors)]
     params = np.array(head + factors + [float(v) for v in payload], dtype=np.float64)
     return kind, params
+
+
+def _classes():
+    """The terrain classes, from the stable top-level API only (module paths inside
+    mdslip_core may move): the paper terrains are instances of the shape classes."""
+    import mdslip_core as core
+
+    return (core.Flat, type(core.paper_terrain(2)), type(core.paper_terrain(4)),
+            type(core.paper_terrain(6)), core.CsvTerrain, core.RandomTerrain,
+            type(core.paper_terrain(3)))
 
 
 def is_flat(kind: int, params: np.ndarray) -> bool:
