@@ -31,7 +31,7 @@ from enum import IntEnum
 import numpy as np
 from scipy.optimize import brentq
 
-from mdslip_core.models.hopper import STANCE_HORIZON, check_finite
+from mdslip_core.models.hopper import STANCE_HORIZON
 from mdslip_core.state import (
     Apex,
     Command,
@@ -41,6 +41,7 @@ from mdslip_core.state import (
     polar_to_cartesian,
 )
 from mdslip_core.terrain import FLAT, Flat, Terrain
+from mdslip_core.validate import check_finite
 
 MAX_STEP = 1e-3  #: longest RK4 sub-step [sqrt(r0/g)]
 

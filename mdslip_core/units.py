@@ -9,14 +9,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from mdslip_core.validate import check_finite
+
 
 def _positive(name: str, value: float, allow_zero: bool = False) -> float:
-    value = float(value)
-    ok = value >= 0.0 if allow_zero else value > 0.0
-    if not math.isfinite(value) or not ok:
-        rng = "[0, inf)" if allow_zero else "(0, inf)"
-        raise ValueError(f"{name} must be finite and in {rng}, got {value!r}")
-    return value
+    return check_finite(name, value, 0, lo_open=not allow_zero)
 
 
 @dataclass(frozen=True)

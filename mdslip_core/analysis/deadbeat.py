@@ -44,10 +44,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mdslip_core.analysis.inverse import DEFAULT_BOUNDS, apex_error, solve_inverse
-from mdslip_core.models.hopper import check_finite
 from mdslip_core.models.mdslip import MDSLIP
 from mdslip_core.state import Apex, Failure
 from mdslip_core.terrain import FLAT, Terrain
+from mdslip_core.validate import check_finite
 
 MODES = ("blind", "terrain")
 SPARE_RULES = ("symmetric", "C0=0", "C1=0", "min-change")

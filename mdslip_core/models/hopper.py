@@ -14,6 +14,7 @@ import numpy as np
 from mdslip_core.models.flight import apex_to_touchdown, liftoff_to_apex
 from mdslip_core.state import Apex, Failure, PolarState, StrideResult, polar_to_cartesian
 from mdslip_core.terrain import FLAT, Flat, Terrain
+from mdslip_core.validate import check_finite
 
 STANCE_HORIZON = 20.0  #: longest stance searched [sqrt(r0/g)]
 
@@ -28,17 +29,6 @@ class StanceOutcome:
     work: dict = field(default_factory=dict)
     #: ``sample(t) -> (r, theta, rdot, thetadot)`` on arrays of stance times
     sample: Callable | None = None
-
-
-def check_finite(name: str, value: float, lo: float = -math.inf, hi: float = math.inf) -> float:
-    """Return ``value`` as float or raise ValueError naming ``name`` and the range."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real number in [{lo}, {hi}], got {value!r}") from None
-    if not (math.isfinite(v) and lo <= v <= hi):
-        raise ValueError(f"{name} must be finite and in [{lo}, {hi}], got {value!r}")
-    return v
 
 
 class HopperModel:

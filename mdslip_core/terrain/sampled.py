@@ -13,10 +13,10 @@ from mdslip_core.terrain.shapes import (
     TWO_PI,
     PeriodicTerrain,
     _as_array,
-    _finite,
     pl_moments,
     pl_resolution,
 )
+from mdslip_core.validate import check_finite
 
 
 # --------------------------------------------------------------------------- CSV terrains
@@ -58,7 +58,7 @@ class CsvTerrain(PeriodicTerrain):
         self.y, self.z, self.outside, self.source = y, z, outside, source
         span = float(y[-1] - y[0])
         if outside == "periodic":
-            P = span if period is None else _finite("period", period, 0.0, lo_open=True)
+            P = span if period is None else check_finite("period", period, 0.0, lo_open=True)
             if P < span:
                 raise ValueError(f"{source}: period {P} is shorter than the sampled span {span}")
             if P == span and z[-1] != z[0]:
@@ -214,19 +214,19 @@ class RandomTerrain(PeriodicTerrain):
                  corner_wavelength: float = 1.0, seed: int = 0, period: float = 64.0,
                  spectrum="lowpass", order: int = 2, bandwidth: float = 0.25,
                  min_wavelength: float | None = None, dy: float | None = None):
-        self.mean = _finite("mean", mean)
-        self.variance = _finite("variance", variance, 0.0)
-        lc = _finite("corner_wavelength", corner_wavelength, 0.0, lo_open=True)
-        self.period = _finite("period", period, 0.0, lo_open=True)
+        self.mean = check_finite("mean", mean)
+        self.variance = check_finite("variance", variance, 0.0)
+        lc = check_finite("corner_wavelength", corner_wavelength, 0.0, lo_open=True)
+        self.period = check_finite("period", period, 0.0, lo_open=True)
         if self.period < lc:
             raise ValueError(f"period ({self.period}) must be >= corner_wavelength ({lc})")
         if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
             raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
-        lmin = lc / 8.0 if min_wavelength is None else _finite(
+        lmin = lc / 8.0 if min_wavelength is None else check_finite(
             "min_wavelength", min_wavelength, 0.0, lo_open=True)
         if lmin > lc:
             raise ValueError(f"min_wavelength ({lmin}) must be <= corner_wavelength ({lc})")
-        step = lmin / 8.0 if dy is None else _finite("dy", dy, 0.0, lo_open=True)
+        step = lmin / 8.0 if dy is None else check_finite("dy", dy, 0.0, lo_open=True)
         n = int(math.ceil(self.period / step))
         if n > 2**24:
             raise ValueError(f"grid of {n} points is too fine; raise dy or min_wavelength")
@@ -244,7 +244,7 @@ class RandomTerrain(PeriodicTerrain):
                 raise ValueError(f"order must be a positive integer, got {order!r}")
             S = 1.0 / (1.0 + (f / fc) ** (2 * order))
         elif spectrum == "bandpass":
-            bw = _finite("bandwidth", bandwidth, 0.0, lo_open=True)
+            bw = check_finite("bandwidth", bandwidth, 0.0, lo_open=True)
             S = np.exp(-0.5 * ((f - fc) / (bw * fc)) ** 2)
         else:
             raise ValueError(f"spectrum must be one of {SPECTRA} or a callable, got {spectrum!r}")

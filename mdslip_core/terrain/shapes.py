@@ -9,24 +9,12 @@ import math
 import numpy as np
 
 from mdslip_core.terrain.base import Terrain
+from mdslip_core.validate import check_finite
 
 TWO_PI = 2.0 * math.pi
 
 
 # --------------------------------------------------------------------------- helpers
-def _finite(name, value, lo=-math.inf, hi=math.inf, lo_open=False):
-    if isinstance(value, bool):
-        raise ValueError(f"{name} must be a real number, got {value!r}")
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real number, got {value!r}") from None
-    if not math.isfinite(v) or v < lo or v > hi or (lo_open and v == lo):
-        rng = f"({lo}, {hi}]" if lo_open else f"[{lo}, {hi}]"
-        raise ValueError(f"{name} must be finite and in {rng}, got {value!r}")
-    return v
-
-
 def _as_array(y):
     return np.asarray(y, dtype=float)
 
@@ -90,8 +78,8 @@ class PeriodicTerrain(Terrain):
 
     def normalised(self, mean: float, variance: float) -> "PeriodicTerrain":
         """The affine image of this shape with exactly the given mean and variance."""
-        mean = _finite("mean", mean)
-        variance = _finite("variance", variance, 0.0)
+        mean = check_finite("mean", mean)
+        variance = check_finite("variance", variance, 0.0)
         m, p = self.moments()
         v = p - m * m
         if v <= 0.0:
@@ -106,7 +94,7 @@ class MultiSine(PeriodicTerrain):
     name = "multi-sine"
 
     def __init__(self, period, harmonics, amplitudes, phases=None, offset=0.0):
-        self.period = _finite("period", period, 0.0, lo_open=True)
+        self.period = check_finite("period", period, 0.0, lo_open=True)
         n = np.asarray(harmonics)
         if n.ndim != 1 or n.size == 0 or not np.all(n == np.round(n)) or np.any(n < 1):
             raise ValueError(f"harmonics must be positive integers, got {harmonics!r}")
@@ -120,7 +108,7 @@ class MultiSine(PeriodicTerrain):
         self.harmonics = n.astype(int)
         self.amplitudes = a
         self.phases = ph
-        self.offset = _finite("offset", offset)
+        self.offset = check_finite("offset", offset)
         self._w = TWO_PI * self.harmonics / self.period
         self.design_wavelengths = tuple(self.period / self.harmonics)
         # bounds from a dense sample, padded by the interpolation error bound |z''| dy^2 / 8
@@ -167,7 +155,7 @@ class Mounds(PeriodicTerrain):
     name = "mounds"
 
     def __init__(self, period, centres, half_widths, heights, base=0.0):
-        self.period = _finite("period", period, 0.0, lo_open=True)
+        self.period = check_finite("period", period, 0.0, lo_open=True)
         c = np.mod(np.asarray(centres, float), self.period)
         w = np.asarray(half_widths, float)
         h = np.asarray(heights, float)
@@ -181,7 +169,7 @@ class Mounds(PeriodicTerrain):
         if np.any(gaps < 0.0):
             raise ValueError("mounds overlap (modulo the period)")
         self.centres, self.half_widths, self.heights = c, w, h
-        self.base = _finite("base", base)
+        self.base = check_finite("base", base)
         self.zmin = self.base + min(0.0, float(h.min()))
         self.zmax = self.base + max(0.0, float(h.max()))
         g = int(np.argmax(gaps))  # widest gap: after mound g, before mound g + 1
@@ -272,7 +260,7 @@ class ScaledTerrain(PeriodicTerrain):
 
     def __init__(self, base: PeriodicTerrain, factor: float):
         self.base = base
-        self.factor = _finite("factor", factor)
+        self.factor = check_finite("factor", factor)
         self.period = base.period
         lo, hi = self.factor * base.zmin, self.factor * base.zmax
         self.zmin, self.zmax = min(lo, hi), max(lo, hi)

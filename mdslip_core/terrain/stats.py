@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mdslip_core.terrain.base import Flat, Terrain
-from mdslip_core.terrain.shapes import _finite
+from mdslip_core.validate import check_finite
 
 PAPER_SAMPLES = 800  #: samples per period behind the Bessel-corrected variance column
 
@@ -55,7 +55,7 @@ def terrain_psd(terrain: Terrain, fs: float = 100.0, n_periods: int = 64,
     """
     from scipy.signal import welch
 
-    fs = _finite("fs", fs, 0.0, lo_open=True)
+    fs = check_finite("fs", fs, 0.0, lo_open=True)
     P = getattr(terrain, "period", math.inf)
     if length is None and math.isfinite(P):
         ints = isinstance(n_periods, numbers.Integral) and isinstance(seg_periods,
@@ -64,7 +64,7 @@ def terrain_psd(terrain: Terrain, fs: float = 100.0, n_periods: int = 64,
             raise ValueError("need integers 1 <= seg_periods <= n_periods")
         n, nseg = int(round(n_periods * P * fs)), int(round(seg_periods * P * fs))
     else:
-        L = 512.0 if length is None else _finite("length", length, 0.0, lo_open=True)
+        L = 512.0 if length is None else check_finite("length", length, 0.0, lo_open=True)
         n = int(round(L * fs))
         nseg = min(4096, n)
     if n < 8 or n > 2**26:

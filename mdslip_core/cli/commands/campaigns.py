@@ -139,14 +139,13 @@ def executor(args):
         yield client.get_executor()
 
 
-CHUNK_STATS: dict = {}  #: per stage: chunks loaded from disk / computed in this invocation
-
-
 def _run(args, name, task, table, config, desc, ex):
-    CHUNK_STATS[name] = {}
+    """One chunked stage; its loaded/computed chunk counts go to ``args.chunk_stats[name]``
+    (this invocation only)."""
+    stats = vars(args).setdefault("chunk_stats", {}).setdefault(name, {})
     return run_chunked(task, table, chunk_size=args.chunk or 1000, out_dir=out_dir(args) / name,
                        config=config, executor=ex, workers=args.workers, resume=args.resume,
-                       desc=desc, stats=CHUNK_STATS[name], progress=factory())
+                       desc=desc, stats=stats, progress=factory())
 
 
 def _save(path: Path, summary: dict) -> None:
@@ -192,7 +191,8 @@ def run_campaign(args) -> int:
             summary = _open_loop(args, s, ex, g)
             summary.update(gait_seconds=t_gaits, fixed_points=_fp_summary(g))
     summary.update(settings=s, seconds=time.perf_counter() - t0,
-                   workers=args.workers or os.cpu_count(), chunks=dict(CHUNK_STATS))
+                   workers=args.workers or os.cpu_count(),
+                   chunks=dict(vars(args).get("chunk_stats", {})))
     name = "deadbeat.json" if args.table == 7 else "open_loop.json"
     _save(out_dir(args) / name, summary)
     _print_tables(summary, args.table)

@@ -6,9 +6,10 @@ import os
 
 import numpy as np
 
-from mdslip_core.models.hopper import check_finite
+from mdslip_core.cli.plotting import pyplot, save
 from mdslip_core.models.mdslip import MDSLIP
 from mdslip_core.state import Apex
+from mdslip_core.validate import check_finite
 
 
 def add_commands(sub) -> None:
@@ -53,12 +54,7 @@ def run(args) -> int:
 
 
 def _plot(paths, path) -> None:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
-    fig, ax = plt.subplots(figsize=(9, 3))
+    fig, ax = pyplot().subplots(figsize=(9, 3))
     for tr in paths:
         st = tr["phase"] == 1
         ax.plot(tr["y"], tr["z"], "k-", lw=1)
@@ -67,7 +63,4 @@ def _plot(paths, path) -> None:
     ax.axhline(0.0, color="0.5")
     ax.set(xlabel="y [r0]", ylabel="z [r0]", title="MD-SLIP body path (red: stance)")
     ax.set_aspect("equal")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    print(f"wrote {path}")
+    save(fig, path, dpi=120, announce=True)

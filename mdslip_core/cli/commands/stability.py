@@ -1,7 +1,6 @@
 """``mdslip fixed-points | stability-map | optimize``: Sect. 4 of the paper (Figs 5-10)."""
 from __future__ import annotations
 
-import argparse
 import math
 import os
 from concurrent.futures import ProcessPoolExecutor
@@ -11,6 +10,8 @@ import numpy as np
 from mdslip_core.analysis.fixed_points import fixed_point
 from mdslip_core.analysis.optimize import SPAN, max_stable_theta, mdslip_family, optimise_gait
 from mdslip_core.analysis.stability import gait_stability, stability_map
+from mdslip_core.cli.args import Formatter, bounded
+from mdslip_core.cli.plotting import pyplot, save
 from mdslip_core.cli.progress import factory
 from mdslip_core.models import PAPER_C, PAPER_K, PAPER_MODELS, paper_model
 from mdslip_core.models.mdslip import MDSLIP
@@ -21,31 +22,15 @@ K_SWEEP = (15.0, 20.0, 30.0, 36.0, 50.0, 70.0, 100.0)
 DEFAULT_OUT = os.path.join("docs", "figures")
 
 
-class _Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
-    pass
-
-
-def _bounded(kind, lo, hi=math.inf):
-    def parse(text):
-        try:
-            v = kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected {kind.__name__}, got {text!r}") from None
-        if not (lo <= v <= hi) or (kind is float and not math.isfinite(v)):
-            raise argparse.ArgumentTypeError(f"must be in [{lo}, {hi}], got {text}")
-        return v
-    return parse
-
-
 def _common(p, n_default, n_quick):
-    p.add_argument("--k", type=_bounded(float, 1.0, 1e4), default=PAPER_K,
+    p.add_argument("--k", type=bounded(float, 1.0, 1e4), default=PAPER_K,
                    help="dimensionless leg stiffness")
-    p.add_argument("--c", type=_bounded(float, 0.0, 100.0), default=PAPER_C,
+    p.add_argument("--c", type=bounded(float, 0.0, 100.0), default=PAPER_C,
                    help="dimensionless damping of TD-SLIP/MD-SLIP (SLIP gaits use c = 0)")
-    p.add_argument("--n", type=_bounded(int, 2, 400), default=None,
+    p.add_argument("--n", type=bounded(int, 2, 400), default=None,
                    help=f"grid points per axis (default {n_default}; {n_quick} with --quick)")
     p.add_argument("--quick", action="store_true", help="coarse grid for a fast look / CI")
-    p.add_argument("--workers", type=_bounded(int, 1, 256), default=os.cpu_count() or 1,
+    p.add_argument("--workers", type=bounded(int, 1, 256), default=os.cpu_count() or 1,
                    help="processes for the grid (concurrent.futures)")
     p.add_argument("--out", metavar="DIR", default=DEFAULT_OUT, help="output directory")
     p.add_argument("--progress", action="store_true", help="tqdm progress bars")
@@ -60,18 +45,18 @@ def _grid(args):
 
 
 def add_commands(sub) -> None:
-    p = sub.add_parser("fixed-points", formatter_class=_Formatter,
+    p = sub.add_parser("fixed-points", formatter_class=Formatter,
                        help="periodic gaits of SLIP/TD-SLIP/MD-SLIP and Fig 5",
                        description="Fixed point (eq 37) of each model through the apex "
                                    "(--z, --ydot) with forward (eq 39, h=1e-5) and central "
                                    "eigenvalues; Fig 5 (symmetric MD-SLIP theta_td) on a grid.")
-    p.add_argument("--z", type=_bounded(float, 0.0, 100.0), default=1.2, help="apex height")
-    p.add_argument("--ydot", type=_bounded(float, 0.0, 100.0), default=2.0, help="apex speed")
+    p.add_argument("--z", type=bounded(float, 0.0, 100.0), default=1.2, help="apex height")
+    p.add_argument("--ydot", type=bounded(float, 0.0, 100.0), default=2.0, help="apex speed")
     p.add_argument("--model", choices=PAPER_MODELS + ("all",), default="all")
     _common(p, 40, 10)
     p.set_defaults(func=run_fixed_points)
 
-    p = sub.add_parser("stability-map", formatter_class=_Formatter,
+    p = sub.add_parser("stability-map", formatter_class=Formatter,
                        help="stability regions, Figs 6-7, and a k sweep",
                        description="Linear stability of each model's gait over z_a in [1, 2], "
                                    "ydot_a in (0, 3.2]: Fig 6 (SLIP vs MD-SLIP), Fig 7 "
@@ -80,43 +65,31 @@ def add_commands(sub) -> None:
     p.add_argument("--models", choices=PAPER_MODELS, nargs="+", default=list(PAPER_MODELS),
                    help="models to map (Fig 6 needs SLIP and MD-SLIP, Fig 7 TD-SLIP and MD-SLIP)")
     p.add_argument("--k-sweep", action="store_true", help="also sweep k (coarser grid)")
-    p.add_argument("--k-values", type=_bounded(float, 1.0, 1e4), nargs="+", default=K_SWEEP)
-    p.add_argument("--k-n", type=_bounded(int, 2, 100), default=None,
+    p.add_argument("--k-values", type=bounded(float, 1.0, 1e4), nargs="+", default=K_SWEEP)
+    p.add_argument("--k-n", type=bounded(int, 2, 100), default=None,
                    help="grid per axis of the k sweep (default 8; 4 with --quick)")
     _common(p, 20, 5)
     p.set_defaults(func=run_stability_map)
 
-    p = sub.add_parser("optimize", formatter_class=_Formatter,
+    p = sub.add_parser("optimize", formatter_class=Formatter,
                        help="eq 43 asymmetric MD-SLIP gaits, Figs 8-10",
                        description="Along the MD-SLIP family of gaits through an apex "
                                    "(theta_td free, C0, C1 solved), Fig 8 plots |lambda| vs "
                                    "theta_td; eq 43 minimises max|lambda|.  Figs 9-10: the "
                                    "largest stable theta_td and the td/lo angle bisector "
                                    "over the grid.")
-    p.add_argument("--z", type=_bounded(float, 0.0, 100.0), default=1.02, help="Fig 8 apex z")
-    p.add_argument("--ydot", type=_bounded(float, 0.0, 100.0), default=2.3,
+    p.add_argument("--z", type=bounded(float, 0.0, 100.0), default=1.02, help="Fig 8 apex z")
+    p.add_argument("--ydot", type=bounded(float, 0.0, 100.0), default=2.3,
                    help="Fig 8 apex speed")
-    p.add_argument("--span", type=_bounded(float, 0.01, 1.0), default=SPAN,
+    p.add_argument("--span", type=bounded(float, 0.01, 1.0), default=SPAN,
                    help="theta_td range above the symmetric angle searched [rad]")
     _common(p, 16, 5)
     p.set_defaults(func=run_optimize)
 
 
 # -- helpers --------------------------------------------------------------------------------
-def _plt():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
-
-
 def _save(fig, out, name):
-    os.makedirs(out, exist_ok=True)
-    path = os.path.join(out, name)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    _plt().close(fig)
-    print(f"wrote {path}")
-    return path
+    return str(save(fig, os.path.join(out, name), announce=True))
 
 
 def _pool_map(func, jobs, workers, desc, progress):
@@ -164,7 +137,7 @@ def run_fixed_points(args) -> int:
                                args.workers, "Fig 5", args.progress))
     os.makedirs(args.out, exist_ok=True)
     np.savez(os.path.join(args.out, "fig05_symmetric_theta.npz"), z=z, ydot=yd, theta_td=theta)
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(5.5, 4))
     _heat(ax, z, yd, np.degrees(theta), r"symmetric $\theta_{td}$ [deg]", cmap="viridis")
     ax.set_title(f"Fig 5: MD-SLIP symmetric gaits, C0 = C1 = 0, k = {args.k:g}")
@@ -191,7 +164,7 @@ def _categories(rho_other, rho_md):
 def _category_plot(z, yd, cat, other, title, out, name):
     from matplotlib.colors import ListedColormap
     from matplotlib.patches import Patch
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 4.2))
     ax.pcolormesh(yd, z, cat, shading="nearest", cmap=ListedColormap(_COLORS), vmin=-0.5,
                   vmax=4.5)
@@ -247,7 +220,7 @@ def _k_sweep(args):
     rows = np.array(rows)
     path = os.path.join(args.out, "stability_k_sweep.csv")
     np.savetxt(path, rows, delimiter=",", header="k," + ",".join(args.models), comments="")
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(5.5, 3.8))
     for i, m in enumerate(args.models):
         ax.plot(rows[:, 0], rows[:, i + 1], "o-", label=m)
@@ -299,7 +272,7 @@ def run_optimize(args) -> int:
     np.savetxt(os.path.join(args.out, "fig08_family.csv"),
                np.column_stack([thetas, lam]), delimiter=",",
                header="theta_td,abs_lambda_small,abs_lambda_large", comments="")
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(5.5, 3.8))
     deg = np.degrees(thetas)
     ax.plot(deg, lam[:, 1], "g-", label=r"$|\lambda_1|$")
@@ -328,7 +301,7 @@ def _optimize_grid(args):
     gain = np.degrees(arr[..., 1] - arr[..., 0])
     print(f"largest stable theta_td above the symmetric one: max {np.nanmax(gain):.2f} deg, "
           f"median {np.nanmedian(gain):.2f} deg over {np.isfinite(gain).sum()} grid points")
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     _heat(axes[0], z, yd, np.degrees(arr[..., 1]), r"max stable $\theta_{td}$ [deg]")
     axes[0].set_title("Fig 9: largest stable touchdown angle")

@@ -7,6 +7,8 @@ import os
 
 import numpy as np
 
+from mdslip_core.cli.args import Formatter
+from mdslip_core.cli.plotting import pyplot, save
 from mdslip_core.terrain import (
     PAPER_SAMPLES,
     PAPER_TABLE3,
@@ -53,7 +55,7 @@ def add_commands(sub) -> None:
         description="Print Table 3 (mean, variance, average power of terrains 1-7) for our "
                     "terrains beside the paper's values; optionally draw Fig 11 (profiles) "
                     "and Fig 12 (Welch PSD).",
-        epilog=EPILOG, formatter_class=_Formatter)
+        epilog=EPILOG, formatter_class=Formatter)
     p.add_argument("--plot", metavar="DIR", default=None,
                    help="write fig11_terrains.png and fig12_psd.png into DIR")
     p.add_argument("--quick", action="store_true",
@@ -67,10 +69,6 @@ def add_commands(sub) -> None:
     p.add_argument("--outside", choices=("hold", "periodic"), default="hold",
                    help="behaviour of --csv beyond its sampled range")
     p.set_defaults(func=run)
-
-
-class _Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
-    pass
 
 
 def _match(ours, paper):
@@ -128,16 +126,9 @@ def run(args) -> int:
     return 0
 
 
-def _pyplot():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
-
-
 def plot_fig11(path, quick=False, span=16.0):
     """Fig 11: profiles of terrains 1-7 over ``span`` r0 (two periods), on common axes."""
-    plt = _pyplot()
+    plt = pyplot()
     y = np.linspace(0.0, span, 801 if quick else 8001)
     fig, axes = plt.subplots(7, 1, figsize=(8, 10), sharex=True, sharey=True)
     for n, ax in zip(range(1, 8), axes, strict=True):
@@ -155,8 +146,7 @@ def plot_fig11(path, quick=False, span=16.0):
     axes[-1].set_xlabel("y [r0]")
     fig.suptitle("Fig 11: terrains 1-7 (dimensionless, lengths in leg rest lengths r0)")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path, tight=False)
     return path
 
 
@@ -167,7 +157,7 @@ def plot_fig12(path, quick=False, f_max=3.0, floor_db=-100.0):
     The terrains are periodic, so the spectra are lines at harmonics of 1/8 cycles/r0;
     dotted verticals mark the designed wavelengths.
     """
-    plt = _pyplot()
+    plt = pyplot()
     fs, n_per, seg = (25.0, 16, 2) if quick else (100.0, 64, 4)
     fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True, sharey=True)
     for ax, base, col in zip(axes, (2, 4, 6), ("C0", "C1", "C2"), strict=True):
@@ -189,6 +179,5 @@ def plot_fig12(path, quick=False, f_max=3.0, floor_db=-100.0):
     fig.suptitle(f"Fig 12: PSD of terrains 2-7 (Welch, Hann, {fs:g} samples/r0, "
                  f"{seg}-period segments)")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path, tight=False)
     return path

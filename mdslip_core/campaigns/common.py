@@ -1,0 +1,93 @@
+"""Building blocks of the Sect. 5 campaigns: the paper's constants, the IC grid, one
+batched stride and multi-stride simulation, row grouping of task chunks."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from mdslip_core.batch import batch_apex_map
+from mdslip_core.models import PAPER_MODELS
+from mdslip_core.state import Failure
+
+MODELS = PAPER_MODELS
+TERRAINS = tuple(range(1, 8))            #: Tables 4-6
+DEADBEAT_TERRAINS = tuple(range(2, 8))   #: Table 7
+Z_RANGE, YDOT_RANGE = (1.01, 2.0), (0.032, 3.2)
+GAIT_TOL = 1e-4                          #: ||w_i - w_f|| threshold of Table 6
+NO_FIXED_POINT = -1
+CONTROL_NAMES = ("theta_td", "alpha", "C0", "C1")
+
+
+# -- building blocks ----------------------------------------------------------
+def ic_grid(nz: int = 100, nydot: int = 100, z_range=Z_RANGE, ydot_range=YDOT_RANGE):
+    """Flattened (z, ydot) arrays of the paper's linearly spaced IC grid (z major)."""
+    for name, n in (("nz", nz), ("nydot", nydot)):
+        if int(n) != n or n < 1:
+            raise ValueError(f"{name} must be an integer >= 1, got {n!r}")
+    zz, yy = np.meshgrid(np.linspace(*z_range, int(nz)), np.linspace(*ydot_range, int(nydot)),
+                         indexing="ij")
+    return zz.ravel(), yy.ravel()
+
+
+def apex_step(model, z, ydot, y, theta_td, terr, controls):
+    """One stride for arrays of hoppers: (z, ydot, y, failure) via the batch engine.
+
+    Rows with a non-finite input or theta_td outside [-pi/2, pi/2] fail with
+    ``Failure.INVALID_CONTROL`` instead of reaching the engine.
+    """
+    z, ydot, y, theta_td = (np.asarray(a, float) for a in (z, ydot, y, theta_td))
+    ctrl = {n: np.asarray(v, float) for n, v in controls.items()}
+    ok = np.isfinite(z) & np.isfinite(ydot) & (ydot >= 0) & np.isfinite(y) & \
+        np.isfinite(theta_td) & (np.abs(theta_td) <= math.pi / 2)
+    for v in ctrl.values():
+        ok &= np.isfinite(v)
+    out = np.full((3,) + z.shape, np.nan)
+    fail = np.full(z.shape, int(Failure.INVALID_CONTROL))
+    if ok.any():
+        res = batch_apex_map(model, z[ok], ydot[ok], theta_td[ok], terrain=terr, y=y[ok],
+                             **{n: v[ok] for n, v in ctrl.items()})
+        out[:, ok] = res.z, res.ydot, res.y
+        fail[ok] = np.asarray(res.failure).astype(int)
+    return out[0], out[1], out[2], fail
+
+
+def model_controls(model, row_controls: dict) -> dict:
+    """The subset of the campaign control columns that ``model`` takes."""
+    return {n: row_controls[n] for n in model.controls}
+
+
+def simulate(model, terr, z, ydot, y, theta_td, controls: dict, n_strides: int):
+    """``n_strides`` open-loop strides with fixed controls per hopper.
+
+    Returns final (z, ydot, y) (nan where failed), the failure code and the index
+    (1-based) of the failing stride (0 = none).
+    """
+    z, ydot, y = (np.array(a, float) for a in (z, ydot, y))
+    fail = np.zeros(z.shape, int)
+    step = np.zeros(z.shape, int)
+    alive = np.ones(z.shape, bool)
+    for i in range(1, int(n_strides) + 1):
+        idx = np.flatnonzero(alive)
+        if idx.size == 0:
+            break
+        ctrl = {n: v[idx] for n, v in controls.items()}
+        z1, yd1, y1, f = apex_step(model, z[idx], ydot[idx], y[idx], theta_td[idx], terr, ctrl)
+        bad = f != 0
+        fail[idx[bad]], step[idx[bad]] = f[bad], i
+        alive[idx[bad]] = False
+        good = idx[~bad]
+        z[good], ydot[good], y[good] = z1[~bad], yd1[~bad], y1[~bad]
+    z[~alive] = ydot[~alive] = y[~alive] = np.nan
+    return z, ydot, y, fail, step
+
+
+def _groups(chunk: dict, keys=("model", "terrain")):
+    """Yield (key values, row indices) for the distinct (model, terrain) pairs of a chunk."""
+    cols = np.stack([np.asarray(chunk[k], int) for k in keys], axis=1)
+    for key in np.unique(cols, axis=0):
+        yield tuple(int(v) for v in key), np.flatnonzero(np.all(cols == key, axis=1))
+
+
+def _row_controls(chunk: dict, idx) -> dict:
+    return {n: np.asarray(chunk[n], float)[idx] for n in CONTROL_NAMES[1:]}
