@@ -139,17 +139,24 @@ def _fast_state(t, p):
 
 
 @njit(cache=True, error_model="numpy")
+def _rate(r, cphi, sphi, thd, cw, sw, p):
+    """dF/dt = -sin th th' - r' th'^2 - 2 r th' th'' - k (r' - C0), th'' = -B0 sin phi th'."""
+    w, a0, a1, b0, C0, k, cc1, sc1 = p[0], p[1], p[2], p[3], p[5], p[12], p[13], p[14]
+    rd0 = w * (a1 * cw - a0 * sw)
+    return (-(sphi * cc1 - cphi * sc1) * thd - (rd0 + C0) * thd * thd
+            + 2.0 * r * thd * thd * b0 * sphi - k * rd0)
+
+
+@njit(cache=True, error_model="numpy")
 def _force_rate(t, p):
     """Leg force F and dF/dt from :func:`_fast_state` (for root finding and checks).
 
     dF/dt = -sin th th' - r' th'^2 - 2 r th' th'' - k (r' - C0), th'' = -B0 sin phi th'.
     """
-    r, rd0, cphi, sphi, thd, cw, sw, _, _ = _fast_state(t, p)
-    a0, a1, b0, C0, k, cc1, sc1 = p[1], p[2], p[3], p[5], p[12], p[13], p[14]
+    r, _, cphi, sphi, thd, cw, sw, _, _ = _fast_state(t, p)
+    a0, a1, k, cc1, sc1 = p[1], p[2], p[12], p[13], p[14]
     f = cphi * cc1 + sphi * sc1 - r * (thd * thd) - k * (a0 * cw + a1 * sw)
-    df = (-(sphi * cc1 - cphi * sc1) * thd - (rd0 + C0) * thd * thd
-          + 2.0 * r * thd * thd * b0 * sphi - k * rd0)
-    return f, df
+    return f, _rate(r, cphi, sphi, thd, cw, sw, p)
 
 
 # --------------------------------------------------------------------------- root finding
@@ -300,7 +307,7 @@ def _scan_fast(p, t0, h, rot, mob, state):
     Returns (neg, collapse, horizontal, ok, F, F', F, F', state) with F, F' at the
     last two samples (previous, last) for the root's starting guess.
     """
-    w, a0, a1, b0, b1, C0, C1 = p[0], p[1], p[2], p[3], p[4], p[5], p[6]
+    a0, a1, b0, b1, C0, C1 = p[1], p[2], p[3], p[4], p[5], p[6]
     k = p[12]
     cr, sr = rot
     m11, m12, m21 = mob
@@ -309,11 +316,13 @@ def _scan_fast(p, t0, h, rot, mob, state):
     base = 1.0 - a0
     neg = -1
     collapse = False
-    f = r = df = 0.0
-    f_prev = df_prev = math.nan
+    f = r = cphi = sphi = thd = 0.0
+    f_prev = r_prev = c_prev = s_prev = thd_prev = cw_prev = sw_prev = math.nan
     t = t0
     th_first = 0.0
     for j in range(CHUNK):
+        f_prev, r_prev, c_prev, s_prev, thd_prev, cw_prev, sw_prev = f, r, cphi, sphi, thd, \
+            cw, sw
         t = t0 + h * (j + 1.0)
         cw, sw = cw * cr - sw * sr, sw * cr + cw * sr
         num, den = m11 * num + m12 * den, m21 * num + m11 * den
@@ -327,12 +336,7 @@ def _scan_fast(p, t0, h, rot, mob, state):
         thd = b0 * cphi + b1
         spring = a0 * cw + a1 * sw
         r = base + spring + C0 * t
-        f_prev, df_prev = f, df
         f = cphi * cc1 + sphi * sc1 - r * (thd * thd) - k * spring
-        # dF/dt = -sin th th' - r' th'^2 - 2 r th' th'' - k (r' - C0), th'' = -B0 sin phi th'
-        rd0 = w * (a1 * cw - a0 * sw)
-        df = (-(sphi * cc1 - cphi * sc1) * thd - (rd0 + C0) * thd * thd
-              + 2.0 * r * thd * thd * b0 * sphi - k * rd0)
         if abs(f) < GUARD or abs(r) < GUARD:
             f, r, _ = _force_r_th(t, p)
         if r <= 0.0:
@@ -346,8 +350,8 @@ def _scan_fast(p, t0, h, rot, mob, state):
     den *= sc
     # verify against the closed form at the last sample: F, r and the pair's direction
     # (the direction, not phi mod 2 pi, fixes theta's branch)
-    r_e, _, _, _, _, _, _, n_e, d_e = _fast_state(t, p)
-    f_e, _ = _force_rate(t, p)
+    r_e, _, c_e, s_e, thd_e, cw_e, sw_e, n_e, d_e = _fast_state(t, p)
+    f_e = c_e * cc1 + s_e * sc1 - r_e * (thd_e * thd_e) - k * (a0 * cw_e + a1 * sw_e)
     sc = 1.0 / math.sqrt(n_e * n_e + d_e * d_e)
     ok = abs(f_e - f) <= VERIFY and abs(r_e - r) <= VERIFY \
         and abs(n_e * sc - num) <= VERIFY and abs(d_e * sc - den) <= VERIFY
@@ -357,6 +361,8 @@ def _scan_fast(p, t0, h, rot, mob, state):
     horizontal = max(abs(th_first), abs(th_last)) >= HALF_PI
     near = abs(abs(th_first) - HALF_PI) < GUARD or abs(abs(th_last) - HALF_PI) < GUARD
     ok = ok and not near
+    df = _rate(r, cphi, sphi, thd, cw, sw, p)
+    df_prev = _rate(r_prev, c_prev, s_prev, thd_prev, cw_prev, sw_prev, p) if j > 0 else math.nan
     return neg, collapse, horizontal, ok, f_prev, df_prev, f, df, (cw, sw, num, den)
 
 
