@@ -398,6 +398,8 @@ def _integrate(k, c, r0, th0, rd0, thd0, tau0, t_f, horizon, rtol, atol, n, W, r
             t_new = t + h
             if t_new - horizon > 0.0:
                 t_new = horizon
+            if tau0 != 0.0 and t < t_f < t_new:  # no step across the ramp's end (kink)
+                t_new = t_f
             h = t_new - t
             h_abs = abs(h)
             _rk_step(t, h, k, c, tau0, t_f, n, W)
@@ -654,7 +656,7 @@ def _check_array(name, value):
     if lo_open:
         bad |= a == lo
     if np.any(bad):
-        first = a[bad].flat[0]
+        first = float(a[bad].flat[0])
         where = f" (at index {np.argwhere(bad)[0].tolist()})" if a.ndim else ""
         raise ValueError(f"{name} must be {text}, got {first!r}{where}")
     return a
