@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 from mdslip_core.validate import check_finite
 
@@ -69,6 +70,11 @@ class RobotParams:
         """Energy and torque scale m g r0 [J] = [N m]."""
         return self.mass * self.gravity * self.rest_length
 
+    @cached_property
+    def scales(self) -> dict:
+        """SI value of one dimensionless unit of every quantity in :data:`QUANTITIES`."""
+        return {q: _scale(self, q) for q in QUANTITIES}
+
     # dimensionless model parameters ------------------------------------
     @property
     def k(self) -> float:
@@ -81,31 +87,32 @@ class RobotParams:
         return self.damping * self.time / self.mass
 
 
-_SCALES = {
-    "time": "time", "length": "length", "velocity": "velocity", "force": "force",
-    "energy": "energy", "torque": "energy",
-}
+QUANTITIES = ("time", "length", "velocity", "force", "energy", "torque", "power", "angle",
+              "angular_velocity", "acceleration")
 
 
 def _scale(params: RobotParams, quantity: str) -> float:
-    if quantity == "angle":
-        return 1.0
-    if quantity == "angular_velocity":
-        return 1.0 / params.time
-    if quantity == "acceleration":
-        return params.gravity
-    try:
-        return getattr(params, _SCALES[quantity])
-    except KeyError:
-        allowed = sorted([*_SCALES, "angle", "angular_velocity", "acceleration"])
-        raise ValueError(f"quantity must be one of {allowed}, got {quantity!r}") from None
+    """SI value of one dimensionless unit of ``quantity`` (power = torque x angular rate,
+    the unit of the TD-SLIP alpha)."""
+    return {"time": params.time, "length": params.length, "velocity": params.velocity,
+            "force": params.force, "energy": params.energy, "torque": params.energy,
+            "power": params.energy * (1.0 / params.time), "angle": 1.0,
+            "angular_velocity": 1.0 / params.time, "acceleration": params.gravity}[quantity]
 
 
 def to_si(value, quantity: str, params: RobotParams):
     """Dimensionless -> SI for ``quantity`` (works on floats and numpy arrays)."""
-    return value * _scale(params, quantity)
+    try:
+        return value * params.scales[quantity]
+    except KeyError:
+        raise ValueError(f"quantity must be one of {sorted(QUANTITIES)}, got {quantity!r}") \
+            from None
 
 
 def to_dimensionless(value, quantity: str, params: RobotParams):
     """SI -> dimensionless for ``quantity`` (inverse of :func:`to_si`)."""
-    return value / _scale(params, quantity)
+    try:
+        return value / params.scales[quantity]
+    except KeyError:
+        raise ValueError(f"quantity must be one of {sorted(QUANTITIES)}, got {quantity!r}") \
+            from None

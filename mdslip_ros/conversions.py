@@ -27,37 +27,8 @@ _CONTROL_QUANTITY = {"theta_td": "angle", "C0": "velocity", "C1": "angle", "alph
 
 
 # scalars -------------------------------------------------------------------------------
-_QUANTITIES = ("time", "length", "velocity", "force", "energy", "torque", "angle",
-               "angular_velocity", "acceleration")
-
-
-_SCALES: dict = {}  # id(params) -> (params, table); identity lookup is cheaper than hashing
-
-
-def _scales(p: RobotParams) -> dict:
-    """SI value of one dimensionless unit of each quantity (from mdslip_core.units)."""
-    entry = _SCALES.get(id(p))
-    if entry is None or entry[0] is not p:
-        table = {q: to_si(1.0, q, p) for q in _QUANTITIES}
-        table["power"] = to_si(to_si(1.0, "torque", p), "angular_velocity", p)
-        entry = _SCALES[id(p)] = (p, table)
-    return entry[1]
-
-
-def si(value, quantity: str, p: RobotParams):
-    """Dimensionless -> SI; adds ``power`` (torque x angular rate, the TD-SLIP alpha)."""
-    try:
-        return value * _scales(p)[quantity]
-    except KeyError:
-        return to_si(value, quantity, p)  # raises the ValueError naming the quantities
-
-
-def core(value, quantity: str, p: RobotParams):
-    """SI -> dimensionless (inverse of :func:`si`)."""
-    try:
-        return value / _scales(p)[quantity]
-    except KeyError:
-        return to_dimensionless(value, quantity, p)
+#: Dimensionless -> SI and back (mdslip_core.units; ``power`` is the TD-SLIP alpha's unit).
+si, core = to_si, to_dimensionless
 
 
 # time ----------------------------------------------------------------------------------
@@ -107,7 +78,7 @@ def leg_state_msg(x: PolarState, force: float, tau: float, ns: int, p: RobotPara
     """Leg state in SI: position (r m, theta rad), velocity (m/s, rad/s), effort (N, N m).
 
     ``out``: a message from an earlier call to refill (cheaper than a new one)."""
-    s = _scales(p)
+    s = p.scales
     msg = out or JointState(header=Header(frame_id=topics.BODY_FRAME),
                             name=list(topics.STATE_JOINTS))
     _set_stamp(msg.header.stamp, ns)
