@@ -302,8 +302,9 @@ def test_tdslip_torque_is_zero_at_liftoff():
     assert np.abs(b.t_f - b.t_lo)[ok].max() < 1e-12
     tau_lo = b.tau0 * (1.0 - b.t_lo / b.t_f)
     assert np.abs(tau_lo / np.maximum(1.0, np.abs(b.tau0)))[ok].max() < 1e-10
-    # the ramp does work: tau th' = alpha (th' / th'_td) (1 - t/t_f), so hip has alpha's sign
-    big = ok & (np.abs(alpha) > 0.1)
+    # the ramp does work: tau th' = alpha (th' / th'_td) (1 - t/t_f), so the hip work has
+    # alpha's sign where th' keeps its touchdown sign (slow hops can swing back)
+    big = ok & (np.abs(alpha) > 0.1) & (np.sign(b.thetadot) == np.sign(thd))
     assert big.sum() > 100 and np.all(np.sign(b.hip[big]) == np.sign(alpha[big]))
 
 
