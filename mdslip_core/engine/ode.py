@@ -72,15 +72,45 @@ EPS = float(np.finfo(float).eps)
 NONE, BODY_HIT_GROUND, LEG_HORIZONTAL, FORWARD_REVERSAL = 0, 2, 3, 4
 NO_LIFTOFF, NO_FLIGHT, INVALID_CONTROL = 5, 6, 7
 
-# DOP853 tableau (scipy.integrate.DOP853: the Hairer-Wanner coefficients)
-_A = np.ascontiguousarray(DOP853.A, dtype=np.float64)  # (12, 12)
-_B = np.ascontiguousarray(DOP853.B, dtype=np.float64)  # (12,)
-_C = np.ascontiguousarray(DOP853.C, dtype=np.float64)  # (12,)
-_E3 = np.ascontiguousarray(DOP853.E3, dtype=np.float64)  # (13,)
-_E5 = np.ascontiguousarray(DOP853.E5, dtype=np.float64)  # (13,)
-_D = np.ascontiguousarray(DOP853.D, dtype=np.float64)  # (4, 16)
-_AX = np.ascontiguousarray(DOP853.A_EXTRA, dtype=np.float64)  # (3, 16)
-_CX = np.ascontiguousarray(DOP853.C_EXTRA, dtype=np.float64)  # (3,)
+# DOP853 tableau (scipy.integrate.DOP853: the Hairer-Wanner coefficients) as global
+# tuples: numba freezes them, so every coefficient below is a compile-time constant and
+# the stage sums are unrolled over the tableau's nonzero entries (skipping its zeros
+# changes no finite sum).
+def _row(a):
+    return tuple(float(v) for v in a)
+
+
+_A1, _A2, _A3, _A4, _A5, _A6, _A7, _A8, _A9, _A10, _A11 = (_row(DOP853.A[s]) for s in range(1, 12))
+_B = _row(DOP853.B)  # 12
+_C = _row(DOP853.C)  # 12
+_E3 = _row(DOP853.E3)  # 13
+_E5 = _row(DOP853.E5)  # 13
+_D0, _D1, _D2, _D3 = (_row(DOP853.D[m]) for m in range(4))  # 16 each
+_AX0, _AX1, _AX2 = (_row(DOP853.A_EXTRA[e]) for e in range(3))  # 16 each
+_CX = _row(DOP853.C_EXTRA)  # 3
+
+
+def _check_tableau():
+    """The unrolled stage sums skip the tableau's zeros: fail loudly if scipy's differ."""
+    def nz(a):
+        return tuple(int(j) for j in np.flatnonzero(a))
+
+    late = (0,) + tuple(range(5, 12))
+    expect = {1: (0,), 2: (0, 1), 3: (0, 2), 4: (0, 2, 3), 5: (0, 3, 4)}
+    expect.update({s: (0,) + tuple(range(3, s)) for s in range(6, 12)})
+    ok = all(nz(DOP853.A[s]) == expect[s] for s in range(1, 12))
+    ok &= nz(DOP853.B) == late and nz(DOP853.E3) == late and nz(DOP853.E5) == late
+    ok &= all(nz(DOP853.D[m]) == (0,) + tuple(range(5, 16)) for m in range(4))
+    ok &= nz(DOP853.A_EXTRA[0]) == (0, 6, 7, 8, 9, 10, 11, 12)
+    ok &= nz(DOP853.A_EXTRA[1]) == (0, 5, 6, 7, 10, 11, 12, 13)
+    ok &= nz(DOP853.A_EXTRA[2]) == (0, 5, 6, 7, 8, 12, 13, 14)
+    ok &= DOP853.A.shape == (12, 12) and DOP853.D.shape == (4, 16)
+    if not ok:  # pragma: no cover
+        raise ImportError("scipy's DOP853 tableau is not the one engine.ode was unrolled for")
+
+
+_check_tableau()
+
 _NS = 12  #: stages of a step
 _ORDER_EST = DOP853.error_estimator_order  # 7
 _EXPONENT = -1.0 / (_ORDER_EST + 1)
@@ -176,28 +206,61 @@ def _initial_step(y, f, k, c, tau0, t_f, horizon, rtol, atol, n, W):
 
 @njit(cache=True, error_model="numpy")
 def _rk_step(t, h, k, c, tau0, t_f, n, W):
-    """scipy ``rk_step``: stages into W[0:13], y_new into W[_W_YN] (f_new = W[12])."""
+    """scipy ``rk_step``: stages into W[0:13], y_new into W[_W_YN] (f_new = W[12]).
+
+    dy = (sum_j A[s, j] K_j) h summed in increasing j, unrolled over the nonzero entries
+    of the tableau (pattern checked at import by :func:`_check_tableau`).
+    """
     y = W[_W_Y]
     ys = W[_W_YS]
     for i in range(n):
         W[0, i] = W[_W_F, i]
-    for s in range(1, _NS):
-        for i in range(n):
-            acc = 0.0
-            for j in range(s):
-                a = _A[s, j]
-                if a != 0.0:
-                    acc += W[j, i] * a
-            ys[i] = y[i] + acc * h
-        _rhs(t + _C[s] * h, ys, W[s], k, c, tau0, t_f, n)
+    for i in range(n):
+        ys[i] = y[i] + (W[0, i] * _A1[0]) * h
+    _rhs(t + _C[1] * h, ys, W[1], k, c, tau0, t_f, n)
+    for i in range(n):
+        ys[i] = y[i] + (W[0, i] * _A2[0] + W[1, i] * _A2[1]) * h
+    _rhs(t + _C[2] * h, ys, W[2], k, c, tau0, t_f, n)
+    for i in range(n):
+        ys[i] = y[i] + (W[0, i] * _A3[0] + W[2, i] * _A3[2]) * h
+    _rhs(t + _C[3] * h, ys, W[3], k, c, tau0, t_f, n)
+    for i in range(n):
+        ys[i] = y[i] + (W[0, i] * _A4[0] + W[2, i] * _A4[2] + W[3, i] * _A4[3]) * h
+    _rhs(t + _C[4] * h, ys, W[4], k, c, tau0, t_f, n)
+    for i in range(n):
+        ys[i] = y[i] + (W[0, i] * _A5[0] + W[3, i] * _A5[3] + W[4, i] * _A5[4]) * h
+    _rhs(t + _C[5] * h, ys, W[5], k, c, tau0, t_f, n)
+    for i in range(n):
+        ys[i] = y[i] + (W[0, i] * _A6[0] + W[3, i] * _A6[3] + W[4, i] * _A6[4]
+                        + W[5, i] * _A6[5]) * h
+    _rhs(t + _C[6] * h, ys, W[6], k, c, tau0, t_f, n)
+    for i in range(n):
+        ys[i] = y[i] + (W[0, i] * _A7[0] + W[3, i] * _A7[3] + W[4, i] * _A7[4] + W[5, i] * _A7[5]
+                        + W[6, i] * _A7[6]) * h
+    _rhs(t + _C[7] * h, ys, W[7], k, c, tau0, t_f, n)
+    for i in range(n):
+        ys[i] = y[i] + (W[0, i] * _A8[0] + W[3, i] * _A8[3] + W[4, i] * _A8[4] + W[5, i] * _A8[5]
+                        + W[6, i] * _A8[6] + W[7, i] * _A8[7]) * h
+    _rhs(t + _C[8] * h, ys, W[8], k, c, tau0, t_f, n)
+    for i in range(n):
+        ys[i] = y[i] + (W[0, i] * _A9[0] + W[3, i] * _A9[3] + W[4, i] * _A9[4] + W[5, i] * _A9[5]
+                        + W[6, i] * _A9[6] + W[7, i] * _A9[7] + W[8, i] * _A9[8]) * h
+    _rhs(t + _C[9] * h, ys, W[9], k, c, tau0, t_f, n)
+    for i in range(n):
+        ys[i] = y[i] + (W[0, i] * _A10[0] + W[3, i] * _A10[3] + W[4, i] * _A10[4]
+                        + W[5, i] * _A10[5] + W[6, i] * _A10[6] + W[7, i] * _A10[7]
+                        + W[8, i] * _A10[8] + W[9, i] * _A10[9]) * h
+    _rhs(t + _C[10] * h, ys, W[10], k, c, tau0, t_f, n)
+    for i in range(n):
+        ys[i] = y[i] + (W[0, i] * _A11[0] + W[3, i] * _A11[3] + W[4, i] * _A11[4]
+                        + W[5, i] * _A11[5] + W[6, i] * _A11[6] + W[7, i] * _A11[7]
+                        + W[8, i] * _A11[8] + W[9, i] * _A11[9] + W[10, i] * _A11[10]) * h
+    _rhs(t + _C[11] * h, ys, W[11], k, c, tau0, t_f, n)
     yn = W[_W_YN]
     for i in range(n):
-        acc = 0.0
-        for j in range(_NS):
-            b = _B[j]
-            if b != 0.0:
-                acc += W[j, i] * b
-        yn[i] = y[i] + h * acc
+        yn[i] = y[i] + h * (W[0, i] * _B[0] + W[5, i] * _B[5] + W[6, i] * _B[6] + W[7, i] * _B[7]
+                            + W[8, i] * _B[8] + W[9, i] * _B[9] + W[10, i] * _B[10]
+                            + W[11, i] * _B[11])
     _rhs(t + h, yn, W[_NS], k, c, tau0, t_f, n)
 
 
@@ -210,13 +273,12 @@ def _error_norm(h, rtol, atol, n, W):
     s3 = 0.0
     for i in range(n):
         scale = atol + _npmax(abs(y[i]), abs(yn[i])) * rtol
-        e5 = 0.0
-        e3 = 0.0
-        for j in range(_NS + 1):
-            e5 += W[j, i] * _E5[j]
-            e3 += W[j, i] * _E3[j]
-        e5 /= scale
-        e3 /= scale
+        e5 = (W[0, i] * _E5[0] + W[5, i] * _E5[5] + W[6, i] * _E5[6] + W[7, i] * _E5[7]
+              + W[8, i] * _E5[8] + W[9, i] * _E5[9] + W[10, i] * _E5[10]
+              + W[11, i] * _E5[11]) / scale
+        e3 = (W[0, i] * _E3[0] + W[5, i] * _E3[5] + W[6, i] * _E3[6] + W[7, i] * _E3[7]
+              + W[8, i] * _E3[8] + W[9, i] * _E3[9] + W[10, i] * _E3[10]
+              + W[11, i] * _E3[11]) / scale
         s5 += e5 * e5
         s3 += e3 * e3
     n5 = math.sqrt(s5)
@@ -245,29 +307,43 @@ def _dense_prepare(t_old, h, k, c, tau0, t_f, n, W):
     """
     y = W[_W_Y]
     ys = W[_W_YS]
-    for e in range(3):
-        s = _NS + 1 + e
-        for i in range(n):
-            acc = 0.0
-            for j in range(s):
-                a = _AX[e, j]
-                if a != 0.0:
-                    acc += W[j, i] * a
-            ys[i] = y[i] + acc * h
-        _rhs(t_old + _CX[e] * h, ys, W[s], k, c, tau0, t_f, n)
+    for i in range(n):
+        ys[i] = y[i] + (W[0, i] * _AX0[0] + W[6, i] * _AX0[6] + W[7, i] * _AX0[7]
+                        + W[8, i] * _AX0[8] + W[9, i] * _AX0[9] + W[10, i] * _AX0[10]
+                        + W[11, i] * _AX0[11] + W[12, i] * _AX0[12]) * h
+    _rhs(t_old + _CX[0] * h, ys, W[13], k, c, tau0, t_f, n)
+    for i in range(n):
+        ys[i] = y[i] + (W[0, i] * _AX1[0] + W[5, i] * _AX1[5] + W[6, i] * _AX1[6]
+                        + W[7, i] * _AX1[7] + W[10, i] * _AX1[10] + W[11, i] * _AX1[11]
+                        + W[12, i] * _AX1[12] + W[13, i] * _AX1[13]) * h
+    _rhs(t_old + _CX[1] * h, ys, W[14], k, c, tau0, t_f, n)
+    for i in range(n):
+        ys[i] = y[i] + (W[0, i] * _AX2[0] + W[5, i] * _AX2[5] + W[6, i] * _AX2[6]
+                        + W[7, i] * _AX2[7] + W[8, i] * _AX2[8] + W[12, i] * _AX2[12]
+                        + W[13, i] * _AX2[13] + W[14, i] * _AX2[14]) * h
+    _rhs(t_old + _CX[2] * h, ys, W[15], k, c, tau0, t_f, n)
     for i in range(n):
         dy = W[_W_YN, i] - y[i]
         fo = W[0, i]
         W[_W_DF, i] = dy
         W[_W_DF + 1, i] = h * fo - dy
         W[_W_DF + 2, i] = 2.0 * dy - h * (W[_NS, i] + fo)
-        for m in range(4):
-            acc = 0.0
-            for j in range(16):
-                d = _D[m, j]
-                if d != 0.0:
-                    acc += d * W[j, i]
-            W[_W_DF + 3 + m, i] = h * acc
+        W[_W_DF + 3, i] = h * (_D0[0] * W[0, i] + _D0[5] * W[5, i] + _D0[6] * W[6, i]
+                               + _D0[7] * W[7, i] + _D0[8] * W[8, i] + _D0[9] * W[9, i]
+                               + _D0[10] * W[10, i] + _D0[11] * W[11, i] + _D0[12] * W[12, i]
+                               + _D0[13] * W[13, i] + _D0[14] * W[14, i] + _D0[15] * W[15, i])
+        W[_W_DF + 4, i] = h * (_D1[0] * W[0, i] + _D1[5] * W[5, i] + _D1[6] * W[6, i]
+                               + _D1[7] * W[7, i] + _D1[8] * W[8, i] + _D1[9] * W[9, i]
+                               + _D1[10] * W[10, i] + _D1[11] * W[11, i] + _D1[12] * W[12, i]
+                               + _D1[13] * W[13, i] + _D1[14] * W[14, i] + _D1[15] * W[15, i])
+        W[_W_DF + 5, i] = h * (_D2[0] * W[0, i] + _D2[5] * W[5, i] + _D2[6] * W[6, i]
+                               + _D2[7] * W[7, i] + _D2[8] * W[8, i] + _D2[9] * W[9, i]
+                               + _D2[10] * W[10, i] + _D2[11] * W[11, i] + _D2[12] * W[12, i]
+                               + _D2[13] * W[13, i] + _D2[14] * W[14, i] + _D2[15] * W[15, i])
+        W[_W_DF + 6, i] = h * (_D3[0] * W[0, i] + _D3[5] * W[5, i] + _D3[6] * W[6, i]
+                               + _D3[7] * W[7, i] + _D3[8] * W[8, i] + _D3[9] * W[9, i]
+                               + _D3[10] * W[10, i] + _D3[11] * W[11, i] + _D3[12] * W[12, i]
+                               + _D3[13] * W[13, i] + _D3[14] * W[14, i] + _D3[15] * W[15, i])
 
 
 @njit(cache=True, error_model="numpy")
