@@ -122,7 +122,7 @@ def as_encoded(terrain):
                 or int(kind) not in range(6):
             raise ValueError(f"terrain kind must be an integer 0..5, got {kind!r}")
         params = np.ascontiguousarray(params, dtype=np.float64)
-        if params.ndim != 1 or params.size < 5:
+        if params.ndim != 1 or params.size < 6:
             raise ValueError("terrain params must be a 1-D float array (see engine.terrain)")
         return int(kind), params
     return encode(terrain)

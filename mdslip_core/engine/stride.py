@@ -250,7 +250,7 @@ def _descent(z, yd, y, s, c, kind, tp):
         return math.nan, APEX_BELOW_TOUCHDOWN
     if kind == FLAT and tp[3] == 0.0:
         return math.sqrt(2.0 * g0), NONE
-    zmin, zmax, res = tp[0], tp[1], tp[2]
+    zmin, zmax, res, slope = tp[0], tp[1], tp[2], tp[4]
     if math.isfinite(zmin):
         t_end = math.sqrt(2.0 * max(z - c - zmin, 0.0)) + 1e-9
     else:
@@ -258,18 +258,35 @@ def _descent(z, yd, y, s, c, kind, tp):
     dt = min(0.01, res / (4.0 * max(abs(yd), 1e-9)))
     n = max(int(math.ceil(t_end / dt)), 1)
     bound = zmax + SKIP_MARGIN
-    for j in range(n + 1):
+    # samples are skipped only where the gap is provably positive: (a) the toe is above
+    # zmax (start at the first sample below it; a is decreasing), or (b) after a sample
+    # with gap g, the gap stays > g/2 for g / (2 (t_end + slope ydot)) in time, since
+    # |d(z - t^2/2)/dt| <= t_end and |d height/dt| <= slope ydot
+    j = 0
+    if math.isfinite(bound) and z - c > bound:
+        j = min(max(int(math.sqrt(2.0 * (z - c - bound)) / (t_end / n)) - 1, 0), n)
+        while j > 0 and not (z - 0.5 * _linspace_at(j - 1, t_end, n) ** 2 - c > bound):
+            j -= 1
+    rate = t_end + slope * abs(yd)
+    while j <= n:
         t = _linspace_at(j, t_end, n)
         a = z - 0.5 * t * t - c
         if a > bound:
+            j += 1
             continue  # the toe is above every ground point: gap > 0
         g = a - height(kind, tp, y + yd * t + s)
         if g <= 0.0:
             if j == 0:
                 return 0.0, NONE
-            p = (z, yd, y, s, c, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+            p = (z, yd, y, s, c, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
             lo = _linspace_at(j - 1, t_end, n)
             return _brentq(_GAP, p, kind, tp, lo, t, 1e-15, 1e-15, 100), NONE
+        skip = 1
+        if g > 1e-9 and rate > 0.0:
+            m = 0.5 * g / (rate * dt)  # dt >= the grid step t_end / n
+            if m > 2.0:
+                skip = int(min(m, 1e9))
+        j += skip
     return math.nan, NO_TOUCHDOWN
 
 

@@ -10,9 +10,13 @@ calls (checked bit for bit by ``test/core/test_engine.py``).
 
 Parameter layout (all float64)::
 
-    p[0] zmin   p[1] zmax   p[2] resolution   p[3] n_scale
-    p[4 : 4 + n_scale]  ScaledTerrain factors, outermost first
-    p[4 + n_scale :]    payload of the base kind (see the ``_enc_*`` functions)
+    p[0] zmin   p[1] zmax   p[2] resolution   p[3] n_scale   p[4] slope bound
+    p[5 : 5 + n_scale]  ScaledTerrain factors, outermost first
+    p[5 + n_scale :]    payload of the base kind (see :func:`encode`)
+
+``zmin``, ``zmax`` and ``resolution`` are the terrain object's attributes (the scalar
+map's flight search uses them); the slope bound ``L >= |dz/dy|`` (padded) lets the
+compiled descent skip grid samples whose toe gap is provably positive.
 
 ``height = f_0 * (f_1 * (... * base(y)))`` exactly as nested ``ScaledTerrain`` computes it.
 """
@@ -27,7 +31,7 @@ FLAT, MULTISINE, MOUNDS, PL_PERIODIC, PL_HOLD, RANDOM = 0, 1, 2, 3, 4, 5
 KIND_NAMES = {FLAT: "flat", MULTISINE: "multi-sine", MOUNDS: "mounds",
               PL_PERIODIC: "piecewise-linear (periodic)", PL_HOLD: "piecewise-linear (hold)",
               RANDOM: "random (uniform grid)"}
-HEADER = 4  #: zmin, zmax, resolution, n_scale
+HEADER = 5  #: zmin, zmax, resolution, n_scale, slope bound
 
 
 # --------------------------------------------------------------------------- encoding
@@ -46,33 +50,49 @@ def encode(terrain) -> tuple[int, np.ndarray]:
         t = t.base
     cls = type(t)
     if cls is Flat:
-        kind, payload = FLAT, [t.h]
+        kind, payload, slope = FLAT, [t.h], 0.0
     elif cls is MultiSine:
         n = t._w.size
         kind, payload = MULTISINE, [t.offset, n, *t._w, *t.amplitudes, *t.phases]
+        slope = float(np.sum(np.abs(t.amplitudes * t._w)))
     elif cls is Mounds:
         n = t._c.size
         kind, payload = MOUNDS, [t.base, t.period, t._origin, n, *t._starts, *t._c, *t._w,
                                  *t._h, *t._k]
+        slope = float(np.max(np.abs(t._h) * t._k))  # |d/dy h cos^2(k d)| <= |h| k
     elif cls is PiecewiseLinear:
         kind, payload = PL_PERIODIC, [0.0, t.period, t.y.size, *t.y, *t.z]
+        slope = _pl_slope(t.y, t.z)
     elif cls is CsvTerrain:
         if t.outside == "periodic":
             kind, payload = PL_PERIODIC, [t.y[0], t.period, t._ky.size, *t._ky, *t._kz]
+            slope = _pl_slope(t._ky, t._kz)
         else:
             kind, payload = PL_HOLD, [t.y.size, *t.y, *t.z]
+            slope = _pl_slope(t.y, t.z)
     elif cls is RandomTerrain:
         n = t._kz.size - 1
         kind, payload = RANDOM, [t.period, n, *t._kz]
+        slope = float(np.max(np.abs(np.diff(t._kz)))) * n / t.period
     else:
         name = type(terrain).__name__ if t is terrain else \
             f"{type(t).__name__} (inside ScaledTerrain)"
         raise ValueError(f"mdslip_core.engine cannot encode terrain class {name}; supported: "
                          "Flat, MultiSine, Mounds, PiecewiseLinear, CsvTerrain, RandomTerrain "
                          "and ScaledTerrain of those")
-    head = [float(terrain.zmin), float(terrain.zmax), float(terrain.resolution), len(factors)]
+    for f in factors:
+        slope *= abs(f)
+    slope = slope * (1.0 + 1e-6) + 1e-12  # rounding of the heights and of this bound
+    head = [float(terrain.zmin), float(terrain.zmax), float(terrain.resolution), len(factors),
+            slope]
     params = np.array(head + factors + [float(v) for v in payload], dtype=np.float64)
     return kind, params
+
+
+def _pl_slope(y, z):
+    y = np.asarray(y, float)
+    z = np.asarray(z, float)
+    return float(np.max(np.abs(np.diff(z) / np.diff(y))))
 
 
 def _classes():
