@@ -84,6 +84,27 @@ _RANGES = {  # name: (lo, hi, lo_open, text)
 }
 
 
+def _check_scalar(name, value):
+    """Fast path of :func:`_check_array` for one real number."""
+    lo, hi, lo_open, text = _RANGES[name]
+    tv = type(value)
+    if tv is float or tv is np.float64:
+        v = float(value)
+        if math.isfinite(v) and (lo < v <= hi or (v == lo and not lo_open)):
+            return v
+        raise ValueError(f"{name} must be {text}, got {value!r}")
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Real, np.floating,
+                                                                     np.integer)):
+        if np.ndim(value) == 0:
+            return float(_check_array(name, value))
+        raise ValueError(f"mdslip_stride takes scalars; {name} has shape {np.shape(value)} "
+                         "(use batch_mdslip for arrays)")
+    v = float(value)
+    if not (math.isfinite(v) and lo <= v <= hi) or (lo_open and v == lo):
+        raise ValueError(f"{name} must be {text}, got {value!r}")
+    return v
+
+
 def _check_array(name, value):
     lo, hi, lo_open, text = _RANGES[name]
     if isinstance(value, (bool, np.bool_)):
@@ -115,6 +136,11 @@ def _check_horizon(horizon):
 def as_encoded(terrain):
     """A terrain object, or an already encoded ``(kind, params)`` pair, as that pair."""
     if isinstance(terrain, tuple):
+        if len(terrain) == 2 and type(terrain[0]) is int and type(terrain[1]) is np.ndarray \
+                and terrain[1].dtype == np.float64 and terrain[1].ndim == 1 \
+                and terrain[1].flags.c_contiguous and 0 <= terrain[0] <= 5 \
+                and terrain[1].size >= 6:
+            return terrain  # as returned by encode()
         if len(terrain) != 2:
             raise ValueError("an encoded terrain is a (kind, params) pair")
         kind, params = terrain
@@ -177,14 +203,17 @@ def mdslip_stride(z, ydot, theta_td, k=36.0, c=0.0, C0=0.0, C1=0.0, y=0.0, terra
     C1=C1)`` to rounding.  ``terrain``: a terrain object (default flat ground) or an
     encoded ``(kind, params)`` pair from :func:`mdslip_core.engine.encode`.
     """
-    vals = [float(_check_array(n, v)) if np.ndim(v) == 0 else None
-            for n, v in (("z", z), ("ydot", ydot), ("theta_td", theta_td), ("k", k),
-                         ("c", c), ("C0", C0), ("C1", C1), ("y", y))]
-    if any(v is None for v in vals):
-        raise ValueError("mdslip_stride takes scalars; use batch_mdslip for arrays")
-    z, ydot, theta_td, k, c, C0, C1, y = vals
-    kind, params = as_encoded(_flat() if terrain is None else terrain)
-    r = _k.stride(z, ydot, y, theta_td, C0, C1, k, c, kind, params, _check_horizon(horizon))
+    z = _check_scalar("z", z)
+    ydot = _check_scalar("ydot", ydot)
+    theta_td = _check_scalar("theta_td", theta_td)
+    k = _check_scalar("k", k)
+    c = _check_scalar("c", c)
+    C0 = _check_scalar("C0", C0)
+    C1 = _check_scalar("C1", C1)
+    y = _check_scalar("y", y)
+    kind, params = _flat() if terrain is None else as_encoded(terrain)
+    h = horizon if horizon == _k.STANCE_HORIZON else _check_horizon(horizon)
+    r = _k.stride(z, ydot, y, theta_td, C0, C1, k, c, kind, params, h)
     return EngineStride(float(r[0]), float(r[1]), float(r[2]), int(r[3]), float(r[4]),
                         float(r[5]), float(r[6]))
 
