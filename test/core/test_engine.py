@@ -26,9 +26,12 @@ def _csv_terrains():
 
 
 TERRAINS = {f"paper{n}": (lambda n=n: paper_terrain(n)) for n in range(1, 8)}
+SCALED = type(paper_terrain(3))  # ScaledTerrain, from the top-level API only
 TERRAINS.update({"csv-hold": lambda: _csv_terrains()[0], "csv-periodic": lambda: _csv_terrains()[1],
                  "csv-closed": lambda: _csv_terrains()[2], "flat-0.3": lambda: Flat(0.3),
-                 "random": lambda: RandomTerrain(variance=0.004, seed=5, period=16.0)})
+                 "random": lambda: RandomTerrain(variance=0.004, seed=5, period=16.0),
+                 "scaled-csv": lambda: SCALED(_csv_terrains()[2], -1.7),
+                 "scaled-scaled": lambda: SCALED(paper_terrain(5), 0.3)})
 
 
 # --------------------------------------------------------------------------- terrains
@@ -133,6 +136,27 @@ def test_stance_horizon_no_liftoff_agrees():
     inp = _paper_box(30, seed=9)
     codes = _assert_agree(inp, paper_terrain(4), horizon=0.3)
     assert int(Failure.NO_LIFTOFF) in codes
+
+
+@pytest.mark.parametrize("name", ["paper1", "paper3", "paper5", "paper7", "csv-hold",
+                                  "random", "scaled-scaled"])
+def test_touchdown_time_bit_identical(name):
+    """The descent (grid, skipped samples, brentq port) lands on the scalar map's bits."""
+    terrain = TERRAINS[name]()
+    rng = np.random.default_rng(4)
+    n = 120
+    z, yd = rng.uniform(0.9, 2.0, n), rng.uniform(0.0, 3.2, n)
+    th, y = rng.uniform(-0.3, 0.7, n), rng.uniform(-5.0, 12.0, n)
+    b = batch_mdslip(z, yd, th, 36.0, 0.5, 0.0, 0.0, y, terrain=terrain)
+    found = 0
+    for i in range(n):
+        r = MDSLIP(36.0, 0.5).apex_map(Apex(z[i], yd[i], y[i]), th[i], terrain=terrain)
+        if r.failure in (Failure.APEX_BELOW_TOUCHDOWN, Failure.NO_TOUCHDOWN):
+            assert b.failure[i] == int(r.failure) and np.isnan(b.t_flight_down[i])
+        else:
+            found += 1
+            assert bits(b.t_flight_down[i]) == bits(r.t_flight_down)
+    assert found > n // 2
 
 
 # --------------------------------------------------------------------------- bit identity
