@@ -5,6 +5,17 @@ paper's box (z in [1.01, 2], ydot in [0.032, 3.2], k in [15, 100], c in [0, 2],
 theta_td = symmetric angle +- 0.2, C0, C1 in +-0.3, apex y in [0, 8)) and prints, per
 terrain, the failure-code histogram, the number of code mismatches and the largest
 relative differences of the next apex and the stance time.
+
+Known limitation shared by the scalar map and the engine (so not a disagreement):
+the liftoff search reports NO_FLIGHT only if the leg force is non-positive at the
+first sample ``t = h = pi / (32 sqrt k)``.  When dF/dt(0) < 0 (the leg goes tensile
+right after touchdown; happens when C0 > r'_td, i.e. slow compression) and F is
+positive again by ``t = h``, both carry on with a stance that a unilateral toe
+contact cannot have (physically: immediate liftoff, NO_FLIGHT).  Example, flat
+ground, both say success: z=1.1780958466722276, ydot=2.6060227508919516,
+theta_td=-0.008604876592012978, k=17.429433463104303, c=1.637220064357,
+C0=0.0017983280011532043, C1=0.0316832176343706 (dF/dt(0) = -1.77, F < 0 until
+t = 0.0022, first sample at t = 0.0235).  A fix belongs in both: test dF/dt(0) <= 0.
 """
 from __future__ import annotations
 

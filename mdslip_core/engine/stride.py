@@ -1,17 +1,19 @@
 """Compiled MD-SLIP apex -> apex stride (numba ``@njit(cache=True, error_model="numpy")``).
 
-One stride repeats the scalar map ``MDSLIP(k, c).apex_map`` (``hopper.py``,
-``flight.py``, ``mdslip.py``) operation by operation, so failure codes and values
-agree with it hopper by hopper:
+One stride repeats the algorithm of the scalar map ``MDSLIP(k, c).apex_map``
+(descent, stance law, liftoff search, failure checks, ascent), so failure codes and
+values agree with it hopper by hopper:
 
 * descent: closed form on flat ground; otherwise the first non-positive toe gap
   on the scalar map's grid ``linspace(0, t_end, n + 1)``, refined by a port of
-  scipy's ``brentq`` (same iterations, ``xtol = rtol = 1e-15``).  Samples whose toe
-  is provably above ``terrain.zmax`` are not evaluated (their gap is positive);
+  scipy's ``brentq`` (same iterations, ``xtol = rtol = 1e-15``): touchdown times are
+  the scalar map's bits.  Samples whose gap is provably positive are not evaluated
+  (toe above ``terrain.zmax``; or within ``g / (2 (t_end + L ydot))`` of a sample
+  with gap ``g``, ``L`` the encoded slope bound);
 * stance: the closed form of eqs 13-27 (corrected eq 21) with the same liftoff
   search as ``mdslip._find_liftoff``: chunks of 32 samples ``t0 + h j``,
   ``h = pi / (32 sqrt k)``, the leg checks (``r <= 0``, ``|theta| >= pi/2``) on the
-  samples up to the first ``F <= 0``, then ``brentq`` on the leg force.  The samples
+  samples up to the first ``F <= 0``, then the root of the leg force.  The samples
   are scanned by recurrences (rotation for ``w t``, the Moebius step for theta);
   every decision closer than ``GUARD`` to its threshold is re-made in closed form and
   each chunk is verified against the closed form, so the decisions, hence the
@@ -20,7 +22,8 @@ agree with it hopper by hopper:
   brentq's ~10; brentq where a chunk had to be redone in closed form);
 * body clearance on rough terrain at the scalar map's 129 stance samples (skipped
   when a lower bound of the body height is above ``terrain.zmax``);
-* ascent: the liftoff checks of ``hopper._ascend`` and the ballistic apex.
+* ascent: the liftoff checks of ``hopper._ascend`` and the ballistic apex (liftoff
+  state in the scalar map's own closed-form expressions).
 
 Differences from the scalar map: the liftoff root finder (Newton instead of
 brentq, both converged to rounding) and ``tan``, ``tanh``, ``atan2`` (numpy uses
