@@ -128,33 +128,37 @@ NCODE = 3
 
 # --------------------------------------------------------------------------- ODE
 @njit(cache=True, error_model="numpy")
-def _rhs(t, y, out, k, c, tau0, t_f, n):
-    """``slip.integrate_stance.rhs`` (gravity 1) into ``out[:n]``."""
-    r = y[0]
-    th = y[1]
-    rd = y[2]
-    thd = y[3]
+def _rhs(t, W, src, dst, k, c, tau0, t_f, n):
+    """``slip.integrate_stance.rhs`` (gravity 1) of state row ``src`` into row ``dst``.
+
+    Workspace rows, not array views, are passed around: a view costs a reference-count
+    round trip per call, which was half the time of a step.
+    """
+    r = W[src, 0]
+    th = W[src, 1]
+    rd = W[src, 2]
+    thd = W[src, 3]
     if tau0 != 0.0 and t <= t_f:  # slip._ramp
         tau = tau0 * (1.0 - t / t_f)
     else:
         tau = 0.0
-    out[0] = rd
-    out[1] = thd
-    out[2] = r * thd * thd + k * (1.0 - r) - math.cos(th) - c * rd
-    out[3] = (math.sin(th) - 2.0 * rd * thd) / r + tau / (r * r)
+    W[dst, 0] = rd
+    W[dst, 1] = thd
+    W[dst, 2] = r * thd * thd + k * (1.0 - r) - math.cos(th) - c * rd
+    W[dst, 3] = (math.sin(th) - 2.0 * rd * thd) / r + tau / (r * r)
     if n > NSTATE:
         p = tau * thd
-        out[4] = p
-        out[5] = c * rd * rd
-        out[6] = 0.0 if 0.0 > p else p  # Python max(p, 0.0)
+        W[dst, 4] = p
+        W[dst, 5] = c * rd * rd
+        W[dst, 6] = 0.0 if 0.0 > p else p  # Python max(p, 0.0)
 
 
 @njit(cache=True, error_model="numpy")
-def _rms(v, scale, n):
-    """scipy ``common.norm(v / scale)``: RMS norm."""
+def _rms(W, v, scale, n):
+    """scipy ``common.norm(v / scale)`` of workspace rows: RMS norm."""
     s = 0.0
     for i in range(n):
-        q = v[i] / scale[i]
+        q = W[v, i] / W[scale, i]
         s += q * q
     return math.sqrt(s) / n ** 0.5
 
@@ -172,29 +176,30 @@ def _pymax(a, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step(y, f, k, c, tau0, t_f, horizon, rtol, atol, n, W):
-    """scipy ``select_initial_step`` for t0 = 0, direction +1, max_step inf."""
+def _initial_step(k, c, tau0, t_f, horizon, rtol, atol, n, W):
+    """scipy ``select_initial_step`` for t0 = 0, direction +1, max_step inf.
+
+    y0 = W[_W_Y], f0 = W[_W_F]; rows _W_DF (scale), _W_YS (y1), _W_DF + 1 (f1) are scratch.
+    """
     interval = abs(horizon - 0.0)
     if interval == 0.0:
         return 0.0
-    scale = W[_W_DF]
-    y1 = W[_W_YS]
-    f1 = W[_W_DF + 1]
+    sc = _W_DF
     for i in range(n):
-        scale[i] = atol + abs(y[i]) * rtol
-    d0 = _rms(y, scale, n)
-    d1 = _rms(f, scale, n)
+        W[sc, i] = atol + abs(W[_W_Y, i]) * rtol
+    d0 = _rms(W, _W_Y, sc, n)
+    d1 = _rms(W, _W_F, sc, n)
     if d0 < 1e-5 or d1 < 1e-5:
         h0 = 1e-6
     else:
         h0 = 0.01 * d0 / d1
     h0 = _pymin(h0, interval)
     for i in range(n):
-        y1[i] = y[i] + h0 * 1.0 * f[i]
-    _rhs(0.0 + h0 * 1.0, y1, f1, k, c, tau0, t_f, n)
+        W[_W_YS, i] = W[_W_Y, i] + h0 * 1.0 * W[_W_F, i]
+    _rhs(0.0 + h0 * 1.0, W, _W_YS, _W_DF + 1, k, c, tau0, t_f, n)
     s = 0.0
     for i in range(n):
-        q = (f1[i] - f[i]) / scale[i]
+        q = (W[_W_DF + 1, i] - W[_W_F, i]) / W[sc, i]
         s += q * q
     d2 = (math.sqrt(s) / n ** 0.5) / h0
     if d1 <= 1e-15 and d2 <= 1e-15:
@@ -211,68 +216,65 @@ def _rk_step(t, h, k, c, tau0, t_f, n, W):
     dy = (sum_j A[s, j] K_j) h summed in increasing j, unrolled over the nonzero entries
     of the tableau (pattern checked at import by :func:`_check_tableau`).
     """
-    y = W[_W_Y]
-    ys = W[_W_YS]
     for i in range(n):
         W[0, i] = W[_W_F, i]
     for i in range(n):
-        ys[i] = y[i] + (W[0, i] * _A1[0]) * h
-    _rhs(t + _C[1] * h, ys, W[1], k, c, tau0, t_f, n)
+        W[_W_YS, i] = W[_W_Y, i] + (W[0, i] * _A1[0]) * h
+    _rhs(t + _C[1] * h, W, _W_YS, 1, k, c, tau0, t_f, n)
     for i in range(n):
-        ys[i] = y[i] + (W[0, i] * _A2[0] + W[1, i] * _A2[1]) * h
-    _rhs(t + _C[2] * h, ys, W[2], k, c, tau0, t_f, n)
+        W[_W_YS, i] = W[_W_Y, i] + (W[0, i] * _A2[0] + W[1, i] * _A2[1]) * h
+    _rhs(t + _C[2] * h, W, _W_YS, 2, k, c, tau0, t_f, n)
     for i in range(n):
-        ys[i] = y[i] + (W[0, i] * _A3[0] + W[2, i] * _A3[2]) * h
-    _rhs(t + _C[3] * h, ys, W[3], k, c, tau0, t_f, n)
+        W[_W_YS, i] = W[_W_Y, i] + (W[0, i] * _A3[0] + W[2, i] * _A3[2]) * h
+    _rhs(t + _C[3] * h, W, _W_YS, 3, k, c, tau0, t_f, n)
     for i in range(n):
-        ys[i] = y[i] + (W[0, i] * _A4[0] + W[2, i] * _A4[2] + W[3, i] * _A4[3]) * h
-    _rhs(t + _C[4] * h, ys, W[4], k, c, tau0, t_f, n)
+        W[_W_YS, i] = W[_W_Y, i] + (W[0, i] * _A4[0] + W[2, i] * _A4[2] + W[3, i] * _A4[3]) * h
+    _rhs(t + _C[4] * h, W, _W_YS, 4, k, c, tau0, t_f, n)
     for i in range(n):
-        ys[i] = y[i] + (W[0, i] * _A5[0] + W[3, i] * _A5[3] + W[4, i] * _A5[4]) * h
-    _rhs(t + _C[5] * h, ys, W[5], k, c, tau0, t_f, n)
+        W[_W_YS, i] = W[_W_Y, i] + (W[0, i] * _A5[0] + W[3, i] * _A5[3] + W[4, i] * _A5[4]) * h
+    _rhs(t + _C[5] * h, W, _W_YS, 5, k, c, tau0, t_f, n)
     for i in range(n):
-        ys[i] = y[i] + (W[0, i] * _A6[0] + W[3, i] * _A6[3] + W[4, i] * _A6[4]
-                        + W[5, i] * _A6[5]) * h
-    _rhs(t + _C[6] * h, ys, W[6], k, c, tau0, t_f, n)
+        W[_W_YS, i] = W[_W_Y, i] + (W[0, i] * _A6[0] + W[3, i] * _A6[3] + W[4, i] * _A6[4]
+                                    + W[5, i] * _A6[5]) * h
+    _rhs(t + _C[6] * h, W, _W_YS, 6, k, c, tau0, t_f, n)
     for i in range(n):
-        ys[i] = y[i] + (W[0, i] * _A7[0] + W[3, i] * _A7[3] + W[4, i] * _A7[4] + W[5, i] * _A7[5]
-                        + W[6, i] * _A7[6]) * h
-    _rhs(t + _C[7] * h, ys, W[7], k, c, tau0, t_f, n)
+        W[_W_YS, i] = W[_W_Y, i] + (W[0, i] * _A7[0] + W[3, i] * _A7[3] + W[4, i] * _A7[4]
+                                    + W[5, i] * _A7[5] + W[6, i] * _A7[6]) * h
+    _rhs(t + _C[7] * h, W, _W_YS, 7, k, c, tau0, t_f, n)
     for i in range(n):
-        ys[i] = y[i] + (W[0, i] * _A8[0] + W[3, i] * _A8[3] + W[4, i] * _A8[4] + W[5, i] * _A8[5]
-                        + W[6, i] * _A8[6] + W[7, i] * _A8[7]) * h
-    _rhs(t + _C[8] * h, ys, W[8], k, c, tau0, t_f, n)
+        W[_W_YS, i] = W[_W_Y, i] + (W[0, i] * _A8[0] + W[3, i] * _A8[3] + W[4, i] * _A8[4]
+                                    + W[5, i] * _A8[5] + W[6, i] * _A8[6] + W[7, i] * _A8[7]) * h
+    _rhs(t + _C[8] * h, W, _W_YS, 8, k, c, tau0, t_f, n)
     for i in range(n):
-        ys[i] = y[i] + (W[0, i] * _A9[0] + W[3, i] * _A9[3] + W[4, i] * _A9[4] + W[5, i] * _A9[5]
-                        + W[6, i] * _A9[6] + W[7, i] * _A9[7] + W[8, i] * _A9[8]) * h
-    _rhs(t + _C[9] * h, ys, W[9], k, c, tau0, t_f, n)
+        W[_W_YS, i] = W[_W_Y, i] + (W[0, i] * _A9[0] + W[3, i] * _A9[3] + W[4, i] * _A9[4]
+                                    + W[5, i] * _A9[5] + W[6, i] * _A9[6] + W[7, i] * _A9[7]
+                                    + W[8, i] * _A9[8]) * h
+    _rhs(t + _C[9] * h, W, _W_YS, 9, k, c, tau0, t_f, n)
     for i in range(n):
-        ys[i] = y[i] + (W[0, i] * _A10[0] + W[3, i] * _A10[3] + W[4, i] * _A10[4]
-                        + W[5, i] * _A10[5] + W[6, i] * _A10[6] + W[7, i] * _A10[7]
-                        + W[8, i] * _A10[8] + W[9, i] * _A10[9]) * h
-    _rhs(t + _C[10] * h, ys, W[10], k, c, tau0, t_f, n)
+        W[_W_YS, i] = W[_W_Y, i] + (W[0, i] * _A10[0] + W[3, i] * _A10[3] + W[4, i] * _A10[4]
+                                    + W[5, i] * _A10[5] + W[6, i] * _A10[6] + W[7, i] * _A10[7]
+                                    + W[8, i] * _A10[8] + W[9, i] * _A10[9]) * h
+    _rhs(t + _C[10] * h, W, _W_YS, 10, k, c, tau0, t_f, n)
     for i in range(n):
-        ys[i] = y[i] + (W[0, i] * _A11[0] + W[3, i] * _A11[3] + W[4, i] * _A11[4]
-                        + W[5, i] * _A11[5] + W[6, i] * _A11[6] + W[7, i] * _A11[7]
-                        + W[8, i] * _A11[8] + W[9, i] * _A11[9] + W[10, i] * _A11[10]) * h
-    _rhs(t + _C[11] * h, ys, W[11], k, c, tau0, t_f, n)
-    yn = W[_W_YN]
+        W[_W_YS, i] = W[_W_Y, i] + (W[0, i] * _A11[0] + W[3, i] * _A11[3] + W[4, i] * _A11[4]
+                                    + W[5, i] * _A11[5] + W[6, i] * _A11[6] + W[7, i] * _A11[7]
+                                    + W[8, i] * _A11[8] + W[9, i] * _A11[9]
+                                    + W[10, i] * _A11[10]) * h
+    _rhs(t + _C[11] * h, W, _W_YS, 11, k, c, tau0, t_f, n)
     for i in range(n):
-        yn[i] = y[i] + h * (W[0, i] * _B[0] + W[5, i] * _B[5] + W[6, i] * _B[6] + W[7, i] * _B[7]
-                            + W[8, i] * _B[8] + W[9, i] * _B[9] + W[10, i] * _B[10]
-                            + W[11, i] * _B[11])
-    _rhs(t + h, yn, W[_NS], k, c, tau0, t_f, n)
+        W[_W_YN, i] = W[_W_Y, i] + h * (W[0, i] * _B[0] + W[5, i] * _B[5] + W[6, i] * _B[6]
+                                        + W[7, i] * _B[7] + W[8, i] * _B[8] + W[9, i] * _B[9]
+                                        + W[10, i] * _B[10] + W[11, i] * _B[11])
+    _rhs(t + h, W, _W_YN, _NS, k, c, tau0, t_f, n)
 
 
 @njit(cache=True, error_model="numpy")
 def _error_norm(h, rtol, atol, n, W):
     """DOP853 ``_estimate_error_norm`` with scipy's scale atol + max(|y|, |y_new|) rtol."""
-    y = W[_W_Y]
-    yn = W[_W_YN]
     s5 = 0.0
     s3 = 0.0
     for i in range(n):
-        scale = atol + _npmax(abs(y[i]), abs(yn[i])) * rtol
+        scale = atol + _npmax(abs(W[_W_Y, i]), abs(W[_W_YN, i])) * rtol
         e5 = (W[0, i] * _E5[0] + W[5, i] * _E5[5] + W[6, i] * _E5[6] + W[7, i] * _E5[7]
               + W[8, i] * _E5[8] + W[9, i] * _E5[9] + W[10, i] * _E5[10]
               + W[11, i] * _E5[11]) / scale
@@ -305,25 +307,23 @@ def _dense_prepare(t_old, h, k, c, tau0, t_f, n, W):
 
     Needs W[_W_Y] = y_old, W[_W_YN] = y, W[0] = f_old, W[12] = f (the step's stages).
     """
-    y = W[_W_Y]
-    ys = W[_W_YS]
     for i in range(n):
-        ys[i] = y[i] + (W[0, i] * _AX0[0] + W[6, i] * _AX0[6] + W[7, i] * _AX0[7]
-                        + W[8, i] * _AX0[8] + W[9, i] * _AX0[9] + W[10, i] * _AX0[10]
-                        + W[11, i] * _AX0[11] + W[12, i] * _AX0[12]) * h
-    _rhs(t_old + _CX[0] * h, ys, W[13], k, c, tau0, t_f, n)
+        W[_W_YS, i] = W[_W_Y, i] + (W[0, i] * _AX0[0] + W[6, i] * _AX0[6] + W[7, i] * _AX0[7]
+                                    + W[8, i] * _AX0[8] + W[9, i] * _AX0[9] + W[10, i] * _AX0[10]
+                                    + W[11, i] * _AX0[11] + W[12, i] * _AX0[12]) * h
+    _rhs(t_old + _CX[0] * h, W, _W_YS, 13, k, c, tau0, t_f, n)
     for i in range(n):
-        ys[i] = y[i] + (W[0, i] * _AX1[0] + W[5, i] * _AX1[5] + W[6, i] * _AX1[6]
-                        + W[7, i] * _AX1[7] + W[10, i] * _AX1[10] + W[11, i] * _AX1[11]
-                        + W[12, i] * _AX1[12] + W[13, i] * _AX1[13]) * h
-    _rhs(t_old + _CX[1] * h, ys, W[14], k, c, tau0, t_f, n)
+        W[_W_YS, i] = W[_W_Y, i] + (W[0, i] * _AX1[0] + W[5, i] * _AX1[5] + W[6, i] * _AX1[6]
+                                    + W[7, i] * _AX1[7] + W[10, i] * _AX1[10] + W[11, i] * _AX1[11]
+                                    + W[12, i] * _AX1[12] + W[13, i] * _AX1[13]) * h
+    _rhs(t_old + _CX[1] * h, W, _W_YS, 14, k, c, tau0, t_f, n)
     for i in range(n):
-        ys[i] = y[i] + (W[0, i] * _AX2[0] + W[5, i] * _AX2[5] + W[6, i] * _AX2[6]
-                        + W[7, i] * _AX2[7] + W[8, i] * _AX2[8] + W[12, i] * _AX2[12]
-                        + W[13, i] * _AX2[13] + W[14, i] * _AX2[14]) * h
-    _rhs(t_old + _CX[2] * h, ys, W[15], k, c, tau0, t_f, n)
+        W[_W_YS, i] = W[_W_Y, i] + (W[0, i] * _AX2[0] + W[5, i] * _AX2[5] + W[6, i] * _AX2[6]
+                                    + W[7, i] * _AX2[7] + W[8, i] * _AX2[8] + W[12, i] * _AX2[12]
+                                    + W[13, i] * _AX2[13] + W[14, i] * _AX2[14]) * h
+    _rhs(t_old + _CX[2] * h, W, _W_YS, 15, k, c, tau0, t_f, n)
     for i in range(n):
-        dy = W[_W_YN, i] - y[i]
+        dy = W[_W_YN, i] - W[_W_Y, i]
         fo = W[0, i]
         W[_W_DF, i] = dy
         W[_W_DF + 1, i] = h * fo - dy
@@ -442,16 +442,14 @@ def _integrate(k, c, r0, th0, rd0, thd0, tau0, t_f, horizon, rtol, atol, n, W, r
     """
     if rd0 >= 0.0:
         return NO_FLIGHT, math.nan, 0
-    y = W[_W_Y]
     for i in range(n):
-        y[i] = 0.0
-    y[0] = r0
-    y[1] = th0
-    y[2] = rd0
-    y[3] = thd0
-    f = W[_W_F]
-    _rhs(0.0, y, f, k, c, tau0, t_f, n)
-    h_abs = _initial_step(y, f, k, c, tau0, t_f, horizon, rtol, atol, n, W)
+        W[_W_Y, i] = 0.0
+    W[_W_Y, 0] = r0
+    W[_W_Y, 1] = th0
+    W[_W_Y, 2] = rd0
+    W[_W_Y, 3] = thd0
+    _rhs(0.0, W, _W_Y, _W_F, k, c, tau0, t_f, n)
+    h_abs = _initial_step(k, c, tau0, t_f, horizon, rtol, atol, n, W)
     t = 0.0
     g0 = k * (1.0 - r0) - c * rd0
     g1 = math.cos(th0)
@@ -493,10 +491,9 @@ def _integrate(k, c, r0, th0, rd0, thd0, tau0, t_f, horizon, rtol, atol, n, W, r
                 h_abs *= _pymax(MIN_FACTOR, SAFETY * err ** _EXPONENT)
                 rejected = True
         steps += 1
-        yn = W[_W_YN]
-        n0 = k * (1.0 - yn[0]) - c * yn[2]
-        n1 = math.cos(yn[1])
-        n2 = yn[0]
+        n0 = k * (1.0 - W[_W_YN, 0]) - c * W[_W_YN, 2]
+        n1 = math.cos(W[_W_YN, 1])
+        n2 = W[_W_YN, 0]
         a0 = g0 >= 0.0 and n0 <= 0.0
         a1 = g1 >= 0.0 and n1 <= 0.0
         a2 = g2 >= 0.0 and n2 <= 0.0
@@ -522,8 +519,8 @@ def _integrate(k, c, r0, th0, rd0, thd0, tau0, t_f, horizon, rtol, atol, n, W, r
             return NO_LIFTOFF, math.nan, steps
         # accept: y <- y_new, f <- f_new
         for i in range(n):
-            y[i] = yn[i]
-            f[i] = W[_NS, i]
+            W[_W_Y, i] = W[_W_YN, i]
+            W[_W_F, i] = W[_NS, i]
         t = t_new
         g0 = n0
         g1 = n1
