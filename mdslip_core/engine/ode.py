@@ -9,13 +9,18 @@ Stance ODE (eqs 5-6 with the hip torque of eq 10, conventions in :mod:`mdslip_co
 ``alpha = 0`` is the passive dissipative SLIP, ``c = 0`` the conservative one.  The
 toe lifts when the leg force ``F = k (1 - r) - c r'`` falls to zero (eq 33).
 
-What runs, per hopper, is the scalar model ``TDSLIP(k, c).stance`` (``slip.py``:
-``integrate_stance`` under ``TDSLIP._consistent_tf``) ported operation by operation:
+What runs, per hopper, is the scalar model ``TDSLIP(k, c).stance`` (``models/slip.py``:
+``integrate_stance`` under ``TDSLIP._consistent_tf``) ported operation by operation,
+with one deliberate change (the step end at t_f below):
 
 * the integrator is scipy's ``DOP853`` (Dormand-Prince 8(5,3), the tableau read from
   :class:`scipy.integrate.DOP853`): same initial step selection
   (``select_initial_step``), same 5th/3rd-order blended error norm and step control
   (safety 0.9, factors in [0.2, 10], exponent -1/8), same ``TOO_SMALL_STEP`` rule;
+  the one change: with a torque ramp, no step crosses its end ``t_f`` (a step that
+  would is cut there, as at the horizon).  tau' jumps at t_f ~ t_lo; scipy's steps
+  straddle that kink and lose up to ~5e-9 in theta' there, the kernel ~4e-12 (both
+  against a tight reference; see ``test/core/test_engine_ode.py``);
 * events as ``solve_ivp``: after each step the three terminal events of the scalar
   model -- leg force (liftoff), ``cos th`` (leg horizontal), ``r`` (collapse) -- are
   tested for a downward sign change (``g >= 0``, ``g_new <= 0``); each active one is
@@ -35,9 +40,10 @@ What runs, per hopper, is the scalar model ``TDSLIP(k, c).stance`` (``slip.py``:
 Failure codes are the integers of :class:`mdslip_core.Failure`: ``failure`` is that of
 the scalar ``model.stance(td)``; ``map_failure`` adds the liftoff checks of
 ``model.apex_map`` (``FORWARD_REVERSAL`` if y' < 0, ``NO_FLIGHT`` if z' <= 0 at liftoff),
-i.e. what ``apex_map`` reports on flat ground.  The only numerical differences from
-the scalar model are summation order in the stage sums (numpy ``dot`` vs a loop) and
-``libm`` vs numpy ``sin``/``cos``, so agreement is to rounding, amplified by the ODE.
+i.e. what ``apex_map`` reports on flat ground.  Passive stances take the scalar
+model's steps (same libm ``sin``/``cos`` as ``math``; the stage sums differ from numpy's
+``dot`` only in summation order), so they agree with it to ~1e-14; TD-SLIP agrees to
+the scalar model's kink error (above).
 
 The scalar entry and the ``prange`` batch call the same per-hopper kernel
 :func:`_stance_into`; each hopper gets the same bits either way.
