@@ -83,8 +83,13 @@ def compare(inp, terrain):
     for j, name in enumerate(FIELDS):
         both = same & np.isfinite(ref[j]) & np.isfinite(got[j])
         nan_mismatch = int(np.sum(same & (np.isfinite(ref[j]) != np.isfinite(got[j]))))
-        d = np.abs(got[j, both] - ref[j, both]) / np.maximum(np.abs(ref[j, both]), 1e-300)
-        rel[name] = (float(d.max()) if d.size else 0.0, nan_mismatch)
+        ad = np.abs(got[j, both] - ref[j, both])
+        d = ad / np.maximum(np.abs(ref[j, both]), 1e-300)
+        w = int(np.argmax(d)) if d.size else 0
+        rel[name] = (float(d.max()) if d.size else 0.0, nan_mismatch,
+                     float(ad.max()) if d.size else 0.0,
+                     float(ref[j, both][w]) if d.size else math.nan,
+                     int(np.flatnonzero(both)[w]) if d.size else -1)
     codes, counts = np.unique(f_ref, return_counts=True)
     return {"n": int(f_ref.size), "mismatch": np.flatnonzero(~same), "ref_fail": f_ref,
             "got_fail": b.failure, "rel": rel,
@@ -97,13 +102,14 @@ def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
     n = int(argv[0]) if argv else 1000
     seed = int(argv[1]) if len(argv) > 1 else 0
+    numbers = [int(v) for v in argv[2].split(",")] if len(argv) > 2 else range(1, 8)
     t0 = time.time()
     inp = draw(n, seed)
     print(f"{n} inputs per terrain (seed {seed}); symmetric angle exists for "
           f"{int(inp['has_sym'].sum())}; drawn in {time.time() - t0:.1f} s", flush=True)
     worst = 0.0
     total_mis = 0
-    for num in range(1, 8):
+    for num in numbers:
         rng = np.random.default_rng(seed * 100 + num)  # fresh y per terrain
         inp["y"] = rng.uniform(0.0, 8.0, n)
         res = compare(inp, paper_terrain(num))
@@ -114,6 +120,10 @@ def main(argv=None):
               "max rel " + "  ".join(f"{k}={v[0]:.2e}" + (f"(nan-mismatch {v[1]})" if v[1]
                                                           else "")
                                      for k, v in res["rel"].items()), flush=True)
+        print("    max abs " + "  ".join(f"{k}={v[2]:.1e}" for k, v in res["rel"].items())
+              + "; value at the worst relative: " + "  ".join(
+                  f"{k}={v[3]:.3g} (#{v[4]}, code {res['ref_fail'][v[4]]})"
+                  for k, v in res["rel"].items()))
         for i in res["mismatch"][:10]:
             print(f"   #{i}: scalar {res['ref_fail'][i]} engine {res['got_fail'][i]}  "
                   + ", ".join(f"{k}={inp[k][i]!r}" for k in ("z", "ydot", "y", "theta_td",
