@@ -275,3 +275,112 @@ def _flat():
 
         _FLAT_CODE = encode(Flat())
     return _FLAT_CODE
+
+
+# --------------------------------------------------------------------------- every model
+def model_code(model):
+    """(kernel model code, the model's control names in kernel order ``u0, u1``).
+
+    MD-SLIP: ``(MDSLIP, ("C0", "C1"))``; TD-SLIP: ``(ODE, ("alpha",))``; SLIP:
+    ``(ODE, ())`` (passive: alpha = 0).  ValueError for other models.
+    """
+    from mdslip_core.models.mdslip import MDSLIP
+    from mdslip_core.models.slip import SLIP, TDSLIP
+
+    from . import hopper as _h
+
+    if type(model) is MDSLIP:
+        return _h.MDSLIP, ("C0", "C1")
+    if type(model) is TDSLIP:
+        return _h.ODE, ("alpha",)
+    if type(model) is SLIP:
+        return _h.ODE, ()
+    raise ValueError(f"the stride engine supports SLIP, TDSLIP and MDSLIP, got {model!r}")
+
+
+def _model_controls(model, names, controls, n):
+    u = [np.zeros(n), np.zeros(n)]
+    for j, name in enumerate(names):
+        u[j] = np.ascontiguousarray(np.broadcast_to(
+            np.asarray(controls.get(name, 0.0), dtype=np.float64), (n,)))
+    return u
+
+
+def model_batch(model, z, ydot, theta_td, terrain=None, y=0.0, work=False, threads=None,
+                **controls):
+    """One stride of every hopper of ``model`` (flat float64 arrays of equal size n, or
+    scalars; inputs are assumed validated, see ``batch_apex_map``).
+
+    Returns ``(records (n, NFIELD), failure (n,))``; record fields ``hopper.FIELDS``.
+    Hopper ``i`` gets the bits :func:`model_stride` gives for its inputs.
+    """
+    from . import hopper as _h
+
+    code, names = model_code(model)
+    z = np.ascontiguousarray(z, dtype=np.float64).ravel()
+    n = z.size
+    full = [np.ascontiguousarray(np.broadcast_to(np.asarray(v, dtype=np.float64), (n,)))
+            for v in (ydot, y, theta_td, model.k, model.c)]
+    u0, u1 = _model_controls(model, names, controls, n)
+    kind, params = as_encoded(_flat() if terrain is None else terrain)
+    out = np.empty((n, _h.NFIELD))
+    fail = np.empty(n, np.int64)
+    with _threads(threads):
+        _h.stride_batch(code, z, full[0], full[1], full[2], u0, u1, full[3], full[4], kind,
+                        params, float(model.stance_horizon), bool(work), out, fail)
+    return out, fail
+
+
+def model_stride(model, z, ydot, theta_td, terrain=None, y=0.0, work=False, **controls):
+    """One stride of ``model`` from apex (z, ydot, y) with the compiled kernel: the full
+    record (``hopper.FIELDS``, a float64 array) and the failure code.
+
+    The fast scalar path of the planner and the inverse solvers: same result as
+    ``model.apex_map`` to rounding (MD-SLIP ~1e-14, SLIP/TD-SLIP ~1e-12); inputs are
+    not validated here beyond what the kernels need (callers validate).
+    """
+    from . import hopper as _h
+
+    code, names = model_code(model)
+    kind, params = _flat() if terrain is None else as_encoded(terrain)
+    u0 = float(controls[names[0]]) if names else 0.0
+    u1 = float(controls[names[1]]) if len(names) > 1 else 0.0
+    row = np.empty(_h.NFIELD)
+    fail = _h.stride_into(code, float(z), float(ydot), float(y), float(theta_td), u0, u1,
+                          float(model.k), float(model.c), kind, params,
+                          float(model.stance_horizon), bool(work), row)
+    return row, int(fail)
+
+
+def model_run(model, z, ydot, theta_td, n_strides, terrain=None, y=0.0, shortcut=True,
+              threads=None, **controls) -> EngineRun:
+    """Up to ``n_strides`` strides per hopper of ``model`` with fixed controls, all in
+    compiled code (see :func:`run_strides`; flat float64 arrays of one size, or scalars).
+
+    ``shortcut``: on flat ground stop a hopper whose apex (z, ydot) repeats bit for bit
+    (``hopper`` module doc): final z, ydot and failure codes are the full run's bits;
+    y and time continue along the cycle to rounding.  ``EngineRun.computed`` holds the
+    strides actually computed per hopper.
+    """
+    from . import hopper as _h
+
+    if isinstance(n_strides, bool) or not isinstance(n_strides, numbers.Integral) \
+            or n_strides < 0:
+        raise ValueError(f"n_strides must be an integer >= 0, got {n_strides!r}")
+    code, names = model_code(model)
+    z = np.ascontiguousarray(z, dtype=np.float64).ravel()
+    n = z.size
+    full = [np.ascontiguousarray(np.broadcast_to(np.asarray(v, dtype=np.float64), (n,)))
+            for v in (ydot, y, theta_td, model.k, model.c)]
+    u0, u1 = _model_controls(model, names, controls, n)
+    kind, params = as_encoded(_flat() if terrain is None else terrain)
+    out = np.empty((4, n))
+    fail = np.empty((3, n), np.int64)
+    rec = np.empty((0, 1, 3))
+    with _threads(threads):
+        _h.run_batch(code, z, full[0], full[1], full[2], u0, u1, full[3], full[4], kind,
+                     params, float(model.stance_horizon), int(n_strides), bool(shortcut), out,
+                     fail, rec)
+    res = EngineRun(out[0], out[1], out[2], fail[0], fail[1], out[3], int(n_strides))
+    res.computed = fail[2]
+    return res

@@ -440,11 +440,18 @@ def _brentq(ev, xa, xb, t_old, h, k, c, W):
 
 
 @njit(cache=True, error_model="numpy")
-def _integrate(k, c, r0, th0, rd0, thd0, tau0, t_f, horizon, rtol, atol, n, W, res):
+def _integrate(k, c, r0, th0, rd0, thd0, tau0, t_f, horizon, rtol, atol, n, W, res,
+               ts, xs):
     """``slip.integrate_stance``: (failure, t_event, steps); event state into res[:n].
 
     Failure NONE (liftoff), LEG_HORIZONTAL, BODY_HIT_GROUND (r = 0), NO_LIFTOFF
     (horizon reached, or scipy's TOO_SMALL_STEP), NO_FLIGHT (r'_td >= 0).
+
+    ``ts`` (ascending times; size 0: none) are sampled on the dense output as
+    ``sol.sol(ts)`` of ``solve_ivp`` does (a time on a step boundary belongs to the step
+    that ends there; t = 0 to the first): ``xs[j, :4]`` = (r, th, r', th') at ``ts[j]``
+    for the samples up to the last step taken (the body-clearance check of
+    ``hopper._body_clearance`` passes ``linspace(0, t_lo, 129)`` of a previous run).
     """
     if rd0 >= 0.0:
         return NO_FLIGHT, math.nan, 0
@@ -461,6 +468,7 @@ def _integrate(k, c, r0, th0, rd0, thd0, tau0, t_f, horizon, rtol, atol, n, W, r
     g1 = math.cos(th0)
     g2 = r0
     steps = 0
+    js = 0
     while True:
         if t == horizon:  # OdeSolver.step corner case: finished without a step
             return NO_LIFTOFF, math.nan, steps
@@ -497,6 +505,13 @@ def _integrate(k, c, r0, th0, rd0, thd0, tau0, t_f, horizon, rtol, atol, n, W, r
                 h_abs *= _pymax(MIN_FACTOR, SAFETY * err ** _EXPONENT)
                 rejected = True
         steps += 1
+        if js < ts.size and ts[js] <= t_new:  # samples on this step's dense output
+            _dense_prepare(t, h, k, c, tau0, t_f, n, W)
+            while js < ts.size and ts[js] <= t_new:
+                x = (ts[js] - t) / h
+                for i in range(4):
+                    xs[js, i] = _dense(W, i, x)
+                js += 1
         n0 = k * (1.0 - W[_W_YN, 0]) - c * W[_W_YN, 2]
         n1 = math.cos(W[_W_YN, 1])
         n2 = W[_W_YN, 0]
@@ -550,6 +565,8 @@ def _stance_into(k, c, r0, th0, rd0, thd0, alpha, horizon, rtol, atol, n, tf_tol
     W = np.empty((_W_ROWS, NWORK))
     res = np.full(NWORK, math.nan)
     best = np.full(NWORK, math.nan)
+    ts0 = np.empty(0)  # no dense-output samples
+    xs0 = np.empty((0, 4))
     steps = 0
     fail = NO_LIFTOFF
     t_lo = math.nan
@@ -562,7 +579,7 @@ def _stance_into(k, c, r0, th0, rd0, thd0, alpha, horizon, rtol, atol, n, tf_tol
             tau0 = alpha / thd0
         # TDSLIP._consistent_tf: the passive stance first
         fail, t_lo, st = _integrate(k, c, r0, th0, rd0, thd0, 0.0, math.inf, horizon, rtol,
-                                    atol, n, W, res)
+                                    atol, n, W, res, ts0, xs0)
         steps += st
         if tau0 == 0.0:  # passive: this is the outcome (torque None)
             for i in range(n):
@@ -572,7 +589,7 @@ def _stance_into(k, c, r0, th0, rd0, thd0, alpha, horizon, rtol, atol, n, tf_tol
         else:
             x0 = t_lo if fail == NONE else math.pi / math.sqrt(k)
             f0, tl0, st = _integrate(k, c, r0, th0, rd0, thd0, tau0, x0, horizon, rtol, atol,
-                                     n, W, res)
+                                     n, W, res, ts0, xs0)
             steps += st
             gg0 = (tl0 if f0 == NONE else math.nan) - x0
             x1 = x0 + gg0 if math.isfinite(gg0) else 0.9 * x0
@@ -581,7 +598,7 @@ def _stance_into(k, c, r0, th0, rd0, thd0, alpha, horizon, rtol, atol, n, tf_tol
             for it in range(max_iter):
                 codes[2] = it + 1
                 f1, tl1, st = _integrate(k, c, r0, th0, rd0, thd0, tau0, x1, horizon, rtol,
-                                         atol, n, W, res)
+                                         atol, n, W, res, ts0, xs0)
                 steps += st
                 gg1 = (tl1 if f1 == NONE else math.nan) - x1
                 if not math.isfinite(gg1):

@@ -515,6 +515,107 @@ def _body_hits(p, t_lo, cmin, y_toe, z_toe, kind, tp):
 
 
 # --------------------------------------------------------------------------- one stride
+# fields of a full stride record (``row``), shared with the SLIP/TD-SLIP stride
+(F_Z, F_YD, F_Y, F_TST, F_TD, F_TUP, F_RD_TD, F_THD_TD, F_YTOE, F_ZTOE, F_R, F_TH, F_RD,
+ F_THD, F_LEG, F_HIP, F_DAMP, F_UNLOAD, F_POS) = range(19)
+NFIELD = 19
+FIELDS = ("z", "ydot", "y", "t_stance", "t_flight_down", "t_flight_up", "rdot_td",
+          "thetadot_td", "y_toe", "z_toe", "r_lo", "theta_lo", "rdot_lo", "thetadot_lo",
+          "leg", "hip", "damping", "unload", "positive")
+
+_GL_X, _GL_W = (tuple(float(v) for v in a) for a in np.polynomial.legendre.leggauss(96))
+
+
+@njit(cache=True, error_model="numpy")
+def _mdslip_work(p, t_lo, c, rd_td, rd_lo, row):
+    """``StanceLaw.work``: 96-point Gauss-Legendre of ``mdslip.stance_power`` on [0, t_lo]."""
+    w, a0, a1, b0, C0, C1, k = p[0], p[1], p[2], p[3], p[5], p[6], p[12]
+    leg = hip = damp = pos = 0.0
+    for j in range(96):
+        t = 0.5 * t_lo * (_GL_X[j] + 1.0)
+        wj = 0.5 * t_lo * _GL_W[j]
+        r, th, rd, thd, cw, sw = _state(t, p)
+        thdd = -b0 * math.sin(th + C1) * thd
+        rdd = -k * (a0 * cw + a1 * sw)
+        dr_act_dot = (-math.sin(th) * thd - rd * thd * thd - 2 * r * thd * thdd + c * rdd) / k + C0
+        dr_act = (math.cos(th) - r * thd * thd + c * rd) / k - a0 + C0 * t
+        tau = 2.0 * r * rd * thd - r * math.sin(th) - b0 * r * r * math.sin(th + C1) * thd
+        p_leg = k * (1.0 + dr_act - r) * dr_act_dot
+        p_hip = tau * thd
+        leg += wj * p_leg
+        hip += wj * p_hip
+        damp += wj * (c * rd * rd)
+        pos += wj * (max(p_leg, 0.0) + max(p_hip, 0.0))
+    preload = (c * rd_td) ** 2 / (2 * k)
+    row[F_LEG] = preload + leg
+    row[F_HIP] = hip
+    row[F_DAMP] = damp
+    row[F_UNLOAD] = (c * rd_lo) ** 2 / (2 * k)
+    row[F_POS] = preload + pos
+
+
+@njit(cache=True, error_model="numpy")
+def _mdslip_into(z, ydot, y, theta_td, C0, C1, k, c, kind, tp, horizon, work, row):
+    """One MD-SLIP stride from apex (z, ydot, y) into the full record ``row`` (nan where
+    a phase was not reached; work terms only with ``work``); returns the failure code."""
+    nan = math.nan
+    for i in range(NFIELD):
+        row[i] = nan
+    s = math.sin(theta_td)
+    co = math.cos(theta_td)
+    t_d, fail = _descent(z, ydot, y, s, co, kind, tp)
+    if fail != NONE:
+        return fail
+    y_toe = y + ydot * t_d + s
+    z_toe = z - 0.5 * t_d * t_d - co
+    zd = -t_d
+    rd_td = -ydot * s + zd * co
+    thd_td = -ydot * co - zd * s
+    row[F_TD] = t_d
+    row[F_RD_TD] = rd_td
+    row[F_THD_TD] = thd_td
+    row[F_YTOE] = y_toe
+    row[F_ZTOE] = z_toe
+    if thd_td == 0.0 or math.sin(theta_td + C1) == 0.0:
+        return INVALID_CONTROL
+    p = _stance_consts(k, rd_td, theta_td, thd_td, C0, C1)
+    fail, t_lo = _liftoff(p, horizon)
+    if fail != NONE:
+        return fail
+    r, th, rd, thd, _, _ = _state(t_lo, p)  # liftoff state, the scalar map's formulas
+    row[F_TST] = t_lo
+    row[F_R] = r
+    row[F_TH] = th
+    row[F_RD] = rd
+    row[F_THD] = thd
+    if work:
+        _mdslip_work(p, t_lo, c, rd_td, rd, row)
+    sn = math.sin(th)
+    cs = math.cos(th)
+    yd = -rd * sn - r * cs * thd
+    zdot = rd * cs - r * sn * thd
+    if not (kind == FLAT and tp[3] == 0.0):
+        if _body_hits(p, t_lo, min(co, cs), y_toe, z_toe, kind, tp):
+            return BODY_HIT_GROUND
+    return ascend(r, sn, cs, yd, zdot, y_toe, z_toe, row)
+
+
+@njit(cache=True, error_model="numpy")
+def ascend(r, sn, cs, yd, zdot, y_toe, z_toe, row):
+    """``hopper._ascend`` from the liftoff state: failure code; next apex into ``row``."""
+    if yd < 0.0:
+        return FORWARD_REVERSAL
+    if zdot <= 0.0:
+        return NO_FLIGHT
+    z_lo = z_toe + r * cs
+    y_lo = y_toe + -r * sn
+    row[F_Z] = z_lo + 0.5 * zdot * zdot
+    row[F_YD] = yd
+    row[F_Y] = y_lo + yd * zdot
+    row[F_TUP] = zdot
+    return NONE
+
+
 @njit(cache=True, error_model="numpy")
 def stride(z, ydot, y, theta_td, C0, C1, k, c, kind, tp, horizon):
     """One MD-SLIP stride from apex (z, ydot, y).
@@ -524,40 +625,9 @@ def stride(z, ydot, y, theta_td, C0, C1, k, c, kind, tp, horizon):
     the stance found a liftoff) and the flight phase durations.  ``c`` (damping) does
     not enter the closed-form stance motion; it only sets the actuator effort.
     """
-    nan = math.nan
-    s = math.sin(theta_td)
-    co = math.cos(theta_td)
-    t_d, fail = _descent(z, ydot, y, s, co, kind, tp)
-    if fail != NONE:
-        return nan, nan, nan, fail, nan, nan, nan
-    y_toe = y + ydot * t_d + s
-    z_toe = z - 0.5 * t_d * t_d - co
-    zd = -t_d
-    rd_td = -ydot * s + zd * co
-    thd_td = -ydot * co - zd * s
-    if thd_td == 0.0 or math.sin(theta_td + C1) == 0.0:
-        return nan, nan, nan, INVALID_CONTROL, nan, t_d, nan
-    p = _stance_consts(k, rd_td, theta_td, thd_td, C0, C1)
-    fail, t_lo = _liftoff(p, horizon)
-    if fail != NONE:
-        return nan, nan, nan, fail, nan, t_d, nan
-    r, th, rd, thd, _, _ = _state(t_lo, p)  # liftoff state, the scalar map's formulas
-    sn = math.sin(th)
-    cs = math.cos(th)
-    yd = -rd * sn - r * cs * thd
-    zdot = rd * cs - r * sn * thd
-    if not (kind == FLAT and tp[3] == 0.0):
-        if _body_hits(p, t_lo, min(co, cs), y_toe, z_toe, kind, tp):
-            return nan, nan, nan, BODY_HIT_GROUND, t_lo, t_d, nan
-    dy = -r * sn
-    dz = r * cs
-    if yd < 0.0:
-        return nan, nan, nan, FORWARD_REVERSAL, t_lo, t_d, nan
-    if zdot <= 0.0:
-        return nan, nan, nan, NO_FLIGHT, t_lo, t_d, nan
-    z_lo = z_toe + dz
-    y_lo = y_toe + dy
-    return z_lo + 0.5 * zdot * zdot, yd, y_lo + yd * zdot, NONE, t_lo, t_d, zdot
+    row = np.empty(NFIELD)
+    fail = _mdslip_into(z, ydot, y, theta_td, C0, C1, k, c, kind, tp, horizon, False, row)
+    return row[F_Z], row[F_YD], row[F_Y], fail, row[F_TST], row[F_TD], row[F_TUP]
 
 
 # --------------------------------------------------------------------------- batches

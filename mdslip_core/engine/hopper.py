@@ -1,0 +1,264 @@
+"""Compiled apex -> apex strides of every paper model, one set of kernels for all.
+
+A model is a small integer (:data:`MDSLIP`, :data:`ODE`) plus two controls ``u0, u1``:
+
+* ``MDSLIP``: ``u0, u1 = C0, C1``; the closed-form stride of :mod:`.stride`;
+* ``ODE``: SLIP and TD-SLIP, ``u0 = alpha`` (0: passive SLIP, any ``c``), ``u1`` unused:
+  the shared descent of :mod:`.stride`, the compiled DOP853 stance of :mod:`.ode`
+  (``TDSLIP._consistent_tf`` included), the body-clearance check of
+  ``hopper._body_clearance`` on rough ground (the converged stance is integrated once
+  more and its dense output sampled at the scalar map's 129 times), then the ascent.
+
+The stance always integrates the three work integrals with the state, as the scalar
+model does (they enter its error norm), so the steps, hence the results, are the scalar
+map's to ~1e-14 whether or not the work terms are asked for.
+
+Kernels (all ``@njit(cache=True, error_model="numpy")``):
+
+* :func:`stride_into` one stride into a full record (fields :data:`FIELDS`);
+* :func:`stride_batch` the same for every hopper (``prange``);
+* :func:`run_batch` up to ``n`` strides per hopper with fixed controls, stopping at the
+  first failure (``prange`` over hoppers, no Python per stride), with the exact
+  flat-ground shortcut (below).
+
+**Exact shortcut.**  On flat ground the stride does not depend on ``y`` (the heights
+are one constant), so the map acts on ``(z, ydot)`` alone.  If an apex ``(z, ydot)``
+equals, bit for bit, one of the last :data:`CYCLE_MAX` apexes, the hopper is on a
+cycle of the map (a fixed point is a cycle of length 1) and every later apex is known:
+the remaining strides are skipped and the final ``(z, ydot)`` and failure code are those
+of the full run, bit for bit.  ``y`` and the elapsed time are continued along the cycle
+(``y_n = y_m + q (y_m - y_{m-p}) + ...``), i.e. to rounding, not bit for bit.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from . import ode as _ode
+from .stride import (
+    BODY_HIT_GROUND,
+    CLEARANCE_SAMPLES,
+    F_DAMP,
+    F_HIP,
+    F_LEG,
+    F_POS,
+    F_R,
+    F_RD,
+    F_RD_TD,
+    F_TD,
+    F_TH,
+    F_THD,
+    F_THD_TD,
+    F_TST,
+    F_TUP,
+    F_UNLOAD,
+    F_Y,
+    F_YD,
+    F_YTOE,
+    F_Z,
+    F_ZTOE,
+    FIELDS,
+    FLAT,
+    NFIELD,
+    NONE,
+    SKIP_MARGIN,
+    _descent,
+    _linspace_at,
+    _mdslip_into,
+    ascend,
+)
+from .terrain import height
+
+MDSLIP, ODE = 0, 1  #: model codes
+CYCLE_MAX = 16  #: longest cycle the flat-ground shortcut looks for
+
+__all__ = ["MDSLIP", "ODE", "CYCLE_MAX", "FIELDS", "NFIELD", "stride_into", "stride_batch",
+           "run_batch", "F_Z", "F_YD", "F_Y", "F_TST", "F_TD", "F_TUP", "F_TUP"]
+
+
+@njit(cache=True, error_model="numpy")
+def _body_hits_ode(k, c, rd_td, theta_td, thd_td, tau0, t_f, t_lo, horizon, y_toe, z_toe,
+                   kind, tp):
+    """``hopper._body_clearance`` for the integrated stance: re-run the converged stance
+    (same steps) and test the body at ``linspace(0, t_lo, 129)`` on its dense output."""
+    n = CLEARANCE_SAMPLES - 1
+    ts = np.empty(CLEARANCE_SAMPLES)
+    for j in range(CLEARANCE_SAMPLES):
+        ts[j] = _linspace_at(j, t_lo, n)
+    xs = np.full((CLEARANCE_SAMPLES, 4), math.nan)
+    W = np.empty((_ode._W_ROWS, _ode.NWORK))
+    res = np.empty(_ode.NWORK)
+    _ode._integrate(k, c, 1.0, theta_td, rd_td, thd_td, tau0, t_f, horizon, _ode.RTOL,
+                    _ode.ATOL, _ode.NWORK, W, res, ts, xs)
+    zmax = tp[1]
+    for j in range(CLEARANCE_SAMPLES):
+        r = xs[j, 0]
+        th = xs[j, 1]
+        zb = z_toe + r * math.cos(th)
+        if zb > zmax + SKIP_MARGIN:
+            continue
+        if zb <= height(kind, tp, y_toe - r * math.sin(th)):
+            return True
+    return False
+
+
+@njit(cache=True, error_model="numpy")
+def _ode_into(z, ydot, y, theta_td, alpha, k, c, kind, tp, horizon, row):
+    """One SLIP / TD-SLIP stride into ``row``: ``TDSLIP(k, c).apex_map`` (alpha = 0:
+    ``SLIP(k, c).apex_map``); returns the failure code."""
+    nan = math.nan
+    for i in range(NFIELD):
+        row[i] = nan
+    s = math.sin(theta_td)
+    co = math.cos(theta_td)
+    t_d, fail = _descent(z, ydot, y, s, co, kind, tp)
+    if fail != NONE:
+        return fail
+    y_toe = y + ydot * t_d + s
+    z_toe = z - 0.5 * t_d * t_d - co
+    zd = -t_d
+    rd_td = -ydot * s + zd * co
+    thd_td = -ydot * co - zd * s
+    row[F_TD] = t_d
+    row[F_RD_TD] = rd_td
+    row[F_THD_TD] = thd_td
+    row[F_YTOE] = y_toe
+    row[F_ZTOE] = z_toe
+    out = np.empty(_ode.NOUT)
+    codes = np.empty(_ode.NCODE, np.int64)
+    _ode._stance_into(k, c, 1.0, theta_td, rd_td, thd_td, alpha, horizon, _ode.RTOL,
+                      _ode.ATOL, _ode.NWORK, _ode.TF_TOL, _ode.MAX_ITER, out, codes)
+    if codes[0] != NONE:
+        return codes[0]
+    t_lo = out[_ode.O_T]
+    r, th, rd, thd = out[_ode.O_R], out[_ode.O_TH], out[_ode.O_RD], out[_ode.O_THD]
+    row[F_TST] = t_lo
+    row[F_R] = r
+    row[F_TH] = th
+    row[F_RD] = rd
+    row[F_THD] = thd
+    row[F_LEG] = 0.0
+    row[F_HIP] = out[_ode.O_HIP]
+    row[F_DAMP] = out[_ode.O_DAMP]
+    row[F_UNLOAD] = out[_ode.O_UNLOAD]
+    row[F_POS] = out[_ode.O_POS]
+    if not (kind == FLAT and tp[3] == 0.0):
+        tau0 = out[_ode.O_TAU0]
+        t_f = out[_ode.O_TF] if tau0 != 0.0 else math.inf
+        if _body_hits_ode(k, c, rd_td, theta_td, thd_td, tau0, t_f, t_lo, horizon, y_toe,
+                          z_toe, kind, tp):
+            return BODY_HIT_GROUND
+    sn = math.sin(th)
+    cs = math.cos(th)
+    yd = -rd * sn - r * cs * thd
+    zdot = rd * cs - r * sn * thd
+    return ascend(r, sn, cs, yd, zdot, y_toe, z_toe, row)
+
+
+@njit(cache=True, error_model="numpy")
+def stride_into(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, work, row):
+    """One stride of ``model`` (:data:`MDSLIP`: u0, u1 = C0, C1; :data:`ODE`: u0 = alpha)
+    from apex (z, ydot, y) into the record ``row`` (:data:`FIELDS`); the failure code.
+
+    ``work``: fill the work terms (MD-SLIP computes them only when asked; the
+    integrated models always integrate them)."""
+    if model == MDSLIP:
+        return _mdslip_into(z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, work, row)
+    return _ode_into(z, ydot, y, theta_td, u0, k, c, kind, tp, horizon, row)
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def stride_batch(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, work, out,
+                 fail):
+    """:func:`stride_into` for every hopper i (prange): ``out[i]`` its record (n, NFIELD),
+    ``fail[i]`` its failure code."""
+    for i in prange(z.size):
+        fail[i] = stride_into(model, z[i], ydot[i], y[i], theta_td[i], u0[i], u1[i], k[i],
+                              c[i], kind, tp, horizon, work, out[i])
+
+
+@njit(cache=True, error_model="numpy")
+def _run_one(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, n_strides,
+             shortcut, rec, i, row, hist):
+    """Up to n_strides strides with fixed controls; stops at the first failure.
+
+    Returns (z, ydot, y, failure, failed_stride, time, computed): the last apex reached,
+    the failure code (0 if all strides succeeded), the index of the failing stride (-1 if
+    none), the total time of the completed strides and the number of strides computed
+    (less than n_strides when the flat-ground shortcut found a cycle).  If ``rec`` has
+    rows, row i gets every apex reached (nan after a failure; no shortcut then).
+    ``hist`` (CYCLE_MAX, 4) is scratch for the shortcut: the last apexes (z, ydot, y, time).
+    """
+    time = 0.0
+    record = rec.shape[0] > 0
+    cut = shortcut and kind == FLAT and not record
+    if record:
+        rec[i, 0, 0] = z
+        rec[i, 0, 1] = ydot
+        rec[i, 0, 2] = y
+    if cut:
+        hist[0, 0] = z
+        hist[0, 1] = ydot
+        hist[0, 2] = y
+        hist[0, 3] = 0.0
+    for j in range(n_strides):
+        f = stride_into(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, False,
+                        row)
+        if f != NONE:
+            return z, ydot, y, f, j, time, j + 1
+        z, ydot, y = row[F_Z], row[F_YD], row[F_Y]
+        time += row[F_TD] + row[F_TST] + row[F_TUP]
+        if record:
+            rec[i, j + 1, 0] = z
+            rec[i, j + 1, 1] = ydot
+            rec[i, j + 1, 2] = y
+        if cut:
+            m = j + 1  # index of the apex just reached
+            for p in range(1, min(m, CYCLE_MAX) + 1):
+                q = (m - p) % CYCLE_MAX
+                if hist[q, 0] == z and hist[q, 1] == ydot:
+                    # apexes m - p .. m - 1 repeat forever: apex n is apex
+                    # m - p + (n - m + p) mod p; y and time advance by a cycle each p
+                    left = n_strides - m
+                    cycles = left // p
+                    rest = left % p
+                    a = (m - p + rest) % CYCLE_MAX
+                    dy = y - hist[q, 2]
+                    dt = time - hist[q, 3]
+                    return (hist[a, 0], hist[a, 1],
+                            hist[a, 2] + (cycles + 1) * dy,
+                            hist[a, 3] + (cycles + 1) * dt, NONE, -1, m)
+            q = m % CYCLE_MAX
+            hist[q, 0] = z
+            hist[q, 1] = ydot
+            hist[q, 2] = y
+            hist[q, 3] = time
+    return z, ydot, y, NONE, -1, time, n_strides
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def run_batch(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, n_strides,
+              shortcut, out, fail, rec):
+    """:func:`_run_one` for every hopper (prange); ``out`` (4, n): z, ydot, y, time of the
+    last apex reached; ``fail`` (3, n): failure code, failing stride index (-1: none),
+    strides computed."""
+    for i in prange(z.size):
+        row = np.empty(NFIELD)
+        hist = np.empty((CYCLE_MAX, 4))
+        r = _run_one(model, z[i], ydot[i], y[i], theta_td[i], u0[i], u1[i], k[i], c[i], kind,
+                     tp, horizon, n_strides, shortcut, rec, i, row, hist)
+        out[0, i] = r[0]
+        out[1, i] = r[1]
+        out[2, i] = r[2]
+        out[3, i] = r[5]
+        fail[0, i] = r[3]
+        fail[1, i] = r[4]
+        fail[2, i] = r[6]
+
+
+# keep the field indices importable from here
+_FIELD_INDEX = {name: i for i, name in enumerate(FIELDS)}
+_ = (F_HIP, F_LEG, F_DAMP, F_POS, F_UNLOAD, F_R, F_TH, F_RD, F_THD, F_RD_TD, F_THD_TD,
+     F_YTOE, F_ZTOE)
