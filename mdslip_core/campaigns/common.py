@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 from mdslip_core.batch import batch_apex_map
+from mdslip_core.engine.api import model_run
 from mdslip_core.models import PAPER_MODELS
 from mdslip_core.state import Failure
 
@@ -57,29 +58,44 @@ def model_controls(model, row_controls: dict) -> dict:
     return {n: row_controls[n] for n in model.controls}
 
 
-def simulate(model, terr, z, ydot, y, theta_td, controls: dict, n_strides: int):
-    """``n_strides`` open-loop strides with fixed controls per hopper.
+def simulate(model, terr, z, ydot, y, theta_td, controls: dict, n_strides: int,
+             shortcut: bool = True, threads=None):
+    """``n_strides`` open-loop strides with fixed controls per hopper, in compiled code
+    (``engine.api.model_run``: one kernel call, no Python per stride).
 
     Returns final (z, ydot, y) (nan where failed), the failure code and the index
-    (1-based) of the failing stride (0 = none).
+    (1-based) of the failing stride (0 = none).  Rows with a non-finite input or
+    theta_td outside [-pi/2, pi/2] fail at stride 1 with ``Failure.INVALID_CONTROL``.
+
+    ``shortcut`` (flat ground only): a hopper whose apex (z, ydot) repeats bit for bit
+    is on a cycle of the map and its remaining strides are skipped; z, ydot, the failure
+    code and stride are those of the full run bit for bit, y is continued along the cycle
+    (to rounding).
     """
-    z, ydot, y = (np.array(a, float) for a in (z, ydot, y))
+    z, ydot, y, theta_td = (np.array(a, float).ravel() for a in (z, ydot, y, theta_td))
+    ctrl = {n: np.broadcast_to(np.asarray(v, float), z.shape).ravel()
+            for n, v in controls.items()}
+    ok = np.isfinite(z) & np.isfinite(ydot) & (ydot >= 0) & np.isfinite(y) & \
+        np.isfinite(theta_td) & (np.abs(theta_td) <= math.pi / 2)
+    for v in ctrl.values():
+        ok &= np.isfinite(v)
     fail = np.zeros(z.shape, int)
     step = np.zeros(z.shape, int)
-    alive = np.ones(z.shape, bool)
-    for i in range(1, int(n_strides) + 1):
-        idx = np.flatnonzero(alive)
-        if idx.size == 0:
-            break
-        ctrl = {n: v[idx] for n, v in controls.items()}
-        z1, yd1, y1, f = apex_step(model, z[idx], ydot[idx], y[idx], theta_td[idx], terr, ctrl)
-        bad = f != 0
-        fail[idx[bad]], step[idx[bad]] = f[bad], i
-        alive[idx[bad]] = False
-        good = idx[~bad]
-        z[good], ydot[good], y[good] = z1[~bad], yd1[~bad], y1[~bad]
-    z[~alive] = ydot[~alive] = y[~alive] = np.nan
-    return z, ydot, y, fail, step
+    out = np.full((3,) + z.shape, np.nan)
+    if int(n_strides) > 0:
+        fail[~ok], step[~ok] = int(Failure.INVALID_CONTROL), 1
+    else:
+        out[:, ~ok] = z[~ok], ydot[~ok], y[~ok]
+    if ok.any():
+        run = model_run(model, z[ok], ydot[ok], theta_td[ok], int(n_strides), terrain=terr,
+                        y=y[ok], shortcut=shortcut, threads=threads,
+                        **{n: v[ok] for n, v in ctrl.items()})
+        fail[ok] = run.failure
+        step[ok] = run.failed_stride + 1
+        out[:, ok] = run.z, run.ydot, run.y
+    failed = fail != 0
+    out[:, failed] = np.nan
+    return out[0], out[1], out[2], fail, step
 
 
 def _groups(chunk: dict, keys=("model", "terrain")):

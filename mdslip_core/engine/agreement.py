@@ -1,10 +1,12 @@
-"""Compare the compiled stride with the scalar map ``MDSLIP(k, c).apex_map``.
+"""Compare the compiled stride with the scalar map ``model.apex_map``.
 
-``python -m mdslip_core.engine.agreement [n_per_terrain] [seed]`` draws inputs in the
-paper's box (z in [1.01, 2], ydot in [0.032, 3.2], k in [15, 100], c in [0, 2],
-theta_td = symmetric angle +- 0.2, C0, C1 in +-0.3, apex y in [0, 8)) and prints, per
-terrain, the failure-code histogram, the number of code mismatches and the largest
-relative differences of the next apex and the stance time.
+``python -m mdslip_core.engine.agreement [n_per_terrain] [seed] [terrains] [model]``
+draws inputs in the paper's box (z in [1.01, 2], ydot in [0.032, 3.2], k in [15, 100],
+c in [0, 2], theta_td = MD-SLIP's symmetric angle +- 0.2, C0, C1 in +-0.3, TD-SLIP
+alpha in [-0.3, 0.8], apex y in [0, 8)) and prints, per terrain, the failure-code
+histogram, the number of code mismatches and the largest relative differences of the
+next apex and the stance time.  ``model``: MD-SLIP (default), SLIP or TD-SLIP (the
+conservative SLIP uses c = 0 for half the draws).
 
 Known limitation shared by the scalar map and the engine (so not a disagreement):
 the liftoff search reports NO_FLIGHT only if the leg force is non-positive at the
@@ -51,20 +53,27 @@ def draw(n, seed=0, sym_scan=400):
     theta = np.clip(centre + rng.uniform(-0.2, 0.2, n), -math.pi / 2, math.pi / 2)
     return {"z": z, "ydot": ydot, "k": k, "c": c, "theta_td": theta, "has_sym": has,
             "C0": rng.uniform(-0.3, 0.3, n), "C1": rng.uniform(-0.3, 0.3, n),
-            "y": rng.uniform(0.0, 8.0, n)}
+            "y": rng.uniform(0.0, 8.0, n), "alpha": rng.uniform(-0.3, 0.8, n)}
 
 
-def scalar_map(inp, terrain):
+def _model(name, k, c):
+    from mdslip_core.models import make_model
+
+    return make_model(name, k, c)
+
+
+def scalar_map(inp, terrain, model="MD-SLIP"):
     """The scalar map's (z, ydot, y, t_stance) rows and failure codes."""
-    from mdslip_core import MDSLIP, Apex
+    from mdslip_core import Apex
 
     n = inp["z"].size
     vals = np.full((4, n), np.nan)
     fail = np.empty(n, np.int64)
     for i in range(n):
-        r = MDSLIP(inp["k"][i], inp["c"][i]).apex_map(
-            Apex(inp["z"][i], inp["ydot"][i], inp["y"][i]), theta_td=inp["theta_td"][i],
-            terrain=terrain, C0=inp["C0"][i], C1=inp["C1"][i])
+        m = _model(model, inp["k"][i], inp["c"][i])
+        r = m.apex_map(Apex(inp["z"][i], inp["ydot"][i], inp["y"][i]),
+                       theta_td=inp["theta_td"][i], terrain=terrain,
+                       **{key: inp[key][i] for key in m.controls})
         fail[i] = int(r.failure)
         vals[3, i] = r.t_stance
         if r.apex is not None:
@@ -72,13 +81,32 @@ def scalar_map(inp, terrain):
     return vals, fail
 
 
-def compare(inp, terrain):
+def engine_map(inp, terrain, model="MD-SLIP"):
+    """The engine's (z, ydot, y, t_stance) rows and failure codes (one kernel call per
+    hopper, as a batch would: every hopper gets its own k and c)."""
+    if model == "MD-SLIP":
+        b = batch_mdslip(inp["z"], inp["ydot"], inp["theta_td"], inp["k"], inp["c"],
+                         inp["C0"], inp["C1"], inp["y"], terrain=encode(terrain))
+        return np.array([b.z, b.ydot, b.y, b.t_stance]), b.failure
+    from .api import model_stride
+
+    code = encode(terrain)
+    n = inp["z"].size
+    vals = np.full((4, n), np.nan)
+    fail = np.empty(n, np.int64)
+    for i in range(n):
+        m = _model(model, inp["k"][i], inp["c"][i])
+        row, fail[i] = model_stride(m, inp["z"][i], inp["ydot"][i], inp["theta_td"][i], code,
+                                    inp["y"][i], **{key: inp[key][i] for key in m.controls})
+        vals[:, i] = row[0], row[1], row[2], row[3]
+    return vals, fail
+
+
+def compare(inp, terrain, model="MD-SLIP"):
     """Per-terrain comparison: dict with mismatching indices and max relative errors."""
-    ref, f_ref = scalar_map(inp, terrain)
-    b = batch_mdslip(inp["z"], inp["ydot"], inp["theta_td"], inp["k"], inp["c"], inp["C0"],
-                     inp["C1"], inp["y"], terrain=encode(terrain))
-    got = np.array([b.z, b.ydot, b.y, b.t_stance])
-    same = f_ref == b.failure
+    ref, f_ref = scalar_map(inp, terrain, model)
+    got, got_fail = engine_map(inp, terrain, model)
+    same = f_ref == got_fail
     rel = {}
     for j, name in enumerate(FIELDS):
         both = same & np.isfinite(ref[j]) & np.isfinite(got[j])
@@ -92,7 +120,7 @@ def compare(inp, terrain):
                      int(np.flatnonzero(both)[w]) if d.size else -1)
     codes, counts = np.unique(f_ref, return_counts=True)
     return {"n": int(f_ref.size), "mismatch": np.flatnonzero(~same), "ref_fail": f_ref,
-            "got_fail": b.failure, "rel": rel,
+            "got_fail": got_fail, "rel": rel,
             "hist": dict(zip(codes.tolist(), counts.tolist(), strict=True))}
 
 
@@ -103,8 +131,12 @@ def main(argv=None):
     n = int(argv[0]) if argv else 1000
     seed = int(argv[1]) if len(argv) > 1 else 0
     numbers = [int(v) for v in argv[2].split(",")] if len(argv) > 2 else range(1, 8)
+    model = argv[3] if len(argv) > 3 else "MD-SLIP"
     t0 = time.time()
     inp = draw(n, seed)
+    if model == "SLIP":
+        inp["c"][::2] = 0.0  # the paper's conservative SLIP, and the dissipative one
+    print(f"model {model}")
     print(f"{n} inputs per terrain (seed {seed}); symmetric angle exists for "
           f"{int(inp['has_sym'].sum())}; drawn in {time.time() - t0:.1f} s", flush=True)
     worst = 0.0
@@ -112,7 +144,7 @@ def main(argv=None):
     for num in numbers:
         rng = np.random.default_rng(seed * 100 + num)  # fresh y per terrain
         inp["y"] = rng.uniform(0.0, 8.0, n)
-        res = compare(inp, paper_terrain(num))
+        res = compare(inp, paper_terrain(num), model)
         w = max(v[0] for v in res["rel"].values())
         worst = max(worst, w)
         total_mis += res["mismatch"].size

@@ -227,9 +227,8 @@ def _run_one(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, n_str
                     a = (m - p + rest) % CYCLE_MAX
                     dy = y - hist[q, 2]
                     dt = time - hist[q, 3]
-                    return (hist[a, 0], hist[a, 1],
-                            hist[a, 2] + (cycles + 1) * dy,
-                            hist[a, 3] + (cycles + 1) * dt, NONE, -1, m)
+                    return (hist[a, 0], hist[a, 1], hist[a, 2] + (cycles + 1) * dy, NONE,
+                            -1, hist[a, 3] + (cycles + 1) * dt, m)
             q = m % CYCLE_MAX
             hist[q, 0] = z
             hist[q, 1] = ydot

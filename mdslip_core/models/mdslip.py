@@ -21,7 +21,7 @@ Partial feedback linearisation, derived here (the paper's eq 21 drops a factor r
   liftoff is its first zero for t > 0 (eq 33); F(0) = 0 by construction.
 
 The functions :func:`coefficients`, :func:`state` and :func:`leg_force` are
-vectorised over numpy arrays (used by the batch engine).
+vectorised over numpy arrays.
 """
 from __future__ import annotations
 
