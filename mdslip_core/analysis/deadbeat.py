@@ -44,6 +44,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mdslip_core.analysis.inverse import DEFAULT_BOUNDS, apex_error, solve_inverse
+from mdslip_core.engine.api import encode_or_none, stride_result
 from mdslip_core.models.mdslip import MDSLIP
 from mdslip_core.state import Apex, Failure
 from mdslip_core.terrain import FLAT, Terrain
@@ -111,6 +112,8 @@ class DeadbeatPlanner:
         blind planner's plans do not depend on when a terrain arrives."""
         self.terrain = terrain if terrain is not None else FLAT
         self.predict_terrain = self.terrain if self.mode == "terrain" else FLAT
+        code = encode_or_none(self.predict_terrain)  # compiled predictions (engine)
+        self._predict_on = code if code is not None else self.predict_terrain
 
     # -- prediction ----------------------------------------------------------
     def _observed(self, apex: Apex) -> Apex:
@@ -119,13 +122,13 @@ class DeadbeatPlanner:
     def predict(self, apex: Apex, values: dict):
         """Predicted stride under the planner's terrain assumption (a StrideResult)."""
         ctrl = {n: values[n] for n in self.model.controls}
-        return self.model.apex_map(self._observed(apex), values["theta_td"],
-                                   terrain=self.predict_terrain, **ctrl)
+        return stride_result(self.model, self._observed(apex), values["theta_td"],
+                             self._predict_on, **ctrl)
 
     def error(self, apex: Apex, values: dict) -> np.ndarray | None:
         """Relative apex error e(u) of the prediction, or None if the stride fails."""
         return apex_error(self.model, self._observed(apex), self.target, values,
-                          self.predict_terrain)
+                          self._predict_on)
 
     # -- planning ------------------------------------------------------------
     def plan(self, apex: Apex) -> Plan:

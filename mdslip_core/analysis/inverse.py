@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import minimize_scalar
 
+from mdslip_core.engine.api import next_apex
 from mdslip_core.state import Apex
 from mdslip_core.terrain import FLAT, Terrain
 
@@ -19,13 +20,15 @@ FAIL_RESIDUAL = 10.0  #: residual component used when a predicted stride fails
 
 def apex_error(model, apex: Apex, target: Apex, values: dict, terrain: Terrain = FLAT):
     """e(u) = ((z1 - z_d)/z_d, (ydot1 - ydot_d)/ydot_d) of the stride from ``apex`` with the
-    controls ``values`` (theta_td and the model's controls); None if the stride fails."""
+    controls ``values`` (theta_td and the model's controls); None if the stride fails.
+
+    The stride runs on the compiled engine (``engine.api.next_apex``: the scalar
+    map's result to rounding; ``terrain`` may be an encoded pair)."""
     ctrl = {n: values[n] for n in model.controls}
-    res = model.apex_map(apex, values["theta_td"], terrain=terrain, **ctrl)
-    if not res.ok:
+    nxt = next_apex(model, apex, values["theta_td"], terrain, **ctrl)
+    if nxt is None:
         return None
-    return np.array([(res.apex.z - target.z) / target.z,
-                     (res.apex.ydot - target.ydot) / target.ydot])
+    return np.array([(nxt[0] - target.z) / target.z, (nxt[1] - target.ydot) / target.ydot])
 
 
 def solve_inverse(error, start: dict, free, fixed: dict, bounds: dict = DEFAULT_BOUNDS):

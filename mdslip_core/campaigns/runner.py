@@ -96,7 +96,8 @@ def _execute(task, chunks, todo, executor, workers):
             yield i, task(chunks[i])
         return
     own = executor is None
-    pool = ProcessPoolExecutor(max_workers=workers) if own else executor
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=_one_engine_thread) if own \
+        else executor
     try:
         futures = {pool.submit(task, chunks[i]): i for i in todo}
         for fut in as_completed(futures):
@@ -104,6 +105,15 @@ def _execute(task, chunks, todo, executor, workers):
     finally:
         if own:
             pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _one_engine_thread():
+    """Pool workers run the compiled engine on one thread each: the pool already spreads
+    chunks over the cores (and balances them dynamically, which a static prange split of
+    a chunk's very unequal hoppers would not)."""
+    import numba
+
+    numba.set_num_threads(1)
 
 
 def concat(parts: list[dict]) -> dict:

@@ -278,6 +278,7 @@ def _flat():
 
 
 # --------------------------------------------------------------------------- every model
+_CODES: dict = {}  #: model class -> (kernel code, control names); filled by model_code
 def model_code(model):
     """(kernel model code, the model's control names in kernel order ``u0, u1``).
 
@@ -289,12 +290,11 @@ def model_code(model):
 
     from . import hopper as _h
 
-    if type(model) is MDSLIP:
-        return _h.MDSLIP, ("C0", "C1")
-    if type(model) is TDSLIP:
-        return _h.ODE, ("alpha",)
-    if type(model) is SLIP:
-        return _h.ODE, ()
+    if not _CODES:
+        _CODES.update({MDSLIP: (_h.MDSLIP, ("C0", "C1")), TDSLIP: (_h.ODE, ("alpha",)),
+                       SLIP: (_h.ODE, ())})
+    if type(model) in _CODES:
+        return _CODES[type(model)]
     raise ValueError(f"the stride engine supports SLIP, TDSLIP and MDSLIP, got {model!r}")
 
 
@@ -384,3 +384,100 @@ def model_run(model, z, ydot, theta_td, n_strides, terrain=None, y=0.0, shortcut
     res = EngineRun(out[0], out[1], out[2], fail[0], fail[1], out[3], int(n_strides))
     res.computed = fail[2]
     return res
+
+
+def encode_or_none(terrain):
+    """The engine encoding of ``terrain`` (None, or a flat ground at 0: the cached flat
+    pair), or None if the engine cannot compile it."""
+    if terrain is None:
+        return _flat()
+    if isinstance(terrain, tuple):
+        return as_encoded(terrain)
+    from mdslip_core.terrain import Flat
+
+    if type(terrain) is Flat and terrain.h == 0.0:
+        return _flat()
+    try:
+        return encode(terrain)
+    except ValueError:
+        return None
+
+
+def _fast_inputs(model, apex, theta_td, terrain, controls):
+    """The encoded terrain if the kernel can run this stride as ``model.apex_map`` would,
+    else None (unsupported model or terrain, or inputs apex_map rejects or validates)."""
+    code = encode_or_none(terrain) if not isinstance(terrain, tuple) else terrain
+    if code is None or type(model) not in _CODES and not _supported(model):
+        return None
+    try:
+        ok = all(math.isfinite(v) for v in (apex.z, apex.ydot, apex.y, theta_td,
+                                            *controls.values())) \
+            and apex.ydot >= 0.0 and abs(theta_td) <= math.pi / 2 \
+            and set(controls) <= set(model.controls)
+    except TypeError:
+        return None
+    return code if ok else None
+
+
+def _supported(model):
+    try:
+        model_code(model)
+    except ValueError:
+        return False
+    return True
+
+
+def next_apex(model, apex, theta_td, terrain=None, **controls):
+    """(z, ydot) of the next apex of ``model.apex_map(apex, theta_td, terrain, **controls)``
+    on the compiled kernel, or None if the stride fails (the inverse solvers' residual)."""
+    code = _fast_inputs(model, apex, theta_td, terrain, controls)
+    if code is None:
+        from mdslip_core.terrain import FLAT
+
+        r = model.apex_map(apex, theta_td, terrain=FLAT if terrain is None else terrain,
+                           **controls)
+        return (r.apex.z, r.apex.ydot) if r.ok else None
+    from . import hopper as _h
+
+    m, names = _CODES[type(model)]
+    row = np.empty(_h.NFIELD)
+    kind, params = code
+    fail = _h.stride_into(m, float(apex.z), float(apex.ydot), float(apex.y), float(theta_td),
+                          float(controls[names[0]]) if names else 0.0,
+                          float(controls[names[1]]) if len(names) > 1 else 0.0,
+                          float(model.k), float(model.c), kind, params,
+                          float(model.stance_horizon), False, row)
+    return None if fail else (float(row[0]), float(row[1]))
+
+
+def stride_result(model, apex, theta_td, terrain=None, work=True, **controls):
+    """``model.apex_map(apex, theta_td, terrain, **controls)`` on the compiled kernel: a
+    :class:`mdslip_core.state.StrideResult` (no trajectory).  ``terrain``: an object or
+    an encoded pair.  Models or terrains the engine does not support, and inputs the
+    scalar map would reject, go to ``model.apex_map`` itself (which validates)."""
+    from mdslip_core.state import Apex, Failure, PolarState, StrideResult
+
+    from . import hopper as _h
+
+    code = _fast_inputs(model, apex, theta_td, terrain, controls)
+    if code is None:
+        from mdslip_core.terrain import FLAT
+
+        t = FLAT if terrain is None else terrain
+        return model.apex_map(apex, theta_td, terrain=t, **controls)
+    row, fail = model_stride(model, apex.z, apex.ydot, theta_td, code, apex.y, work,
+                             **{n: controls.get(n, 0.0) for n in model.controls})
+    fail = Failure(fail)
+    if math.isnan(row[_h.F_TD]):
+        return StrideResult(False, fail)
+    td = PolarState(1.0, float(theta_td), float(row[_h.F_RD_TD]), float(row[_h.F_THD_TD]))
+    lo = None if math.isnan(row[_h.F_TST]) else PolarState(
+        *(float(v) for v in row[_h.F_R:_h.F_THD + 1]))
+    wk = {} if lo is None or not work else {
+        key: float(row[_h.FIELDS.index(key)]) for key in ("leg", "hip", "damping", "unload",
+                                                         "positive")}
+    ok = fail == Failure.NONE
+    return StrideResult(
+        ok, fail, Apex(float(row[_h.F_Z]), float(row[_h.F_YD]), float(row[_h.F_Y]))
+        if ok else None, td, lo, (float(row[_h.F_YTOE]), float(row[_h.F_ZTOE])),
+        float(row[_h.F_TD]), float(row[_h.F_TST]), float(row[_h.F_TUP]), wk)

@@ -57,7 +57,7 @@ HALF_PI = math.pi / 2
 NONE, APEX_BELOW_TOUCHDOWN, BODY_HIT_GROUND, LEG_HORIZONTAL = 0, 1, 2, 3
 FORWARD_REVERSAL, NO_LIFTOFF, NO_FLIGHT, INVALID_CONTROL, NO_TOUCHDOWN = 4, 5, 6, 7, 8
 
-_GAP, _FORCE = 0, 1  # what _brentq solves
+_GAP, _FORCE, _SYM = 0, 1, 2  # what _brentq solves
 
 
 # --------------------------------------------------------------------------- closed form
@@ -164,9 +164,49 @@ def _force_rate(t, p):
 
 # --------------------------------------------------------------------------- root finding
 @njit(cache=True, error_model="numpy")
+def theta_at_bottom(z, ydot, k, theta_td):
+    """``MDSLIP._theta_at_bottom``: theta at the time of maximum compression (eq 34, C0 =
+    C1 = 0) after touchdown on flat ground at ``theta_td``; nan if the toe cannot reach."""
+    s = math.sin(theta_td)
+    c = math.cos(theta_td)
+    if z < c:
+        return math.nan
+    zd = -math.sqrt(2.0 * (z - c))
+    rd = -ydot * s + zd * c
+    thd = -ydot * c - zd * s
+    p = _stance_consts(k, rd, theta_td, thd, 0.0, 0.0)
+    a0, a1 = p[1], p[2]
+    t_b = (math.pi - math.acos(a0 / math.hypot(a0, a1))) / math.sqrt(k)
+    return _state(t_b, p)[1]
+
+
+@njit(cache=True, error_model="numpy")
+def symmetric_theta_td(z, ydot, k, n_scan):
+    """``MDSLIP.symmetric_theta_td``: the smallest root of theta(t_b) = 0 on the scalar
+    method's grid, refined by its brentq (xtol = rtol = 1e-15); nan if none."""
+    lowest = math.acos(z) + 1e-9 if z < 1.0 else 1e-4
+    start = max(1e-4, lowest)
+    stop = math.pi / 2 - 1e-4
+    step = (stop - start) / (n_scan - 1)
+    prev_x = start
+    prev = theta_at_bottom(z, ydot, k, start)
+    p = (z, ydot, k, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    for i in range(1, n_scan):
+        x = stop if i == n_scan - 1 else i * step + start
+        v = theta_at_bottom(z, ydot, k, x)
+        if math.isfinite(prev) and math.isfinite(v) and prev * v <= 0.0:
+            return _brentq(_SYM, p, FLAT, np.empty(0), prev_x, x, 1e-15, 1e-15, 100)
+        prev = v
+        prev_x = x
+    return math.nan
+
+
+@njit(cache=True, error_model="numpy")
 def _eval(mode, x, p, kind, tp):
     if mode == _FORCE:
         return _force_r_th(x, p)[0]
+    if mode == _SYM:
+        return theta_at_bottom(p[0], p[1], p[2], x)
     z, yd, y, s, c = p[0], p[1], p[2], p[3], p[4]
     return z - 0.5 * x * x - c - height(kind, tp, y + yd * x + s)
 
@@ -529,7 +569,7 @@ _GL_X, _GL_W = (tuple(float(v) for v in a) for a in np.polynomial.legendre.legga
 @njit(cache=True, error_model="numpy")
 def _mdslip_work(p, t_lo, c, rd_td, rd_lo, row):
     """``StanceLaw.work``: 96-point Gauss-Legendre of ``mdslip.stance_power`` on [0, t_lo]."""
-    w, a0, a1, b0, C0, C1, k = p[0], p[1], p[2], p[3], p[5], p[6], p[12]
+    a0, a1, b0, C0, C1, k = p[1], p[2], p[3], p[5], p[6], p[12]
     leg = hip = damp = pos = 0.0
     for j in range(96):
         t = 0.5 * t_lo * (_GL_X[j] + 1.0)

@@ -199,16 +199,18 @@ class MDSLIP(HopperModel):
 
         Solves theta(t_b) = 0 for theta_td in (0, acos(min(z_a, 1))) on flat ground;
         returns the smallest root, or nan if there is none.
+
+        The scan (``n_scan`` grid points from ``max(1e-4, acos z + 1e-9)`` to pi/2 - 1e-4,
+        the first sign change refined by brentq, xtol = rtol = 1e-15) runs compiled
+        (``engine.stride.symmetric_theta_td``); :meth:`_theta_at_bottom` is its Python
+        reference.
         """
-        lowest = math.acos(apex.z) + 1e-9 if apex.z < 1.0 else 1e-4  # toe must reach ground
-        grid = np.linspace(max(1e-4, lowest), math.pi / 2 - 1e-4, n_scan)
-        vals = np.array([self._theta_at_bottom(apex, g) for g in grid])
-        ok = np.isfinite(vals)
-        for i in range(n_scan - 1):
-            if ok[i] and ok[i + 1] and vals[i] * vals[i + 1] <= 0.0:
-                return brentq(lambda x: self._theta_at_bottom(apex, x), grid[i], grid[i + 1],
-                              xtol=1e-15, rtol=1e-15)
-        return float("nan")
+        n_scan = int(n_scan)
+        if n_scan < 2:
+            raise ValueError(f"n_scan must be an integer >= 2, got {n_scan!r}")
+        from mdslip_core.engine.stride import symmetric_theta_td
+
+        return float(symmetric_theta_td(float(apex.z), float(apex.ydot), float(self.k), n_scan))
 
     def _theta_at_bottom(self, apex: Apex, theta_td: float) -> float:
         td = touchdown_state(apex, theta_td)

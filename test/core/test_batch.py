@@ -1,9 +1,13 @@
 """The batch engine equals the scalar apex maps hopper by hopper (issue 3, section 5).
 
-Agreement targets: <= 1e-8 for MD-SLIP (closed form on both sides), <= 1e-7 for the
-integrated SLIP / TD-SLIP (vectorised fixed-step DOP853 against adaptive solve_ivp);
-failure codes must be identical.  Samples are random apexes and controls wide enough
-to contain failing strides, on flat, raised and rough ground.
+Agreement targets: <= 1e-8 for every model.  batch_apex_map runs the compiled engine
+(one kernel per hopper); MD-SLIP and SLIP agree with the scalar maps to ~1e-14, TD-SLIP
+to ~1e-9 (the scalar solve_ivp steps across the torque ramp's kink at t_f and loses up
+to ~5e-9 there, the engine ends a step at t_f: see test_engine_ode.py).  Until the
+engine, the integrated models were held to 1e-7 (a fixed-step numpy twin).  Failure
+codes must be identical.  Samples are random apexes and controls wide enough to contain
+failing strides, on flat, raised and rough ground; the Python ``Sine`` terrain cannot
+be compiled and exercises the scalar fallback.
 """
 from __future__ import annotations
 
@@ -87,7 +91,7 @@ def test_mdslip_batch_equals_scalar(terrain):
 @pytest.mark.parametrize("k", [15.0, 100.0])
 def test_batch_equals_scalar_across_the_stiffness_sweep(k):
     """Grids and step sizes scale with sqrt(k): check the ends of the paper's k sweep."""
-    for model, n, tol in ((MDSLIP(k, 0.96), 150, 1e-8), (SLIP(k, 0.5), 40, 1e-7)):
+    for model, n, tol in ((MDSLIP(k, 0.96), 150, 1e-8), (SLIP(k, 0.5), 40, 1e-8)):
         codes = compare(model, sample(model, n, seed=11), Flat(), tol)
         assert np.any(codes == 0) and np.any(codes != 0)
 
@@ -102,7 +106,7 @@ def test_soft_slip_hard_landings_on_paper_terrain():
     """k = 15 with fast descents compresses the leg to r ~ 0.3, where th' ~ th'_td/r^2:
     the integrator's step must follow the swing at the deepest compression."""
     model = SLIP(15.0, 0.0)
-    codes = compare(model, sample(model, 200, seed=40), _paper_terrain(4), 1e-7)
+    codes = compare(model, sample(model, 200, seed=40), _paper_terrain(4), 1e-8)
     assert np.sum(codes == 0) > 20 and np.any(codes != 0)
 
 
@@ -115,7 +119,7 @@ def test_body_hits_rough_ground(model, n):
     s = {"z": rng.uniform(1.0, 1.6, n), "ydot": rng.uniform(0.2, 1.5, n),
          "theta_td": rng.uniform(0.3, 0.6, n), "y": rng.uniform(0.0, 2.0, n),
          "C0": np.zeros(n), "C1": np.zeros(n), "alpha": np.full(n, 0.2)}
-    tol = 1e-8 if isinstance(model, MDSLIP) else 1e-7
+    tol = 1e-8
     codes = compare(model, s, Sine(a=0.35, wavelength=0.8), tol)
     assert np.any(codes == Failure.BODY_HIT_GROUND) and np.any(codes == 0)
 
@@ -125,7 +129,7 @@ def test_body_hits_rough_ground(model, n):
     (TDSLIP(36.0, 0.96), Flat(), 40), (TDSLIP(36.0, 0.96), Sine(), 25),
 ], ids=["SLIP-flat", "dSLIP-sine", "TDSLIP-flat", "TDSLIP-sine"])
 def test_integrated_batch_equals_scalar(model, terrain, n):
-    codes = compare(model, sample(model, n, seed=4), terrain, 1e-7, work=True)
+    codes = compare(model, sample(model, n, seed=4), terrain, 1e-8, work=True)
     assert np.sum(codes == 0) >= n // 5 and np.any(codes != 0)
 
 
@@ -182,9 +186,9 @@ def test_tdslip_tf_guess_converges_to_the_scalar_gait():
     b = batch_apex_map(model, s["z"], s["ydot"], s["theta_td"], alpha=s["alpha"],
                        tf_guess=guess)
     assert np.all(b.failure[ok] == 0)
-    np.testing.assert_allclose(b.z[ok], [r.apex.z for r in np.array(refs)[ok]], atol=1e-7)
+    np.testing.assert_allclose(b.z[ok], [r.apex.z for r in np.array(refs)[ok]], atol=1e-8)
     np.testing.assert_allclose(b.t_stance[ok], [r.t_stance for r in np.array(refs)[ok]],
-                               atol=1e-7)
+                               atol=1e-8)
     with pytest.raises(ValueError, match="TD-SLIP only"):
         batch_apex_map(MDSLIP(36.0, 0.96), [1.2], [1.0], [0.4], tf_guess=[0.5])
     with pytest.raises(ValueError, match="tf_guess must be in"):

@@ -123,15 +123,16 @@ def test_multi_stride_run_equals_iterated_strides(model):
     run = model_run(model, z0, yd0, th, n, terrain, 0.0, shortcut=False, **ctrl)
     for i in range(z0.size):
         z, yd, y = z0[i], yd0[i], 0.0
-        fail, j = 0, -1
+        fail, at = 0, -1
         for j in range(n):
             row, fail = model_stride(model, z, yd, th[i], terrain, y,
                                      **{k: v[i] for k, v in ctrl.items()})
             if fail:
+                at = j
                 break
             z, yd, y = row[H.F_Z], row[H.F_YD], row[H.F_Y]
         assert run.failure[i] == fail
-        assert run.failed_stride[i] == (j if fail else -1)
+        assert run.failed_stride[i] == at
         assert bits(run.z[i]) == bits(z) and bits(run.ydot[i]) == bits(yd)
         assert bits(run.y[i]) == bits(y)
 
