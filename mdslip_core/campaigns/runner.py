@@ -111,9 +111,9 @@ def _one_engine_thread():
     """Pool workers run the compiled engine on one thread each: the pool already spreads
     chunks over the cores (and balances them dynamically, which a static prange split of
     a chunk's very unequal hoppers would not)."""
-    import numba
+    from mdslip_core.engine import api
 
-    numba.set_num_threads(1)
+    api.SERIAL = True
 
 
 def concat(parts: list[dict]) -> dict:

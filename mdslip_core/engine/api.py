@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import math
 import numbers
+import os
+import threading
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -278,6 +280,28 @@ def _flat():
 
 
 # --------------------------------------------------------------------------- every model
+SERIAL = False  #: set in campaign pool workers: one engine thread per process
+_PARALLEL_PID = None
+
+
+def parallel_ok() -> bool:
+    """Whether this call may use the ``prange`` kernels.
+
+    numba's default (workqueue) threading layer is neither thread-safe nor fork-safe: a
+    second Python thread launching a parallel kernel, or a child forked after the parent
+    launched one, aborts the process.  So parallel kernels run only from the main thread
+    of the process that first used them; elsewhere (thread pools, forked pool workers,
+    :data:`SERIAL`) the serial twins run the same per-hopper kernel, with the same bits.
+    """
+    global _PARALLEL_PID
+    if SERIAL or threading.current_thread() is not threading.main_thread():
+        return False
+    pid = os.getpid()
+    if _PARALLEL_PID is None:
+        _PARALLEL_PID = pid
+    return pid == _PARALLEL_PID
+
+
 _CODES: dict = {}  #: model class -> (kernel code, control names); filled by model_code
 def model_code(model):
     """(kernel model code, the model's control names in kernel order ``u0, u1``).
@@ -325,9 +349,10 @@ def model_batch(model, z, ydot, theta_td, terrain=None, y=0.0, work=False, threa
     kind, params = as_encoded(_flat() if terrain is None else terrain)
     out = np.empty((n, _h.NFIELD))
     fail = np.empty(n, np.int64)
-    with _threads(threads):
-        _h.stride_batch(code, z, full[0], full[1], full[2], u0, u1, full[3], full[4], kind,
-                        params, float(model.stance_horizon), bool(work), out, fail)
+    kernel = _h.stride_batch if parallel_ok() else _h.stride_serial
+    with _threads(threads if kernel is _h.stride_batch else None):
+        kernel(code, z, full[0], full[1], full[2], u0, u1, full[3], full[4], kind, params,
+               float(model.stance_horizon), bool(work), out, fail)
     return out, fail
 
 
@@ -377,10 +402,10 @@ def model_run(model, z, ydot, theta_td, n_strides, terrain=None, y=0.0, shortcut
     out = np.empty((4, n))
     fail = np.empty((3, n), np.int64)
     rec = np.empty((0, 1, 3))
-    with _threads(threads):
-        _h.run_batch(code, z, full[0], full[1], full[2], u0, u1, full[3], full[4], kind,
-                     params, float(model.stance_horizon), int(n_strides), bool(shortcut), out,
-                     fail, rec)
+    kernel = _h.run_batch if parallel_ok() else _h.run_serial
+    with _threads(threads if kernel is _h.run_batch else None):
+        kernel(code, z, full[0], full[1], full[2], u0, u1, full[3], full[4], kind, params,
+               float(model.stance_horizon), int(n_strides), bool(shortcut), out, fail, rec)
     res = EngineRun(out[0], out[1], out[2], fail[0], fail[1], out[3], int(n_strides))
     res.computed = fail[2]
     return res

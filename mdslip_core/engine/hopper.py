@@ -75,7 +75,8 @@ MDSLIP, ODE = 0, 1  #: model codes
 CYCLE_MAX = 16  #: longest cycle the flat-ground shortcut looks for
 
 __all__ = ["MDSLIP", "ODE", "CYCLE_MAX", "FIELDS", "NFIELD", "stride_into", "stride_batch",
-           "run_batch", "F_Z", "F_YD", "F_Y", "F_TST", "F_TD", "F_TUP", "F_TUP"]
+           "stride_serial", "run_batch", "run_serial", "F_Z", "F_YD", "F_Y", "F_TST", "F_TD",
+           "F_TUP"]
 
 
 @njit(cache=True, error_model="numpy")
@@ -180,6 +181,15 @@ def stride_batch(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, w
 
 
 @njit(cache=True, error_model="numpy")
+def stride_serial(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, work, out,
+                  fail):
+    """:func:`stride_batch` on the calling thread (threads, forked workers)."""
+    for i in range(z.size):
+        fail[i] = stride_into(model, z[i], ydot[i], y[i], theta_td[i], u0[i], u1[i], k[i],
+                              c[i], kind, tp, horizon, work, out[i])
+
+
+@njit(cache=True, error_model="numpy")
 def _run_one(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, n_strides,
              shortcut, rec, i, row, hist):
     """Up to n_strides strides with fixed controls; stops at the first failure.
@@ -257,7 +267,24 @@ def run_batch(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, n_st
         fail[2, i] = r[6]
 
 
-# keep the field indices importable from here
-_FIELD_INDEX = {name: i for i, name in enumerate(FIELDS)}
+# the field indices are importable from here
 _ = (F_HIP, F_LEG, F_DAMP, F_POS, F_UNLOAD, F_R, F_TH, F_RD, F_THD, F_RD_TD, F_THD_TD,
      F_YTOE, F_ZTOE)
+
+
+@njit(cache=True, error_model="numpy")
+def run_serial(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, n_strides,
+               shortcut, out, fail, rec):
+    """:func:`run_batch` on the calling thread (threads, forked workers)."""
+    row = np.empty(NFIELD)
+    hist = np.empty((CYCLE_MAX, 4))
+    for i in range(z.size):
+        r = _run_one(model, z[i], ydot[i], y[i], theta_td[i], u0[i], u1[i], k[i], c[i], kind,
+                     tp, horizon, n_strides, shortcut, rec, i, row, hist)
+        out[0, i] = r[0]
+        out[1, i] = r[1]
+        out[2, i] = r[2]
+        out[3, i] = r[5]
+        fail[0, i] = r[3]
+        fail[1, i] = r[4]
+        fail[2, i] = r[6]
