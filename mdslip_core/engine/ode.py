@@ -445,7 +445,7 @@ def _integrate(k, c, r0, th0, rd0, thd0, tau0, t_f, horizon, rtol, atol, n, W, r
     """``slip.integrate_stance``: (failure, t_event, steps); event state into res[:n].
 
     Failure NONE (liftoff), LEG_HORIZONTAL, BODY_HIT_GROUND (r = 0), NO_LIFTOFF
-    (horizon reached, or scipy's TOO_SMALL_STEP), NO_FLIGHT (r'_td >= 0).
+    (horizon reached, scipy's TOO_SMALL_STEP, or a nan step size), NO_FLIGHT (r'_td >= 0).
 
     ``ts`` (ascending times; size 0: none) are sampled on the dense output as
     ``sol.sol(ts)`` of ``solve_ivp`` does (a time on a step boundary belongs to the step
@@ -480,8 +480,9 @@ def _integrate(k, c, r0, th0, rd0, thd0, tau0, t_f, horizon, rtol, atol, n, W, r
         h = 0.0
         t_new = t
         while not accepted:
-            if h_abs < min_step:
-                return NO_LIFTOFF, math.nan, steps  # TOO_SMALL_STEP: solver failed
+            if not h_abs >= min_step:  # TOO_SMALL_STEP: solver failed.  Also a nan step
+                # (a nan state), on which scipy's loop never ends
+                return NO_LIFTOFF, math.nan, steps
             h = h_abs
             t_new = t + h
             if t_new - horizon > 0.0:
@@ -588,6 +589,8 @@ def _stance_into(k, c, r0, th0, rd0, thd0, alpha, horizon, rtol, atol, n, tf_tol
                 t_lo = math.nan
         else:
             x0 = t_lo if fail == NONE else math.pi / math.sqrt(k)
+            # x0 = 0 (the passive leg lifts at once): the scalar model's ramp divides by
+            # t_f = 0 (ZeroDivisionError); here it is a non-finite g, i.e. NO_LIFTOFF
             f0, tl0, st = _integrate(k, c, r0, th0, rd0, thd0, tau0, x0, horizon, rtol, atol,
                                      n, W, res, ts0, xs0)
             steps += st

@@ -64,7 +64,7 @@ def paper_box(n, seed, td):
 def compare_with_apex_map(n, seed, td):
     """Kernel + exact flight vs ``model.apex_map`` hopper by hopper.
 
-    Returns (errors (m, 10) on hoppers both call successful, success indices, kernel batch,
+    Returns (errors (m, 11) on the hoppers both call successful, success indices, kernel batch,
     inputs) after asserting equal failure codes everywhere."""
     k, c, z, yd, th, alpha = paper_box(n, seed, td)
     tds = [touchdown(z[i], yd[i], th[i]) for i in range(n)]
@@ -128,11 +128,12 @@ def tight_stance(k, c, x0, tau0=0.0, t_f=math.inf):
 # --------------------------------------------------------------------------- agreement
 def test_slip_matches_scalar_apex_map():
     """Passive SLIP (c in [0, 2]): same failure codes; liftoff state, stance time, work
-    terms and next apex to 1e-9 (the kernel takes scipy's steps: ~1e-14 in practice)."""
+    terms and next apex to 1e-9 -- in fact to 1e-11: the kernel takes the scalar model's
+    steps, so they differ by rounding only (max 1.2e-14 over 4,000 touchdowns)."""
     err, ok, b, _ = compare_with_apex_map(N_SLIP, 1, td=False)
     assert ok.size > 0.8 * N_SLIP
     assert np.all(np.isnan(b.t_f[ok])) and np.all(b.iterations[ok] == 0)
-    assert err.max() < 1e-9, err.max(axis=0)
+    assert err.max() < 1e-11, err.max(axis=0)
     assert np.median(err.max(axis=1)) < 1e-13
 
 
@@ -210,6 +211,23 @@ def test_failure_codes_match_scalar_stance_everywhere():
         if not out.failure:
             assert abs(out.t_lo - b.t_lo[i]) < 1e-8
     assert {0, 2, 3, 5, 6, 7} <= seen, seen
+
+
+def test_leg_lifting_at_once_gives_no_liftoff_where_the_scalar_model_raises():
+    """c = 0 and a fast swing: the passive leg force is 0 at touchdown and negative
+    right after, so the passive liftoff time is 0.  TD-SLIP's secant then starts at
+    t_f = 0: the scalar model divides by it (ZeroDivisionError); the kernel's ramp gives
+    nan there, and a nan step ends the integration (scipy's step loop would never end)
+    with NO_LIFTOFF, promptly."""
+    td = PolarState(1.0, -0.7606285050643418, -0.15099204931226762, 5.301065476196353)
+    passive = SLIP(4.0, 0.0).stance(td)
+    assert passive.failure == Failure.NONE and passive.t_lo == 0.0
+    with pytest.raises(ZeroDivisionError):
+        TDSLIP(4.0, 0.0).stance(td, alpha=-1.611871380146726)
+    s = stance(td.theta, td.rdot, td.thetadot, k=4.0, c=0.0)
+    assert s.failure == Failure.NONE and s.t_lo == 0.0
+    s = stance(td.theta, td.rdot, td.thetadot, k=4.0, c=0.0, alpha=-1.611871380146726)
+    assert s.failure == Failure.NO_LIFTOFF and s.steps < 100
 
 
 def test_stance_horizon_gives_no_liftoff():
