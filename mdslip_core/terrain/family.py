@@ -96,7 +96,7 @@ def _label(t, terrain, index, seed, kind, slot, windows):
     t.name = f"T{terrain}#{index} {kind}/{SLOTS[slot]}"
 
 
-@lru_cache(maxsize=16)
+@lru_cache(maxsize=64)
 def _base_realization(b: int, i: int, seed: int) -> PeriodicTerrain:
     _, _, mean, var = _BASE[b]
     rng = np.random.default_rng([int(seed), b, i])

@@ -31,3 +31,13 @@ def test_bad_argument_is_a_clear_error():
                          capture_output=True, text=True)
     assert out.returncode == 2
     assert "--strides must be in [1, 10000]" in out.stderr
+
+
+def test_terrains_family_prints_stats_beside_paper_and_plots(tmp_path, capsys):
+    assert main(["terrains", "--terrain", "6", "7", "--family", "3", "--seed", "1",
+                 "--quick", "--plot", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "6/6 realizations match Table 3" in out
+    assert "-0.07099  0.00112  0.00616" in out and "-0.14199  0.00449  0.02465" in out
+    assert (tmp_path / "family_terrains.png").stat().st_size > 0
+    assert (tmp_path / "family_psd.png").stat().st_size > 0

@@ -11,6 +11,7 @@ from mdslip_core.terrain.family import (
     LONG_WINDOWS,
     WINDOW,
     WindowedTerrain,
+    _base_realization,
     family_realization,
     grid_resolution,
     terrain_family,
@@ -54,25 +55,26 @@ def test_2x_terrains_are_exactly_twice_their_base(base):
 
 def test_reproducible_from_k_and_seed_and_seeds_differ():
     y = np.linspace(0.0, 100.0, 5001)
-    a = terrain_family(4, K, seed=3)
-    b = terrain_family(4, K + 2, seed=3)[:K]  # a longer family extends, never reshuffles
+    a = terrain_family(6, 3, seed=3)
+    b = terrain_family(6, 5, seed=3)[:3]  # a longer family extends, never reshuffles
     assert [t.name for t in a] == [t.name for t in b]
     for ta, tb in zip(a, b, strict=True):
         assert np.array_equal(ta.height(y), tb.height(y))
-    c = terrain_family(4, K, seed=4)
+    fresh = _base_realization.__wrapped__(6, 5, 3)  # rebuilt, not the cached object
+    assert np.array_equal(fresh._kz, family_realization(6, 5, 3)._kz)
+    c = terrain_family(6, 3, seed=4)
     assert all(not np.array_equal(ta.height(y), tc.height(y)) for ta, tc in zip(a, c,
                                                                               strict=True))
 
 
-def test_family_is_varied_and_partly_non_periodic():
-    for base in (2, 4, 6):
-        fam = terrain_family(base, K, 0)
-        periods = {t.period for t in fam}
-        assert len(periods) >= 4
-        # some realizations do not repeat within any run: period 16384 r0 > 1000 strides
-        assert sum(t.period >= LONG_WINDOWS * WINDOW for t in fam) >= 3
-        assert len({round(t.dominant_wavelength, 3) for t in fam}) >= 4
-        assert any(t.kind == "band-limited" for t in fam)
+@pytest.mark.parametrize("base", (2, 4, 6))
+def test_family_is_varied_and_partly_non_periodic(base):
+    fam = terrain_family(base, K, 0)
+    assert len({t.period for t in fam}) >= 4
+    # some realizations do not repeat within any run: period 16384 r0 > 1000 strides
+    assert sum(t.period >= LONG_WINDOWS * WINDOW for t in fam) >= 3
+    assert len({round(t.dominant_wavelength, 3) for t in fam}) >= 4
+    assert any(t.kind == "band-limited" for t in fam)
 
 
 @pytest.mark.parametrize("n,i", [(2, 3), (4, 4), (6, 3)])

@@ -68,6 +68,11 @@ def add_commands(sub) -> None:
                    help="also report the statistics of a user terrain file (y,z columns)")
     p.add_argument("--outside", choices=("hold", "periodic"), default="hold",
                    help="behaviour of --csv beyond its sampled range")
+    p.add_argument("--family", type=_int_at_least(1), default=None, metavar="K",
+                   help="also report K seeded realizations of each rough terrain (issue 9): "
+                        "statistics beside the paper's; with --plot, their profiles and PSDs")
+    p.add_argument("--seed", type=_int_at_least(0), default=0,
+                   help="seed of the --family realizations")
     p.set_defaults(func=run)
 
 
@@ -118,12 +123,93 @@ def run(args) -> int:
         print(f"\n{args.csv} ({t.y.size} points, over {span}): mean {s.mean:.5f}  "
               f"variance {s.variance:.5f} (pop.) {s.sample_variance:.5f} (N={s.samples})  "
               f"power {s.power:.5f}  z in [{t.zmin:.5f}, {t.zmax:.5f}]")
+    if args.family is not None:
+        print()
+        print(format_family(family_rows(numbers, args.family, args.seed, args.samples)))
+        if args.plot is not None:
+            os.makedirs(args.plot, exist_ok=True)
+            for f in plot_family(args.plot, numbers, args.family, args.seed, quick=args.quick):
+                print(f"wrote {f}")
     if args.plot is not None:
         os.makedirs(args.plot, exist_ok=True)
         f11 = plot_fig11(os.path.join(args.plot, "fig11_terrains.png"), quick=args.quick)
         f12 = plot_fig12(os.path.join(args.plot, "fig12_psd.png"), quick=args.quick)
         print(f"\nwrote {f11}\nwrote {f12}")
     return 0
+
+
+def family_rows(numbers, K, seed, samples=PAPER_SAMPLES):
+    """Rows ``(n, realization, stats, windows matching, windows, paper)`` of the family."""
+    from mdslip_core.terrain.family import terrain_family, window_stats
+    rows = []
+    for n in numbers:
+        if n == 1:
+            continue
+        pm, pv, pp = PAPER_TABLE3[n]
+        for t in terrain_family(n, K, seed):
+            m, p = window_stats(t)
+            v = (p - m * m) * samples / (samples - 1)
+            win_ok = int(np.sum([_match(a, pm) and _match(b, pv) and _match(c, pp)
+                                 for a, b, c in zip(m, v, p, strict=True)]))
+            rows.append((n, t, terrain_stats(t, samples), win_ok, m.size, PAPER_TABLE3[n]))
+    return rows
+
+
+def format_family(rows) -> str:
+    head = (f"{'realization':<46} {'period':>8} {'lambda*':>7} {'mean':>9} {'var':>8} "
+            f"{'power':>8}  {'paper (mean, var, power)':<26} match  windows")
+    lines = ["Terrain family (issue 9): every realization against Table 3 (var: "
+             "Bessel-corrected, N per 8 r0 window)", head, "-" * len(head)]
+    n_ok = 0
+    for n, t, s, win_ok, n_win, (pm, pv, pp) in rows:
+        ok = _match(s.mean, pm) and _match(s.sample_variance, pv) and _match(s.power, pp)
+        n_ok += ok and win_ok == n_win
+        period = "non-per." if t.period > 10000 else f"{t.period:.3g}"
+        lines.append(f"{t.name:<46} {period:>8} {t.dominant_wavelength:7.3f} {s.mean:9.5f} "
+                     f"{s.sample_variance:8.5f} {s.power:8.5f}  "
+                     f"{pm:8.5f} {pv:7.5f} {pp:7.5f}   {'yes' if ok else 'NO':5s} "
+                     f"{win_ok}/{n_win}")
+    lines.append(f"{n_ok}/{len(rows)} realizations match Table 3 to all printed digits, over "
+                 "the whole period and in every 8 r0 window (lambda*: dominant wavelength "
+                 "[r0]; non-per.: period 16384 r0, longer than any run)")
+    return "\n".join(lines)
+
+
+def plot_family(folder, numbers, K, seed, quick=False, span=32.0):
+    """Profiles (first ``span`` r0) and Welch PSDs of every family realization."""
+    from mdslip_core.terrain.family import terrain_family
+    plt = pyplot()
+    rough = [n for n in numbers if n != 1]
+    y = np.linspace(0.0, span, 801 if quick else 6401)
+    fig, axes = plt.subplots(len(rough), 1, figsize=(9, 1.9 * len(rough) + 1), sharex=True,
+                             squeeze=False)
+    fig2, axes2 = plt.subplots(len(rough), 1, figsize=(8, 1.9 * len(rough) + 1), sharex=True,
+                               squeeze=False)
+    fs = 25.0 if quick else 100.0
+    for ax, ax2, n in zip(axes[:, 0], axes2[:, 0], rough, strict=True):
+        fam = terrain_family(n, K, seed)
+        for i, t in enumerate(fam):
+            ax.plot(y, t.height(y) - 0.25 * i * (1 + (n % 2 == 1)), lw=0.8,
+                    label=f"#{i} {t.kind}" if n % 2 == 0 or len(rough) == 1 else None)
+            length = 64.0 * max(t.period, 8.0) if t.period < 100 else 2048.0
+            f, S = terrain_psd(t, fs=fs, length=length)
+            keep = (f > 0) & (f <= 3.0)
+            ax2.semilogy(f[keep], np.maximum(S[keep], 1e-12), lw=0.7)
+        ax.set_ylabel(f"T{n}\nz [r0]\n(offset)", fontsize=8)
+        ax2.set_ylabel(f"T{n} PSD\n[r0^2/(cyc/r0)]", fontsize=8)
+        ax.grid(alpha=0.3)
+        ax2.grid(alpha=0.3)
+        ax2.set_ylim(1e-10, None)
+    axes[0, 0].legend(fontsize=6, ncol=4, loc="upper right")
+    axes[-1, 0].set_xlabel("y [r0]")
+    axes2[-1, 0].set_xlabel("spatial frequency [cycles / r0]")
+    fig.suptitle(f"Terrain family: K = {K} realizations per terrain (seed {seed}), each "
+                 "offset by -0.25 (x2 for 3, 5, 7)", fontsize=9)
+    fig2.suptitle(f"Terrain family PSDs (Welch, Hann, {fs:g} samples/r0), K = {K}, "
+                  f"seed {seed}", fontsize=9)
+    p1 = save(fig, os.path.join(folder, "family_terrains.png"))
+    p2 = save(fig2, os.path.join(folder, "family_psd.png"))
+    return [p1, p2]
 
 
 def plot_fig11(path, quick=False, span=16.0):
