@@ -7,6 +7,7 @@ import numpy as np
 from mdslip_core.campaigns.batch_inverse import batch_plan
 from mdslip_core.campaigns.common import MODELS, apex_step
 from mdslip_core.models import PAPER_C, PAPER_K, paper_model
+from mdslip_core.state import Apex
 from mdslip_core.terrain import FLAT
 
 FP_RTOL = 1e-9      #: max relative apex error |e| accepted as a fixed point
@@ -116,9 +117,7 @@ def mdslip_eq43(model, z, ydot, refine: int = 3) -> dict:
     pattern search.  Rows without a symmetric gait get theta_td = nan.
     """
     n = len(z)
-    th0 = _best_scan(model, z, ydot, {"C0": 0.0, "C1": 0.0})
-    u, res = solve_gait(model, z, ydot, ("theta_td",), {"theta_td": th0}, {"C0": 0.0, "C1": 0.0})
-    sym = np.where(res <= FP_RTOL, u["theta_td"], np.nan)
+    sym, res = symmetric_gait(model, z, ydot)
     ok = np.isfinite(sym)
     best = {"theta_td": sym.copy(), "C0": np.zeros(n), "C1": np.zeros(n),
             "residual": np.where(ok, res, np.inf), "rho": np.full(n, np.inf), "delta": np.zeros(n)}
@@ -142,6 +141,46 @@ def mdslip_eq43(model, z, ydot, refine: int = 3) -> dict:
         step *= 0.5
     best.pop("delta")
     return best
+
+
+def symmetric_gait(model, z, ydot):
+    """MD-SLIP symmetric gait (C0 = C1 = 0) per row: ``(theta_td, relative residual |e|)``.
+
+    First the exact root of theta(t_b) = 0 (eqs 34-36, ``MDSLIP.symmetric_theta_td``),
+    checked by one flat stride; only rows where that has no root or misses FP_RTOL fall
+    back to the angle scan and least-squares solve (which alone stalls at |e| ~ 1e-3 for
+    slow apexes, issue 8 D1).  ``theta_td`` is nan where neither gives a fixed point.
+    """
+    z, ydot = np.asarray(z, float), np.asarray(ydot, float)
+    n = len(z)
+    zero = {"C0": np.zeros(n), "C1": np.zeros(n)}
+    th = np.full(n, np.nan)
+    for i in range(n):
+        if np.isfinite(z[i]) and np.isfinite(ydot[i]) and z[i] > 0 and ydot[i] > 0:
+            th[i] = model.symmetric_theta_td(Apex(float(z[i]), float(ydot[i])))
+    res = _residual(model, z, ydot, th, zero)
+    need = ~(res <= FP_RTOL)
+    if need.any():
+        r = np.flatnonzero(need)
+        fixed = {"C0": 0.0, "C1": 0.0}
+        th0 = _best_scan(model, z[r], ydot[r], fixed)
+        u, res2 = solve_gait(model, z[r], ydot[r], ("theta_td",), {"theta_td": th0}, fixed)
+        better = res2 < np.where(np.isfinite(res[r]), res[r], np.inf)
+        th[r[better]], res[r[better]] = u["theta_td"][better], res2[better]
+    sym = np.where(res <= FP_RTOL, th, np.nan)
+    return sym, res
+
+
+def _residual(model, z, ydot, theta_td, controls):
+    """Relative apex error |e| of one flat stride from (z, ydot) (inf where it fails)."""
+    out = np.full(len(z), np.inf)
+    ok = np.isfinite(theta_td)
+    if ok.any():
+        z1, yd1, _, f = apex_step(model, z[ok], ydot[ok], 0 * z[ok], theta_td[ok], FLAT,
+                                  {k: v[ok] for k, v in controls.items()})
+        e = np.hypot((z1 - z[ok]) / z[ok], (yd1 - ydot[ok]) / ydot[ok])
+        out[ok] = np.where(f == 0, e, np.inf)
+    return out
 
 
 def _family_point(model, z, ydot, sym, delta, warm):

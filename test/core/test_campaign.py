@@ -118,7 +118,35 @@ def test_campaign_gaits_are_fixed_points_of_the_scalar_map(md_gaits):
         res = model.apex_map(Apex(z[i], yd[i]), g["theta_td"][i], C0=g["C0"][i], C1=g["C1"][i])
         assert res.ok
         assert abs(res.apex.z - z[i]) < 1e-8 and abs(res.apex.ydot - yd[i]) < 1e-8
-    assert np.all(g["rho"][ok] <= 1.0 + 1e-6)  # never worse than the symmetric gait (rho = 1)
+    # eq 43 is never worse than the symmetric gait it starts from.  The symmetric gait has
+    # the neutral eigenvalue 1 and usually |lambda_2| <= 1, but not always: at the slow
+    # corner (1.01, 0.032), found since issue 8 D1, lambda = (1, 1.227) and no family
+    # point does better.
+    from mdslip_core.campaigns.gaits import apex_jacobian, spectral_radius, symmetric_gait
+    sym, _ = symmetric_gait(model, z[ok], yd[ok])
+    zero = {"C0": 0 * sym, "C1": 0 * sym}
+    lam = np.linalg.eigvals(apex_jacobian(model, z[ok], yd[ok], sym, zero))
+    assert np.all(np.min(np.abs(np.abs(lam) - 1.0), axis=1) < 1e-5)  # neutral direction
+    assert np.all(g["rho"][ok] <= spectral_radius(apex_jacobian(model, z[ok], yd[ok], sym,
+                                                                zero)) + 1e-6)
+
+
+@pytest.mark.parametrize("apex", [(1.1, 0.1415), (1.19, 0.251), (1.01, 0.032)])
+def test_slow_symmetric_gaits_are_exact_fixed_points(apex):
+    """Issue 8 D1: the scan + least-squares solve alone stalled at |e| ~ 1e-4..1e-2 for
+    these slow apexes (ydot <= 0.47); the exact symmetric root (eqs 34-36) is a fixed
+    point of the stride map, checked here on the independent scalar map."""
+    from mdslip_core.campaigns.gaits import symmetric_gait
+    model = cp.paper_model("MD-SLIP")
+    z, yd = np.array([apex[0]]), np.array([apex[1]])
+    th, res = symmetric_gait(model, z, yd)
+    assert np.isfinite(th[0]) and res[0] <= 1e-12
+    assert th[0] == model.symmetric_theta_td(Apex(*apex))
+    out = model.apex_map(Apex(*apex), th[0], C0=0.0, C1=0.0)
+    assert out.ok
+    assert math.hypot(out.apex.z / apex[0] - 1, out.apex.ydot / apex[1] - 1) <= 1e-12
+    g = cp.gait_controls("MD-SLIP", z, yd)  # the campaign's gait stage now keeps it
+    assert np.isfinite(g["theta_td"][0]) and g["residual"][0] <= cp.FP_RTOL
 
 
 def test_batch_eq43_agrees_with_the_scalar_optimiser():
