@@ -51,6 +51,7 @@ from mdslip_core.validate import check_finite
 
 MODES = ("blind", "terrain")
 SPARE_RULES = ("symmetric", "C0=0", "C1=0", "min-change")
+SPARE_ITERS = 8  #: toe-ground iterations of the terrain-aware symmetric spare rule
 TOL = 1e-8            #: residual below which a plan counts as exact (ok=True)
 
 
@@ -173,9 +174,26 @@ class DeadbeatPlanner:
         return ("C0", "C1"), {"theta_td": th}
 
     def _symmetric_angle(self, apex: Apex) -> float:
-        """Symmetric-gait touchdown angle of ``apex`` above the ground expected below it."""
-        h = 0.0 if self.mode == "blind" else float(self.terrain.height(apex.y))
-        return self._symmetric.symmetric_theta_td(Apex(apex.z - h, apex.ydot), n_scan=120)
+        """Symmetric-gait touchdown angle of ``apex`` above the ground where the toe lands
+        (terrain mode: iterated toe position -> ground height -> angle, issue 8 D2); nan
+        if there is none or the iteration does not settle (the caller then frees
+        theta_td)."""
+        sym = self._symmetric.symmetric_theta_td
+        if self.mode == "blind":
+            return sym(Apex(apex.z, apex.ydot), n_scan=120)
+        h = float(self.terrain.height(apex.y))
+        for _ in range(SPARE_ITERS):
+            if not apex.z - h > 0.0:
+                return math.nan
+            th = sym(Apex(apex.z - h, apex.ydot), n_scan=120)
+            if not math.isfinite(th):
+                return math.nan
+            t_fall = math.sqrt(2.0 * max(apex.z - h - math.cos(th), 0.0))
+            h_new = float(self.terrain.height(apex.y + apex.ydot * t_fall + math.sin(th)))
+            if abs(h_new - h) <= 1e-9:
+                return th
+            h = h_new
+        return math.nan
 
     def _initial_guess(self, apex: Apex) -> dict | None:
         """Warm start if its stride is feasible, else the symmetric angle, else a scan."""
@@ -230,6 +248,11 @@ class ClosedLoopRun:
     @property
     def ok(self) -> bool:
         return self.failure == Failure.NONE
+
+    @property
+    def unconverged(self) -> int:
+        """Plans applied although they missed the planner's tolerance (flagged, D3)."""
+        return sum(1 for p in self.plans if math.isfinite(p.theta_td) and not p.ok)
 
     @property
     def errors(self) -> dict:

@@ -82,9 +82,16 @@ def _take(v, rows):
 
 
 def _lstsq(jac, e):
-    """Gauss-Newton steps J^+ e for stacks of small systems (0 where J is unusable)."""
+    """Gauss-Newton steps J^+ e for stacks of small systems (0 where J is unusable);
+    minimum-norm J^T (J J^T)^-1 e when there are more unknowns than equations."""
     out = np.zeros((jac.shape[0], jac.shape[2]))
     jt = np.swapaxes(jac, 1, 2)
+    if jac.shape[2] > jac.shape[1]:
+        a = jac @ jt
+        ok = np.all(np.isfinite(a), axis=(1, 2)) & np.all(np.isfinite(e), axis=1)
+        ok[ok] = np.abs(np.linalg.det(a[ok])) > 1e-300
+        out[ok] = (jt[ok] @ np.linalg.solve(a[ok], e[ok][..., None]))[..., 0]
+        return out
     a = jt @ jac
     b = (jt @ e[..., None])[..., 0]
     ok = np.all(np.isfinite(a), axis=(1, 2)) & np.all(np.isfinite(b), axis=1)

@@ -7,12 +7,14 @@ import numpy as np
 
 from mdslip_core.campaigns.batch_inverse import batch_plan, planner_unknowns
 from mdslip_core.campaigns.common import DEADBEAT_TERRAINS, MODELS, _groups, apex_step
-from mdslip_core.campaigns.gaits import _alpha_guess, _best_scan, solve_gait
+from mdslip_core.campaigns.gaits import FP_RTOL, _alpha_guess, _best_scan, solve_gait
 from mdslip_core.models import MDSLIP, PAPER_C, PAPER_K, paper_model
-from mdslip_core.state import Failure
+from mdslip_core.state import Apex, Failure
 from mdslip_core.terrain import FLAT, paper_terrain
 
 PLANNER_MODES = ("blind", "terrain")
+PLAN_TOL = 1e-6    #: max relative apex error |e| of a converged plan (its own prediction)
+SPARE_ITERS = 12   #: toe-ground (secant) iterations of the terrain-aware symmetric spare rule
 
 
 def closed_loop(model, terr, z0, ydot0, target, n_strides: int, mode: str = "blind"):
@@ -22,7 +24,10 @@ def closed_loop(model, terr, z0, ydot0, target, n_strides: int, mode: str = "bli
     paper's planner; ``"terrain"`` plans on ``terr`` itself at the true y.  Returns
     a dict: apex arrays ``z``, ``ydot``, ``y`` of shape (n, n_strides + 1) (column 0
     the start, nan after a failure), the applied controls ``u_<name>`` (n, n_strides),
-    ``failure`` and ``plan_residual`` (largest |e| of the plans).
+    ``failure``, ``plan_residual`` (largest |e| of the plans) and ``unconverged`` (strides
+    whose plan missed :data:`PLAN_TOL` of its own prediction; such a plan is the best the
+    solver found and is applied, but the run is flagged).  A plan with no feasible stride
+    at all (residual inf) is not applied: the run fails with ``INVALID_CONTROL``.
     """
     if mode not in PLANNER_MODES:
         raise ValueError(f"mode must be one of {PLANNER_MODES}, got {mode!r}")
@@ -32,7 +37,7 @@ def closed_loop(model, terr, z0, ydot0, target, n_strides: int, mode: str = "bli
     hist["z"][:, 0], hist["ydot"][:, 0], hist["y"][:, 0] = z0, ydot0, 0.0
     names = ("theta_td",) + tuple(model.controls)
     plans = {nm: np.full((n, steps), np.nan) for nm in names}
-    fail, worst = np.zeros(n, int), np.zeros(n)
+    fail, worst, unconv = np.zeros(n, int), np.zeros(n), np.zeros(n, int)
     pred = terr if mode == "terrain" else FLAT
     prev = None
     for i in range(steps):
@@ -44,6 +49,7 @@ def closed_loop(model, terr, z0, ydot0, target, n_strides: int, mode: str = "bli
         warm = None if prev is None else {nm: v[a] for nm, v in prev.items()}
         u, res = plan_stride(model, z, yd, y_pred, (zd[a], ydd[a]), pred, warm)
         worst[a] = np.maximum(worst[a], res)
+        unconv[a] += np.isfinite(res) & (res > PLAN_TOL)  # applied, but flagged (D3)
         z1, yd1, y1, f = apex_step(model, z, yd, y, u["theta_td"], terr,
                                    {nm: u[nm] for nm in model.controls})
         f[~np.isfinite(res) & (f == 0)] = Failure.INVALID_CONTROL
@@ -54,7 +60,7 @@ def closed_loop(model, terr, z0, ydot0, target, n_strides: int, mode: str = "bli
             plans[nm][a, i] = u[nm]
         prev = {nm: v[:, i] for nm, v in plans.items()}
     return {**hist, **{f"u_{nm}": v for nm, v in plans.items()}, "failure": fail,
-            "plan_residual": worst}
+            "plan_residual": worst, "unconverged": unconv}
 
 
 def plan_stride(model, z, ydot, y, target, pred_terrain=FLAT, warm: dict | None = None):
@@ -62,10 +68,10 @@ def plan_stride(model, z, ydot, y, target, pred_terrain=FLAT, warm: dict | None 
     and the residual |e| (inf: no feasible stride).  ``warm`` = previous plan."""
     n = len(z)
     fixed = {}
-    if isinstance(model, MDSLIP):  # spare DoF: symmetric angle of the apex over its ground
-        h = pred_terrain.height(y) if pred_terrain is not FLAT else 0.0
-        fixed["theta_td"] = symmetric_angle(model, z - h, ydot,
-                                            None if warm is None else warm["theta_td"])
+    sym_ok = np.ones(n, bool)
+    if isinstance(model, MDSLIP):  # spare DoF: symmetric angle over the ground at the toe
+        fixed["theta_td"], sym_ok = symmetric_angle(
+            model, z, ydot, None if warm is None else warm["theta_td"], pred_terrain, y)
     names = planner_unknowns(model)
     guess = {nm: np.zeros(n) for nm in names}
     if warm is not None:
@@ -83,18 +89,97 @@ def plan_stride(model, z, ydot, y, target, pred_terrain=FLAT, warm: dict | None 
             u[nm][lost] = u2[nm]
         res[lost] = res2
     out = {**{nm: np.zeros(n) for nm in model.controls}, **fixed, **u}
-    return {nm: out[nm] for nm in ("theta_td",) + tuple(model.controls)}, res
+    out = {nm: np.array(out[nm], float) for nm in ("theta_td",) + tuple(model.controls)}
+    if isinstance(model, MDSLIP):  # spare rule failed: free theta_td (issue 8 D2)
+        bad = np.flatnonzero(~sym_ok | ~(res <= PLAN_TOL))
+        if bad.size:
+            _global_fallback(model, z, ydot, y, target, pred_terrain, out, res, bad)
+    return out, res
 
 
-def symmetric_angle(model, z, ydot, guess=None):
-    """Symmetric-gait touchdown angle (C0 = C1 = 0 fixed point, eqs 34-36) of each apex
-    (z measured from its ground); the best scanned angle where the solve fails."""
+def _global_fallback(model, z, ydot, y, target, terr, out, res, rows):
+    """MD-SLIP plan over (theta_td, C0, C1) together (minimum-norm Gauss-Newton) for
+    ``rows``, from the spare-rule plan and from the best scanned angle; replaces rows
+    of ``out``/``res`` (in place) where it lowers the residual."""
+    names = ("theta_td", "C0", "C1")
+    tgt = tuple(np.asarray(t, float)[rows] for t in target)
+    zr, ydr, yr = z[rows], ydot[rows], y[rows]
+    starts = [{nm: np.where(np.isfinite(out[nm][rows]), out[nm][rows], 0.0) for nm in names}]
+    th = _best_scan(model, zr, ydr, {"C0": 0.0, "C1": 0.0}, tgt, yr, terr)
+    starts.append({"theta_td": np.where(np.isfinite(th), th, 0.5), "C0": 0 * zr, "C1": 0 * zr})
+    for g in starts:
+        g["theta_td"] = np.where(np.isfinite(g["theta_td"]), g["theta_td"], 0.5)
+        u, r2 = batch_plan(model, zr, ydr, yr, tgt, g, terr, iters=20, names=names)
+        better = r2 < np.where(np.isfinite(res[rows]), res[rows], np.inf)
+        for nm in names:
+            out[nm][rows[better]] = u[nm][better]
+        res[rows[better]] = r2[better]
+
+
+def symmetric_angle(model, z, ydot, guess=None, terrain=FLAT, y=None, return_ground=False):
+    """Symmetric-gait touchdown angle (C0 = C1 = 0 fixed point, eqs 34-36) of each apex,
+    with z measured from the ground **where the toe lands** (on ``terrain`` from world
+    position ``y``; iterated: toe position -> ground height -> angle).
+
+    Returns ``(theta_td, converged)``: ``converged`` is False where the symmetric solve
+    (least squares, then the exact root ``MDSLIP.symmetric_theta_td``) misses FP_RTOL or
+    the toe-ground iteration has not settled to 1e-9; those angles are the last iterate
+    and must not be trusted (issue 8 D2).  ``return_ground=True`` also returns the
+    ground height under the toe that the angle assumes.
+    """
+    z, ydot = np.asarray(z, float), np.asarray(ydot, float)
+    n = len(z)
+    y = np.zeros(n) if y is None else np.asarray(y, float)
+    th = None if guess is None else np.asarray(guess, float)
+    if terrain is FLAT:
+        th, ok = _symmetric_rel(model, z, ydot, th)
+        return (th, ok, np.zeros(n)) if return_ground else (th, ok)
+
+    def residual(h, th):  # ground under the toe minus the assumed ground, and the angle
+        th, ok = _symmetric_rel(model, z - h, ydot, th)
+        t_fall = np.sqrt(2.0 * np.maximum(z - h - np.cos(th), 0.0))
+        g = terrain.height(y + ydot * t_fall + np.sin(th))
+        return np.where(ok & np.isfinite(g), g - h, np.nan), th, ok
+
+    h0 = terrain.height(y)
+    f0, th, ok = residual(h0, th)
+    h1 = h0 + np.where(np.isfinite(f0), f0, 0.0)
+    for _ in range(SPARE_ITERS):  # secant on the toe's ground height (plain iteration
+        f1, th, ok = residual(h1, th)   # oscillates on mound slopes)
+        done = np.abs(f1) <= 1e-9
+        if np.all(done | ~np.isfinite(f1)):
+            break
+        df = f1 - f0
+        sec = np.where(np.isfinite(df) & (np.abs(df) > 1e-15),
+                       h1 - f1 * (h1 - h0) / np.where(df == 0, 1.0, df), h1 + f1)
+        h0, f0 = h1, f1
+        h1 = np.where(done | ~np.isfinite(f1), h1, sec)
+    ok = ok & (np.abs(f1) <= 1e-9)
+    return (th, ok, h1) if return_ground else (th, ok)
+
+
+def _symmetric_rel(model, zrel, ydot, guess):
+    """Symmetric angle for apex heights ``zrel`` above flat ground: least squares from
+    ``guess`` (or the scan), then the exact root where that misses FP_RTOL."""
+    n = len(zrel)
     zero = {"C0": 0.0, "C1": 0.0}
     if guess is None or not np.all(np.isfinite(guess)):
-        guess = _best_scan(model, z, ydot, zero)
+        guess = _best_scan(model, zrel, ydot, zero)
     guess = np.where(np.isfinite(guess), guess, 0.3)
-    u, res = solve_gait(model, z, ydot, ("theta_td",), {"theta_td": guess}, zero)
-    return u["theta_td"]
+    u, res = solve_gait(model, zrel, ydot, ("theta_td",), {"theta_td": guess}, zero)
+    th = np.array(u["theta_td"], float)
+    ok = res <= FP_RTOL
+    for i in np.flatnonzero(~ok):
+        if zrel[i] > 0 and ydot[i] > 0:
+            t = model.symmetric_theta_td(Apex(float(zrel[i]), float(ydot[i])))
+            if np.isfinite(t):
+                z1, yd1, _, f = apex_step(model, zrel[i:i + 1], ydot[i:i + 1], np.zeros(1),
+                                          np.array([t]), FLAT, {"C0": np.zeros(1),
+                                                                "C1": np.zeros(1)})
+                e = np.hypot(z1 / zrel[i] - 1, yd1 / ydot[i] - 1)[0]
+                if f[0] == 0 and e <= FP_RTOL:
+                    th[i], ok[i] = t, True
+    return th, ok
 
 
 def _plan_guess(model, z, ydot, y, target, terr):
@@ -128,6 +213,7 @@ def deadbeat_task(chunk: dict, k: float = PAPER_K, c: float = PAPER_C, n_strides
     n = len(chunk["z0"])
     out = {key: np.full(n, np.nan) for key in ("P_z", "P_ydot", "P_a", "plan_residual")}
     out["failure"], out["strides"] = np.zeros(n, int), np.zeros(n, int)
+    out["unconverged"] = np.zeros(n, int)
     for (m, t), idx in _groups(chunk):
         model = paper_model(MODELS[m], k, c)
         col = {key: np.asarray(chunk[key], float)[idx] for key in ("z0", "ydot0", "zd", "ydd")}
@@ -139,6 +225,7 @@ def deadbeat_task(chunk: dict, k: float = PAPER_K, c: float = PAPER_C, n_strides
         out["failure"][idx] = run["failure"]
         out["strides"][idx] = np.isfinite(run["z"][:, 1:]).sum(axis=1)
         out["plan_residual"][idx] = run["plan_residual"]
+        out["unconverged"][idx] = run["unconverged"]
     return out
 
 
@@ -157,18 +244,26 @@ def deadbeat_table(z0, ydot0, terrains=DEADBEAT_TERRAINS, target=None) -> dict:
 
 
 def deadbeat_summary(table: dict, res: dict) -> dict:
-    """Table 7: {model: {terrain: {P_z: (mean, std), ..., "failed": pct}}} over the
-    runs that completed every stride."""
+    """Table 7: {model: {terrain: {P_z: (mean, std), ..., "failed": pct, "unconverged":
+    pct}}}.  The means are over the *clean* runs: every stride completed and every plan
+    converged (|e| <= PLAN_TOL).  Runs that completed with at least one unconverged plan
+    are counted in ``unconverged`` [%] and summarised apart (``<key>_unconverged``), never
+    averaged into the table (issue 8 D3)."""
+    unconv = np.asarray(res.get("unconverged", np.zeros(len(table["model"]))), int)
     out = {}
     for m, name in enumerate(MODELS):
         out[name] = {}
         for t in np.unique(table["terrain"]):
             sel = (table["model"] == m) & (table["terrain"] == t)
             done = sel & (res["failure"] == 0)
+            clean, flagged = done & (unconv == 0), done & (unconv > 0)
             cell = {"failed": 100.0 * float(np.mean(res["failure"][sel] != 0)),
-                    "n": int(done.sum())}
+                    "unconverged": 100.0 * float(np.mean(flagged[sel])),
+                    "n": int(clean.sum()), "n_unconverged": int(flagged.sum())}
             for key in ("P_z", "P_ydot", "P_a"):
-                v = res[key][done]
-                cell[key] = (float(np.mean(v)), float(np.std(v))) if v.size else (np.nan, np.nan)
+                for suffix, rows in (("", clean), ("_unconverged", flagged)):
+                    v = res[key][rows]
+                    cell[key + suffix] = (float(np.mean(v)), float(np.std(v))) if v.size \
+                        else (np.nan, np.nan)
             out[name][int(t)] = cell
     return out

@@ -10,6 +10,7 @@ import json
 import math
 from pathlib import Path
 
+from mdslip_core.campaigns.closed_loop import PLAN_TOL
 from mdslip_core.campaigns.tasks import DEADBEAT_TERRAINS, MODELS, NO_FIXED_POINT, TERRAINS
 from mdslip_core.cli.figures import doa_figure, fig13, fig14
 from mdslip_core.state import Failure
@@ -147,6 +148,14 @@ def deadbeat_section(summary: dict | None) -> list[str]:
                 lines.append(f"| {m} | {metric} | " + " | ".join(cells) + " |")
             fails = " | ".join(f"{_cell(tab[m], t)['failed']:.1f} | -" for t in DEADBEAT_TERRAINS)
             lines.append(f"| {m} | failed runs [%] | {fails} |")
+            unc = " | ".join(f"{_cell(tab[m], t).get('unconverged', float('nan')):.1f} | -"
+                             for t in DEADBEAT_TERRAINS)
+            lines.append(f"| {m} | completed, unconverged plan [%] | {unc} |")
+        lines += ["", "Means are over the clean runs only (every stride completed and every "
+                  f"plan converged to |e| <= {PLAN_TOL:g} of its own prediction). Runs that "
+                  "completed with an unconverged plan (e.g. TD-SLIP plans with theta_dot_td ~ 0, "
+                  "where tau0 = alpha / theta_dot_td is singular) are counted in the "
+                  "'unconverged' row and kept out of the means (issue 8 D3)."]
         lines.append("")
     return lines
 
@@ -385,9 +394,11 @@ def _deviations(ol, db) -> list[str]:
              "* **Table 7 target.** The paper does not state the desired apex of its 10,000 "
              "runs; we use each IC itself (see above). The stride count per run is ours too. "
              "Our IC box includes very slow targets (ydot_d down to 0.032), where eq 45 divides "
-             "by a small speed: the few runs with the largest errors are mostly slow ones and "
-             "dominate the standard deviations. If the paper used one moderate target for all "
-             "runs, its errors would be smaller and more uniform.",
+             "by a small speed. The largest TD-SLIP errors were not slow targets as such but "
+             "runs whose plans did not converge (theta_dot_td ~ 0.01 makes tau0 = "
+             "alpha/theta_dot_td singular); those runs are now flagged and counted apart, not "
+             "averaged in. If the paper used one moderate target for all runs, its errors "
+             "would be smaller and more uniform.",
              "* **Planner.** Our inverse solves its own prediction to |e| < 1e-12 where the "
              "target is reachable (TD-SLIP, MD-SLIP; SLIP's single unknown gives a least-squares "
              "plan), so the blind planner's error comes from the unseen terrain, and the "

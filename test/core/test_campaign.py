@@ -288,3 +288,58 @@ def test_energy_of_periodic_gaits_balances_and_the_passive_slip_does_no_work(md_
     sl = np.isfinite(e["stride"][z.size:])
     assert sl.any()
     np.testing.assert_array_equal(e["positive"][z.size:][sl], 0.0)
+
+
+# -- issue 8 D2/D3: terrain-aware MD-SLIP spare rule, unconverged plans -------------
+def test_terrain_spare_rule_uses_the_ground_at_the_toe():
+    """The spare angle is the symmetric angle over the ground where the toe lands: a
+    fixed point of toe position -> ground height -> angle, checked with the exact
+    scalar root at that height."""
+    from mdslip_core.terrain import paper_terrain
+    model, T = cp.paper_model("MD-SLIP"), paper_terrain(5)
+    z, yd, y = np.array([1.6, 1.3]), np.array([2.0, 1.0]), np.array([0.7, 3.1])
+    th, ok, h = cp.symmetric_angle(model, z, yd, None, T, y, return_ground=True)
+    assert np.all(ok)
+    for i in range(2):
+        # the toe of a ballistic fall onto ground h with angle theta lands where z_g = h
+        t_fall = math.sqrt(2 * (z[i] - h[i] - math.cos(th[i])))
+        assert float(T.height(y[i] + yd[i] * t_fall + math.sin(th[i]))) == pytest.approx(
+            h[i], abs=1e-9)
+        assert h[i] != pytest.approx(float(T.height(y[i])), abs=1e-3)  # not the apex ground
+        h_i = h[i]
+        # theta is the symmetric gait over that ground: a flat-ground fixed point there
+        out = model.apex_map(Apex(z[i] - h_i, yd[i]), th[i], C0=0.0, C1=0.0)
+        assert math.hypot(out.apex.z / (z[i] - h_i) - 1, out.apex.ydot / yd[i] - 1) <= 1e-8
+        assert th[i] == pytest.approx(model.symmetric_theta_td(Apex(z[i] - h_i, yd[i])),
+                                      abs=1e-5)
+    # an apex below the ground cannot have a symmetric angle: reported, not guessed
+    th, ok = cp.symmetric_angle(model, np.array([0.2]), np.array([1.0]), None, T,
+                                np.array([0.0]))
+    assert not ok[0]
+
+
+def test_terrain_planner_now_tracks_a_case_that_failed_apex_below_touchdown():
+    """Terrain 5, IC (1.1, 3.2) as its own target: the old spare rule (ground under the
+    apex, no fallback) failed APEX_BELOW_TOUCHDOWN; now every plan converges and the
+    hopper tracks the target exactly (terrain-aware prediction = true map)."""
+    from mdslip_core.terrain import paper_terrain
+    model = cp.paper_model("MD-SLIP")
+    z, yd = np.array([1.1]), np.array([3.2])
+    run = cp.closed_loop(model, paper_terrain(5), z, yd, (z, yd), 6, mode="terrain")
+    assert run["failure"][0] == 0 and run["unconverged"][0] == 0
+    assert run["plan_residual"][0] <= 1e-9
+    e = cp.tracking_errors_rows(run["z"][:, 1:], run["ydot"][:, 1:], z, yd)
+    assert e["P_a"][0] < 1e-6
+
+
+def test_table7_counts_unconverged_plans_apart():
+    """D3: runs that completed with an unconverged plan are counted, not averaged in."""
+    table = {"model": np.zeros(4, int), "terrain": np.full(4, 2)}
+    res = {"failure": np.array([0, 0, 0, 3]), "unconverged": np.array([0, 0, 2, 0]),
+           "P_z": np.array([1.0, 3.0, 500.0, np.nan]), "P_ydot": np.array([1.0, 1.0, 9.0, 0]),
+           "P_a": np.array([2.0, 4.0, 600.0, np.nan])}
+    cell = cp.deadbeat_summary(table, res)["SLIP"][2]
+    assert cell["failed"] == 25.0 and cell["unconverged"] == 25.0
+    assert cell["n"] == 2 and cell["n_unconverged"] == 1
+    assert cell["P_z"] == (2.0, 1.0) and cell["P_a"] == (3.0, 1.0)
+    assert cell["P_z_unconverged"] == (500.0, 0.0)

@@ -315,9 +315,11 @@ def _stats(v) -> dict:
 def _print_tables(summary, table: int) -> None:
     if table == 7:
         for mode, tab in summary["tables"].items():
-            print(f"Table 7 ({mode} planner): P_a mean +- std [%], failed [%]")
+            print(f"Table 7 ({mode} planner): P_a mean +- std [%] (clean runs), "
+                  "(failed %, unconverged-plan %)")
             for name, row in tab.items():
-                cells = "  ".join(f"T{t}: {c['P_a'][0]:.3g}+-{c['P_a'][1]:.3g} ({c['failed']:.0f})"
+                cells = "  ".join(f"T{t}: {c['P_a'][0]:.3g}+-{c['P_a'][1]:.3g} "
+                                  f"({c['failed']:.0f}, {c.get('unconverged', 0):.0f})"
                                   for t, c in row.items())
                 print(f"  {name:8s} {cells}")
         return
