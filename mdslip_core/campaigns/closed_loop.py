@@ -6,7 +6,13 @@ import warnings
 import numpy as np
 
 from mdslip_core.campaigns.batch_inverse import batch_plan, planner_unknowns
-from mdslip_core.campaigns.common import DEADBEAT_TERRAINS, MODELS, _groups, apex_step
+from mdslip_core.campaigns.common import (
+    DEADBEAT_TERRAINS,
+    MODELS,
+    _groups,
+    apex_step,
+    campaign_terrain,
+)
 from mdslip_core.campaigns.gaits import FP_RTOL, _alpha_guess, _best_scan, solve_gait
 from mdslip_core.models import MDSLIP, PAPER_C, PAPER_K, paper_model
 from mdslip_core.state import Apex, Failure
@@ -161,7 +167,6 @@ def symmetric_angle(model, z, ydot, guess=None, terrain=FLAT, y=None, return_gro
 def _symmetric_rel(model, zrel, ydot, guess):
     """Symmetric angle for apex heights ``zrel`` above flat ground: least squares from
     ``guess`` (or the scan), then the exact root where that misses FP_RTOL."""
-    n = len(zrel)
     zero = {"C0": 0.0, "C1": 0.0}
     if guess is None or not np.all(np.isfinite(guess)):
         guess = _best_scan(model, zrel, ydot, zero)
@@ -206,7 +211,7 @@ def tracking_errors_rows(z, ydot, zd, ydd) -> dict:
 
 
 def deadbeat_task(chunk: dict, k: float = PAPER_K, c: float = PAPER_C, n_strides: int = 10,
-                  mode: str = "blind") -> dict:
+                  mode: str = "blind", family_seed: int = 0) -> dict:
     """Chunk task of Table 7: rows ``model``, ``terrain``, start ``z0``, ``ydot0`` and
     target ``zd``, ``ydd``.  Returns P_z, P_ydot, P_a (over apexes 1..n), failure,
     strides completed and the worst plan residual per row."""
@@ -214,10 +219,13 @@ def deadbeat_task(chunk: dict, k: float = PAPER_K, c: float = PAPER_C, n_strides
     out = {key: np.full(n, np.nan) for key in ("P_z", "P_ydot", "P_a", "plan_residual")}
     out["failure"], out["strides"] = np.zeros(n, int), np.zeros(n, int)
     out["unconverged"] = np.zeros(n, int)
-    for (m, t), idx in _groups(chunk):
+    fam = "realization" in chunk  # issue 9 terrain family (-1 = the fixed paper terrain)
+    for key, idx in _groups(chunk):
+        m, t = key[:2]
+        terr = campaign_terrain(t, key[2], family_seed) if fam else paper_terrain(t)
         model = paper_model(MODELS[m], k, c)
         col = {key: np.asarray(chunk[key], float)[idx] for key in ("z0", "ydot0", "zd", "ydd")}
-        run = closed_loop(model, paper_terrain(t), col["z0"], col["ydot0"],
+        run = closed_loop(model, terr, col["z0"], col["ydot0"],
                           (col["zd"], col["ydd"]), n_strides, mode)
         err = tracking_errors_rows(run["z"][:, 1:], run["ydot"][:, 1:], col["zd"], col["ydd"])
         for key in ("P_z", "P_ydot", "P_a"):

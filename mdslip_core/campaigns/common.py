@@ -82,8 +82,21 @@ def simulate(model, terr, z, ydot, y, theta_td, controls: dict, n_strides: int):
     return z, ydot, y, fail, step
 
 
+def campaign_terrain(number: int, realization: int = -1, seed: int = 0):
+    """Paper terrain ``number`` (realization < 0) or realization ``realization`` of its
+    seeded Table 3 family (issue 9, :mod:`mdslip_core.terrain.family`)."""
+    if realization < 0:
+        from mdslip_core.terrain import paper_terrain
+        return paper_terrain(int(number))
+    from mdslip_core.terrain.family import family_realization
+    return family_realization(int(number), int(realization), int(seed))
+
+
 def _groups(chunk: dict, keys=("model", "terrain")):
-    """Yield (key values, row indices) for the distinct (model, terrain) pairs of a chunk."""
+    """Yield (key values, row indices) for the distinct (model, terrain) pairs of a chunk
+    (and realization, if the chunk has that column: key values then end with it)."""
+    if "realization" in chunk and "realization" not in keys:
+        keys = tuple(keys) + ("realization",)
     cols = np.stack([np.asarray(chunk[k], int) for k in keys], axis=1)
     for key in np.unique(cols, axis=0):
         yield tuple(int(v) for v in key), np.flatnonzero(np.all(cols == key, axis=1))

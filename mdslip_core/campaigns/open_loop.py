@@ -12,6 +12,8 @@ from mdslip_core.campaigns.common import (
     TERRAINS,
     _groups,
     _row_controls,
+    apex_step,
+    campaign_terrain,
     model_controls,
     simulate,
 )
@@ -20,7 +22,7 @@ from mdslip_core.terrain import FLAT, paper_terrain
 
 
 def open_loop_task(chunk: dict, k: float = PAPER_K, c: float = PAPER_C, n_rough: int = 1000,
-                   n_flat: int = 1000) -> dict:
+                   n_flat: int = 1000, family_seed: int = 0) -> dict:
     """Sect. 5.1 schedule for each row: ``n_rough`` strides on the row's terrain from
     y = 0, then ``n_flat`` on flat ground, with the row's fixed-point controls.
 
@@ -28,12 +30,20 @@ def open_loop_task(chunk: dict, k: float = PAPER_K, c: float = PAPER_C, n_rough:
     controls ``theta_td``, ``alpha``, ``C0``, ``C1`` (theta_td = nan: no fixed point).
     Returns per row: ``fail1``/``step1`` (failure code and stride of phase 1),
     ``fail2``/``step2`` (phase 2), final apex ``z_f``, ``ydot_f`` and
-    ``dist`` = ||w_f - w_i|| (nan if failed).
+    ``dist`` = ||w_f - w_i|| (nan if failed).  With a ``realization`` column (issue 9
+    terrain family, seed ``family_seed``; -1 = the fixed paper terrain) the terrain is that
+    realization, and ``stride`` (length of the gait's first flat stride [r0]) and
+    ``y_rough`` (distance covered on the terrain) are returned too.
     """
     n = len(chunk["z0"])
     out = {"fail1": np.zeros(n, int), "step1": np.zeros(n, int), "fail2": np.zeros(n, int),
            "step2": np.zeros(n, int), "z_f": np.full(n, np.nan), "ydot_f": np.full(n, np.nan)}
-    for (m, t), idx in _groups(chunk):
+    fam = "realization" in chunk
+    if fam:
+        out["stride"], out["y_rough"] = np.full(n, np.nan), np.full(n, np.nan)
+    for key, idx in _groups(chunk):
+        m, t = key[:2]
+        terr = campaign_terrain(t, key[2], family_seed) if fam else paper_terrain(t)
         model = paper_model(MODELS[m], k, c)
         th = np.asarray(chunk["theta_td"], float)[idx]
         has = np.isfinite(th)
@@ -43,8 +53,11 @@ def open_loop_task(chunk: dict, k: float = PAPER_K, c: float = PAPER_C, n_rough:
             continue
         ctrl = model_controls(model, _row_controls(chunk, rows))
         z0, yd0 = np.asarray(chunk["z0"], float)[rows], np.asarray(chunk["ydot0"], float)[rows]
-        z, yd, y, f1, s1 = simulate(model, paper_terrain(t), z0, yd0, np.zeros(rows.size), th[has],
+        z, yd, y, f1, s1 = simulate(model, terr, z0, yd0, np.zeros(rows.size), th[has],
                                     ctrl, n_rough)
+        if fam:
+            _, _, y1, _ = apex_step(model, z0, yd0, np.zeros(rows.size), th[has], FLAT, ctrl)
+            out["stride"][rows], out["y_rough"][rows] = y1, y
         out["fail1"][rows], out["step1"][rows] = f1, s1
         ok = f1 == 0
         ctrl_ok = {n_: v[ok] for n_, v in ctrl.items()}

@@ -88,3 +88,41 @@ def doa_figure(out: Path, summary: dict, path: Path) -> Path | None:
     fig.suptitle("Domain of attraction (green: converges to the gait *, yellow: keeps "
                  "hopping without converging, red: falls)", fontsize=9)
     return save(fig, path)
+
+
+def family_figure(data: dict, path, bins: int = 24):
+    """Issue 9: Table 4 failure rate per model against the terrain's dominant wavelength
+    (one point per terrain and realization; the fixed terrains ringed) and against the
+    ratio of each IC's stride length to the terrain period (periodic realizations)."""
+    plt = pyplot()
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    per = data["per_terrain"]
+    for m, name in enumerate(MODELS):
+        sel = per[:, 0] == m
+        fam, fixed = sel & (per[:, 2] >= 0), sel & (per[:, 2] < 0)
+        a1.scatter(per[fam, 3], per[fam, 5], s=14, color=f"C{m}", alpha=0.7, label=name)
+        a1.scatter(per[fixed, 3], per[fixed, 5], s=60, facecolors="none",
+                   edgecolors=f"C{m}", lw=1.2)
+        ok = data["periodic"] & (data["model"] == m) & np.isfinite(data["ratio"])
+        if ok.any():
+            r = data["ratio"][ok]
+            edges = np.linspace(0.0, min(float(np.max(r)), 4.0) + 1e-9, bins + 1)
+            idx = np.digitize(r, edges) - 1
+            rate = [100 * np.mean(data["fail"][ok][idx == b]) if np.any(idx == b) else np.nan
+                    for b in range(bins)]
+            a2.plot(0.5 * (edges[1:] + edges[:-1]), rate, "o-", ms=3, color=f"C{m}",
+                    label=name)
+    a1.set_xscale("log")
+    a1.set_xlabel("dominant wavelength of the terrain [r0]")
+    a1.set_ylabel("Table 4 failures [%]")
+    a1.set_title("per terrain 2-7 and realization (rings: fixed terrains)", fontsize=9)
+    for k in range(1, 5):
+        a2.axvline(k, color="0.6", ls=":", lw=0.8)
+    a2.set_xlabel("stride length / terrain period (periodic realizations)")
+    a2.set_ylabel("Table 4 failures [%] in the bin")
+    a2.set_title("per IC, binned; dotted: integer ratios (stride locks onto the period)",
+                 fontsize=9)
+    for ax in (a1, a2):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    return save(fig, path)

@@ -74,3 +74,31 @@ def test_tdslip_fixed_point_balances_damping_with_hip_work():
 def test_dispatch_rejects_unknown_models():
     with pytest.raises(ValueError, match="model must be"):
         fixed_point(object(), Apex(1.2, 2.0))
+
+
+def test_tdslip_has_an_unstable_fixed_point_at_low_speed():
+    """Issue 8 D4: at apex (1.2, 0.141) TD-SLIP does have a fixed point, on a branch with
+    theta_dot_td > 0 and alpha < 0 (unstable).  Found by the campaign's batched
+    Gauss-Newton and confirmed on the independent scalar (ODE) map."""
+    import math
+
+    import numpy as np
+
+    from mdslip_core.campaigns.gaits import apex_jacobian, solve_gait, spectral_radius
+    from mdslip_core.models import paper_model
+    from mdslip_core.state import Apex
+    m = paper_model("TD-SLIP")
+    z0, y0 = 1.2, 0.141
+    one = np.ones(1)
+    u, res = solve_gait(m, z0 * one, y0 * one, ("theta_td", "alpha"),
+                        {"theta_td": 0.7 * one, "alpha": -2.5 * one})
+    th, alpha = float(u["theta_td"][0]), float(u["alpha"][0])
+    assert res[0] <= 1e-12
+    r = m.apex_map(Apex(z0, y0), th, alpha=alpha)
+    assert r.ok and math.hypot(r.apex.z / z0 - 1, r.apex.ydot / y0 - 1) <= 1e-9
+    zd = -math.sqrt(2 * (z0 - math.cos(th)))
+    assert -y0 * math.cos(th) - zd * math.sin(th) > 0.4   # theta_dot at touchdown > 0
+    assert alpha < -2.0
+    rho = spectral_radius(apex_jacobian(m, z0 * one, y0 * one, u["theta_td"],
+                                        {"alpha": u["alpha"]}))
+    assert rho[0] > 1.5  # unstable

@@ -41,6 +41,12 @@ def add_commands(sub) -> None:
                    help="strides per closed-loop run (default 10; --quick 5)")
     p.add_argument("--planner", choices=("both",) + cp.PLANNER_MODES, default="both",
                    help="table 7: blind (the paper's), terrain-aware, or both (default)")
+    p.add_argument("--terrain-family", type=int, default=None, metavar="K",
+                   help="run over K seeded Table 3 realizations of each rough terrain 2-7 "
+                        "(issue 9) besides the fixed ones; reports the family's median and "
+                        "10-90%% range of every entry and the share of realizations in which "
+                        "the paper's claims hold")
+    p.add_argument("--seed", type=int, default=0, help="seed of --terrain-family (default 0)")
     p.set_defaults(func=run_campaign)
 
     p = sub.add_parser("doa", formatter_class=fmt,
@@ -182,6 +188,8 @@ def gaits(args, s, ex) -> dict:
 def run_campaign(args) -> int:
     s = settings(args)
     t0 = time.perf_counter()
+    if getattr(args, "terrain_family", None) is not None:
+        return _run_family(args, s, t0)
     with executor(args) as ex:
         if args.table == 7:  # the planner needs no gait: it solves every stride itself
             summary = _deadbeat(args, s, ex)
@@ -197,6 +205,98 @@ def run_campaign(args) -> int:
     _save(out_dir(args) / name, summary)
     _print_tables(summary, args.table)
     return 0
+
+
+def _run_family(args, s, t0) -> int:
+    """Tables 4-6 (one open-loop run) or 7 over the issue 9 terrain family."""
+    from mdslip_core.campaigns import family as fam
+    K, seed = int(args.terrain_family), int(args.seed)
+    if not 1 <= K <= 1000 or seed < 0:
+        raise ValueError(f"--terrain-family must be in [1, 1000] and --seed >= 0, got {K}, "
+                         f"{seed}")
+    out = out_dir(args)
+    tag = f"family_K{K}_seed{seed}"
+    info = _family_info(K, seed)
+    with executor(args) as ex:
+        if args.table == 7:
+            mode = "blind" if args.planner == "both" else args.planner
+            z, yd = cp.ic_grid(*s["grid"])
+            table = fam.family_deadbeat_table(z, yd, K)
+            cfg = {"stage": f"{tag}_deadbeat_{mode}", "family": [K, seed],
+                   **{k: s[k] for k in ("k", "c", "grid", "deadbeat_strides")}}
+            task = partial(cp.deadbeat_task, k=s["k"], c=s["c"], n_strides=s["deadbeat_strides"],
+                           mode=mode, family_seed=seed)
+            res = _run(args, f"{tag}_deadbeat_{mode}", task, table, cfg,
+                       f"family deadbeat ({mode})", ex)
+            np.savez_compressed(out / f"{tag}_deadbeat_{mode}.npz", **table, **res)
+            summary = fam.family_deadbeat_summary(table, res, K)
+            summary["planner"] = mode
+            name = f"{tag}_deadbeat.json"
+        else:
+            g = gaits(args, s, ex)
+            table = fam.family_open_loop_table(g, K)
+            cfg = {"stage": f"{tag}_open_loop", "family": [K, seed],
+                   **{k: s[k] for k in ("k", "c", "grid", "strides", "flat_strides")}}
+            task = partial(cp.open_loop_task, k=s["k"], c=s["c"], n_rough=s["strides"],
+                           n_flat=s["flat_strides"], family_seed=seed)
+            res = _run(args, f"{tag}_open_loop", task, table, cfg, "family open loop", ex)
+            np.savez_compressed(out / f"{tag}_open_loop.npz", **table, **res)
+            summary = fam.family_open_loop_summary(table, res, K)
+            longest = float(np.nanmax(res["y_rough"], initial=0.0))
+            summary["longest_run_r0"] = longest
+            from mdslip_core.cli.figures import family_figure
+            data = fam.failure_vs_shape(table, res, info)
+            summary["figure"] = str(family_figure(data, out / f"{tag}_failure_vs_shape.png"))
+            name = f"{tag}_open_loop.json"
+    summary.update(settings=s, seed=seed, seconds=time.perf_counter() - t0,
+                   workers=args.workers or os.cpu_count(),
+                   terrains={f"{t}#{r}": {"dominant_wavelength": lam, "period": P}
+                             for (t, r), (lam, P) in info.items()},
+                   chunks=dict(vars(args).get("chunk_stats", {})))
+    _save(out / name, summary)
+    print(format_family_summary(summary, args.table))
+    return 0
+
+
+def _family_info(K, seed) -> dict:
+    """{(terrain, realization): (dominant wavelength, period)}, -1 = the fixed terrain."""
+    from mdslip_core.campaigns.common import campaign_terrain
+    from mdslip_core.terrain.family import dominant_wavelength
+    info = {}
+    for t in range(2, 8):
+        for r in range(-1, K):
+            terr = campaign_terrain(t, r, seed)
+            lam = getattr(terr, "dominant_wavelength", None) or dominant_wavelength(terr)
+            info[(t, r)] = (float(lam), float(terr.period))
+    return info
+
+
+def format_family_summary(summary, table: int) -> str:
+    """The family tables as text: paper | fixed | median [p10, p90] | inside."""
+    lines = []
+    if table == 7:
+        lines.append(f"Table 7 over the terrain family (K = {summary['K']}, "
+                     f"{summary['planner']} planner): mean P_a [%] of clean runs")
+        for name, row in summary["entries"].items():
+            for t, c in row.items():
+                a = c["P_a"]
+                lines.append(f"  {name:8s} T{t}: paper {a['paper']:.3g}  fixed {a['fixed']:.3g}"
+                             f"  family {a['median']:.3g} [{a['p10']:.3g}, {a['p90']:.3g}]"
+                             f"  {'inside' if a['inside'] else 'outside'}  unconverged "
+                             f"{c['unconverged']['median']:.1f}%")
+    else:
+        for key in ("4", "5", "6"):
+            lines.append(f"Table {key} over the terrain family (K = {summary['K']}) [%]")
+            for name, row in summary["entries"][key].items():
+                for t, e in row.items():
+                    lines.append(f"  {name:8s} T{t}: paper {e['paper']:6.2f}  fixed "
+                                 f"{e['fixed']:6.2f}  family {e['median']:6.2f} "
+                                 f"[{e['p10']:6.2f}, {e['p90']:6.2f}]  "
+                                 f"{'inside' if e['inside'] else 'outside'}")
+    for label, c in summary["claims"].items():
+        lines.append(f"claim {label}: holds in {c['holds']}/{c['cases']} (terrain, "
+                     f"realization) cases = {100 * c['share']:.0f}%")
+    return "\n".join(lines)
 
 
 def _fp_summary(g) -> dict:

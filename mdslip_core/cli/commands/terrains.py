@@ -161,7 +161,7 @@ def format_family(rows) -> str:
     lines = ["Terrain family (issue 9): every realization against Table 3 (var: "
              "Bessel-corrected, N per 8 r0 window)", head, "-" * len(head)]
     n_ok = 0
-    for n, t, s, win_ok, n_win, (pm, pv, pp) in rows:
+    for _n, t, s, win_ok, n_win, (pm, pv, pp) in rows:
         ok = _match(s.mean, pm) and _match(s.sample_variance, pv) and _match(s.power, pp)
         n_ok += ok and win_ok == n_win
         period = "non-per." if t.period > 10000 else f"{t.period:.3g}"
