@@ -199,10 +199,32 @@ def write_report(out: Path, doc: Path, figures: Path) -> Path:
                   "ydot = 3.2 from that apex, 5 strides (paper Fig 14). Markers: apexes; "
                   "dashed: desired height.", ""]
     lines += _beyond(doa, en, rel["doa"])
+    lines += _family_from(out, doc, figures)
     lines += _deviations(ol, db)
     doc.parent.mkdir(parents=True, exist_ok=True)
     doc.write_text("\n".join(lines) + "\n")
     return doc
+
+
+def _family_from(out: Path, doc: Path, figures: Path) -> list[str]:
+    """The issue 9 section from the newest ``family_*_open_loop.json`` in ``out`` (if any),
+    with its Table 7 counterpart and figure (copied into ``figures``)."""
+    import shutil
+    found = sorted(out.glob("family_K*_open_loop.json"))
+    if not found:
+        return []
+    ol = json.loads(found[-1].read_text())
+    tag = found[-1].name[:-len("_open_loop.json")]
+    db = _load(out, f"{tag}_deadbeat.json")
+    fig = None
+    src = out / f"{tag}_failure_vs_shape.png"
+    if src.exists():
+        figures.mkdir(parents=True, exist_ok=True)
+        dst = figures / "family_failure_vs_shape.png"
+        shutil.copyfile(src, dst)
+        fig = _relpath(dst, doc.parent)
+    return (["## Do the conclusions survive other Table 3 terrains? (issue 9)", ""]
+            + family_section(ol, db, fig))
 
 
 def _relpath(path: Path, start: Path) -> str:
@@ -422,3 +444,79 @@ def _deviations(ol, db) -> list[str]:
                   "several points between grid sizes (the paper reports the same for 100 vs "
                   "1000 strides).", ""]
     return lines
+
+
+# -- issue 9: the terrain family ------------------------------------------------------
+def family_section(ol: dict, db: dict | None = None, figure: str | None = None) -> list[str]:
+    """Tables 4-6 (and 7) over the terrain family: paper | ours on the fixed terrain |
+    family median [10 %, 90 %] | paper inside the band; claim shares per terrain."""
+    s = ol["settings"]
+    size = (f"{s['grid'][0]} x {s['grid'][1]} ICs, {s['strides']} terrain + "
+            f"{s['flat_strides']} flat strides, K = {ol['K']} realizations (seed {ol['seed']}) "
+            f"of each terrain 2-7 plus the fixed terrains, {ol['workers']} workers, "
+            f"{ol['seconds'] / 60:.1f} min wall time")
+    lines = [f"> **REDUCED RUN** ({size}), not the paper's 100 x 100 ICs and 1000 + 1000 "
+             "strides. The longest distance covered on a terrain was "
+             f"{ol.get('longest_run_r0', float('nan')):.0f} r0, so the non-periodic "
+             "realizations (period 16384 r0) never repeat within a run.", ""]
+    n_in, n_all = 0, 0
+    for key, title in (("4", "failures on the terrain"), ("5", "failures, terrain + flat"),
+                       ("6", "accepted as fixed-point gaits")):
+        lines += [f"**Table {key}** ({title}) [%]: paper | ours, fixed terrain | family "
+                  "median [10 %, 90 %]", "",
+                  "| model | " + " | ".join(f"T{t}" for t in range(2, 8)) + " |",
+                  "|---|" + "---|" * 6]
+        for name, row in ol["entries"][key].items():
+            cells = []
+            for t in range(2, 8):
+                e = row.get(str(t), row.get(t))
+                n_all += 1
+                n_in += bool(e["inside"])
+                mark = "**in**" if e["inside"] else "out"
+                cells.append(f"{e['paper']:.1f} / {e['fixed']:.1f} / {e['median']:.1f} "
+                             f"[{e['p10']:.1f}, {e['p90']:.1f}] {mark}")
+            lines.append(f"| {name} | " + " | ".join(cells) + " |")
+        lines.append("")
+    lines += [f"Paper values inside the family's 10-90 % band: **{n_in} of {n_all}** "
+              "entries of Tables 4-6.", ""]
+    lines += _claim_lines(ol["claims"], {"ordering": "MD-SLIP < TD-SLIP < SLIP in Table 4 "
+                                         "failures", "returns_most": "MD-SLIP returns most "
+                                         "(Table 6)"})
+    if db:
+        lines += [f"**Table 7** (mean P_a [%] of clean runs, {db['planner']} planner, "
+                  f"{db['settings']['grid'][0]} x {db['settings']['grid'][1]} ICs, "
+                  f"{db['settings']['deadbeat_strides']} strides, K = {db['K']}): paper | "
+                  "fixed | family median [10 %, 90 %]", "",
+                  "| model | " + " | ".join(f"T{t}" for t in range(2, 8)) + " |",
+                  "|---|" + "---|" * 6]
+        for name, row in db["entries"].items():
+            cells = []
+            for t in range(2, 8):
+                a = row.get(str(t), row.get(t))["P_a"]
+                cells.append(f"{a['paper']:.3g} / {a['fixed']:.3g} / {a['median']:.3g} "
+                             f"[{a['p10']:.3g}, {a['p90']:.3g}] "
+                             f"{'**in**' if a['inside'] else 'out'}")
+            lines.append(f"| {name} | " + " | ".join(cells) + " |")
+        lines.append("")
+        lines += _claim_lines(db["claims"], {"tracks_best": "MD-SLIP tracks best (lowest "
+                                             "mean P_a, Table 7)"})
+    if figure:
+        lines += [f"![failure rate against the terrain's shape]({figure})", ""]
+    return lines
+
+
+def _claim_lines(claims, labels) -> list[str]:
+    lines = ["| claim | share of (terrain, realization) cases | per terrain 2-7 (holds / K; "
+             "fixed terrain) |", "|---|---:|---|"]
+    for key, label in labels.items():
+        c = claims[key]
+        per = []
+        for t in range(2, 8):
+            row = c["terrains"].get(str(t), c["terrains"].get(t))
+            if row is None:
+                continue
+            per.append(f"T{t} {sum(row['per_realization'])}/{len(row['per_realization'])}"
+                       f" ({'yes' if row['fixed'] else 'no'})")
+        lines.append(f"| {label} | {100 * c['share']:.0f} % ({c['holds']}/{c['cases']}) | "
+                     + ", ".join(per) + " |")
+    return lines + [""]

@@ -343,3 +343,49 @@ def test_table7_counts_unconverged_plans_apart():
     assert cell["n"] == 2 and cell["n_unconverged"] == 1
     assert cell["P_z"] == (2.0, 1.0) and cell["P_a"] == (3.0, 1.0)
     assert cell["P_z_unconverged"] == (500.0, 0.0)
+
+
+# -- issue 9: Tables 4-7 over the terrain family -----------------------------------
+def test_family_summary_bands_and_claims_by_hand():
+    """Median / 10-90 % band over realizations, the fixed terrain apart, and the
+    per-realization claims, on a hand-made result (3 models x terrain 2 x 3 realizations
+    plus the fixed one)."""
+    from mdslip_core.campaigns.family import family_open_loop_summary
+    rows = [(m, r) for m in range(3) for r in (-1, 0, 1, 2)]
+    table = {"model": np.repeat([m for m, _ in rows], 10),
+             "terrain": np.full(10 * len(rows), 2),
+             "realization": np.repeat([r for _, r in rows], 10)}
+    # failures per (model, realization) out of 10 ICs: SLIP 9, TD 5 (r=1: 9), MD 1..3
+    nfail = {(0, -1): 8, (0, 0): 9, (0, 1): 9, (0, 2): 9, (1, -1): 5, (1, 0): 5, (1, 1): 9,
+             (1, 2): 5, (2, -1): 2, (2, 0): 1, (2, 1): 2, (2, 2): 3}
+    fail1 = np.concatenate([np.r_[np.ones(nfail[k], int), np.zeros(10 - nfail[k], int)]
+                            for k in rows])
+    res = {"fail1": fail1, "fail2": np.zeros_like(fail1),
+           "dist": np.where(fail1 == 0, 0.0, np.nan)}
+    s = family_open_loop_summary(table, res, 3)
+    md = s["entries"]["4"]["MD-SLIP"][2]
+    assert md["fixed"] == 20.0 and md["median"] == 20.0
+    assert md["p10"] == pytest.approx(12.0) and md["p90"] == pytest.approx(28.0)
+    assert md["inside"] is True  # the paper's 21.20 lies in [12, 28]
+    assert s["entries"]["4"]["SLIP"][2]["inside"] is False  # 83.35 outside [90, 90]
+    # ordering MD < TD < SLIP fails only in realization 1 (TD = SLIP = 90 %)
+    c = s["claims"]["ordering"]
+    assert c["terrains"][2]["per_realization"] == [True, False, True]
+    assert (c["holds"], c["cases"]) == (2, 3)
+    assert s["claims"]["returns_most"]["share"] == 1.0
+
+
+@pytest.mark.slow  # a (tiny) reduced campaign: gaits, 36 runs, figure; ~8-16 s here
+def test_cli_family_campaign_is_resumable(tmp_path, capsys):
+    args = ["campaign", "--table", "4", "--grid", "1", "1", "--strides", "2",
+            "--flat-strides", "2", "--terrain-family", "1", "--seed", "0", "--workers", "1",
+            "--out", str(tmp_path)]
+    assert main(args) == 0
+    first = json.loads((tmp_path / "family_K1_seed0_open_loop.json").read_text())
+    assert first["chunks"]["family_K1_seed0_open_loop"]["computed"] >= 1
+    assert set(first["entries"]) == {"4", "5", "6"}
+    assert "claim ordering" in capsys.readouterr().out
+    assert main(args) == 0  # resumed: every chunk loaded from disk, same tables
+    again = json.loads((tmp_path / "family_K1_seed0_open_loop.json").read_text())
+    assert again["chunks"]["family_K1_seed0_open_loop"]["computed"] == 0
+    assert again["entries"] == first["entries"]
