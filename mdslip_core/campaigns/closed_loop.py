@@ -263,6 +263,8 @@ def deadbeat_summary(table: dict, res: dict) -> dict:
         out[name] = {}
         for t in np.unique(table["terrain"]):
             sel = (table["model"] == m) & (table["terrain"] == t)
+            if not sel.any():
+                continue
             done = sel & (res["failure"] == 0)
             clean, flagged = done & (unconv == 0), done & (unconv > 0)
             cell = {"failed": 100.0 * float(np.mean(res["failure"][sel] != 0)),
