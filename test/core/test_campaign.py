@@ -118,7 +118,35 @@ def test_campaign_gaits_are_fixed_points_of_the_scalar_map(md_gaits):
         res = model.apex_map(Apex(z[i], yd[i]), g["theta_td"][i], C0=g["C0"][i], C1=g["C1"][i])
         assert res.ok
         assert abs(res.apex.z - z[i]) < 1e-8 and abs(res.apex.ydot - yd[i]) < 1e-8
-    assert np.all(g["rho"][ok] <= 1.0 + 1e-6)  # never worse than the symmetric gait (rho = 1)
+    # eq 43 is never worse than the symmetric gait it starts from.  The symmetric gait has
+    # the neutral eigenvalue 1 and usually |lambda_2| <= 1, but not always: at the slow
+    # corner (1.01, 0.032), found since issue 8 D1, lambda = (1, 1.227) and no family
+    # point does better.
+    from mdslip_core.campaigns.gaits import apex_jacobian, spectral_radius, symmetric_gait
+    sym, _ = symmetric_gait(model, z[ok], yd[ok])
+    zero = {"C0": 0 * sym, "C1": 0 * sym}
+    lam = np.linalg.eigvals(apex_jacobian(model, z[ok], yd[ok], sym, zero))
+    assert np.all(np.min(np.abs(np.abs(lam) - 1.0), axis=1) < 1e-5)  # neutral direction
+    assert np.all(g["rho"][ok] <= spectral_radius(apex_jacobian(model, z[ok], yd[ok], sym,
+                                                                zero)) + 1e-6)
+
+
+@pytest.mark.parametrize("apex", [(1.1, 0.1415), (1.19, 0.251), (1.01, 0.032)])
+def test_slow_symmetric_gaits_are_exact_fixed_points(apex):
+    """Issue 8 D1: the scan + least-squares solve alone stalled at |e| ~ 1e-4..1e-2 for
+    these slow apexes (ydot <= 0.47); the exact symmetric root (eqs 34-36) is a fixed
+    point of the stride map, checked here on the independent scalar map."""
+    from mdslip_core.campaigns.gaits import symmetric_gait
+    model = cp.paper_model("MD-SLIP")
+    z, yd = np.array([apex[0]]), np.array([apex[1]])
+    th, res = symmetric_gait(model, z, yd)
+    assert np.isfinite(th[0]) and res[0] <= 1e-12
+    assert th[0] == model.symmetric_theta_td(Apex(*apex))
+    out = model.apex_map(Apex(*apex), th[0], C0=0.0, C1=0.0)
+    assert out.ok
+    assert math.hypot(out.apex.z / apex[0] - 1, out.apex.ydot / apex[1] - 1) <= 1e-12
+    g = cp.gait_controls("MD-SLIP", z, yd)  # the campaign's gait stage now keeps it
+    assert np.isfinite(g["theta_td"][0]) and g["residual"][0] <= cp.FP_RTOL
 
 
 def test_batch_eq43_agrees_with_the_scalar_optimiser():
@@ -260,3 +288,104 @@ def test_energy_of_periodic_gaits_balances_and_the_passive_slip_does_no_work(md_
     sl = np.isfinite(e["stride"][z.size:])
     assert sl.any()
     np.testing.assert_array_equal(e["positive"][z.size:][sl], 0.0)
+
+
+# -- issue 8 D2/D3: terrain-aware MD-SLIP spare rule, unconverged plans -------------
+def test_terrain_spare_rule_uses_the_ground_at_the_toe():
+    """The spare angle is the symmetric angle over the ground where the toe lands: a
+    fixed point of toe position -> ground height -> angle, checked with the exact
+    scalar root at that height."""
+    from mdslip_core.terrain import paper_terrain
+    model, T = cp.paper_model("MD-SLIP"), paper_terrain(5)
+    z, yd, y = np.array([1.6, 1.3]), np.array([2.0, 1.0]), np.array([0.7, 3.1])
+    th, ok, h = cp.symmetric_angle(model, z, yd, None, T, y, return_ground=True)
+    assert np.all(ok)
+    for i in range(2):
+        # the toe of a ballistic fall onto ground h with angle theta lands where z_g = h
+        t_fall = math.sqrt(2 * (z[i] - h[i] - math.cos(th[i])))
+        assert float(T.height(y[i] + yd[i] * t_fall + math.sin(th[i]))) == pytest.approx(
+            h[i], abs=1e-9)
+        assert h[i] != pytest.approx(float(T.height(y[i])), abs=1e-3)  # not the apex ground
+        h_i = h[i]
+        # theta is the symmetric gait over that ground: a flat-ground fixed point there
+        out = model.apex_map(Apex(z[i] - h_i, yd[i]), th[i], C0=0.0, C1=0.0)
+        assert math.hypot(out.apex.z / (z[i] - h_i) - 1, out.apex.ydot / yd[i] - 1) <= 1e-8
+        assert th[i] == pytest.approx(model.symmetric_theta_td(Apex(z[i] - h_i, yd[i])),
+                                      abs=1e-5)
+    # an apex below the ground cannot have a symmetric angle: reported, not guessed
+    th, ok = cp.symmetric_angle(model, np.array([0.2]), np.array([1.0]), None, T,
+                                np.array([0.0]))
+    assert not ok[0]
+
+
+def test_terrain_planner_now_tracks_a_case_that_failed_apex_below_touchdown():
+    """Terrain 5, IC (1.1, 3.2) as its own target: the old spare rule (ground under the
+    apex, no fallback) failed APEX_BELOW_TOUCHDOWN; now every plan converges and the
+    hopper tracks the target exactly (terrain-aware prediction = true map)."""
+    from mdslip_core.terrain import paper_terrain
+    model = cp.paper_model("MD-SLIP")
+    z, yd = np.array([1.1]), np.array([3.2])
+    run = cp.closed_loop(model, paper_terrain(5), z, yd, (z, yd), 6, mode="terrain")
+    assert run["failure"][0] == 0 and run["unconverged"][0] == 0
+    assert run["plan_residual"][0] <= 1e-9
+    e = cp.tracking_errors_rows(run["z"][:, 1:], run["ydot"][:, 1:], z, yd)
+    assert e["P_a"][0] < 1e-6
+
+
+def test_table7_counts_unconverged_plans_apart():
+    """D3: runs that completed with an unconverged plan are counted, not averaged in."""
+    table = {"model": np.zeros(4, int), "terrain": np.full(4, 2)}
+    res = {"failure": np.array([0, 0, 0, 3]), "unconverged": np.array([0, 0, 2, 0]),
+           "P_z": np.array([1.0, 3.0, 500.0, np.nan]), "P_ydot": np.array([1.0, 1.0, 9.0, 0]),
+           "P_a": np.array([2.0, 4.0, 600.0, np.nan])}
+    cell = cp.deadbeat_summary(table, res)["SLIP"][2]
+    assert cell["failed"] == 25.0 and cell["unconverged"] == 25.0
+    assert cell["n"] == 2 and cell["n_unconverged"] == 1
+    assert cell["P_z"] == (2.0, 1.0) and cell["P_a"] == (3.0, 1.0)
+    assert cell["P_z_unconverged"] == (500.0, 0.0)
+
+
+# -- issue 9: Tables 4-7 over the terrain family -----------------------------------
+def test_family_summary_bands_and_claims_by_hand():
+    """Median / 10-90 % band over realizations, the fixed terrain apart, and the
+    per-realization claims, on a hand-made result (3 models x terrain 2 x 3 realizations
+    plus the fixed one)."""
+    from mdslip_core.campaigns.family import family_open_loop_summary
+    rows = [(m, r) for m in range(3) for r in (-1, 0, 1, 2)]
+    table = {"model": np.repeat([m for m, _ in rows], 10),
+             "terrain": np.full(10 * len(rows), 2),
+             "realization": np.repeat([r for _, r in rows], 10)}
+    # failures per (model, realization) out of 10 ICs: SLIP 9, TD 5 (r=1: 9), MD 1..3
+    nfail = {(0, -1): 8, (0, 0): 9, (0, 1): 9, (0, 2): 9, (1, -1): 5, (1, 0): 5, (1, 1): 9,
+             (1, 2): 5, (2, -1): 2, (2, 0): 1, (2, 1): 2, (2, 2): 3}
+    fail1 = np.concatenate([np.r_[np.ones(nfail[k], int), np.zeros(10 - nfail[k], int)]
+                            for k in rows])
+    res = {"fail1": fail1, "fail2": np.zeros_like(fail1),
+           "dist": np.where(fail1 == 0, 0.0, np.nan)}
+    s = family_open_loop_summary(table, res, 3)
+    md = s["entries"]["4"]["MD-SLIP"][2]
+    assert md["fixed"] == 20.0 and md["median"] == 20.0
+    assert md["p10"] == pytest.approx(12.0) and md["p90"] == pytest.approx(28.0)
+    assert md["inside"] is True  # the paper's 21.20 lies in [12, 28]
+    assert s["entries"]["4"]["SLIP"][2]["inside"] is False  # 83.35 outside [90, 90]
+    # ordering MD < TD < SLIP fails only in realization 1 (TD = SLIP = 90 %)
+    c = s["claims"]["ordering"]
+    assert c["terrains"][2]["per_realization"] == [True, False, True]
+    assert (c["holds"], c["cases"]) == (2, 3)
+    assert s["claims"]["returns_most"]["share"] == 1.0
+
+
+@pytest.mark.slow  # a (tiny) reduced campaign: gaits, 36 runs, figure; ~8-16 s here
+def test_cli_family_campaign_is_resumable(tmp_path, capsys):
+    args = ["campaign", "--table", "4", "--grid", "1", "1", "--strides", "2",
+            "--flat-strides", "2", "--terrain-family", "1", "--seed", "0", "--workers", "1",
+            "--out", str(tmp_path)]
+    assert main(args) == 0
+    first = json.loads((tmp_path / "family_K1_seed0_open_loop.json").read_text())
+    assert first["chunks"]["family_K1_seed0_open_loop"]["computed"] >= 1
+    assert set(first["entries"]) == {"4", "5", "6"}
+    assert "claim ordering" in capsys.readouterr().out
+    assert main(args) == 0  # resumed: every chunk loaded from disk, same tables
+    again = json.loads((tmp_path / "family_K1_seed0_open_loop.json").read_text())
+    assert again["chunks"]["family_K1_seed0_open_loop"]["computed"] == 0
+    assert again["entries"] == first["entries"]
