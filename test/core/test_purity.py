@@ -27,9 +27,10 @@ def test_core_modules_load_no_plotting_progress_or_ros():
             f"for m in {mods!r}: importlib.import_module(m)\n"
             f"print(json.dumps(sorted({{n.split('.')[0] for n in sys.modules}} & "
             f"set({list(FORBIDDEN)!r}))))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         timeout=300, check=True).stdout
-    assert json.loads(out.strip().splitlines()[-1]) == []
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=300)
+    assert run.returncode == 0, f"importing the core modules failed:\n{run.stderr[-3000:]}"
+    assert json.loads(run.stdout.strip().splitlines()[-1]) == []
 
 
 def test_no_core_module_outside_cli_imports_argparse():
