@@ -44,7 +44,7 @@ sys.path.insert(0, ROOT)
 
 from mdslip_core import MDSLIP, Apex, Flat  # noqa: E402
 from mdslip_core.engine import batch_mdslip, mdslip_stride  # noqa: E402
-from mdslip_core.engine import stride as kernels  # noqa: E402
+from mdslip_core.engine import mdslip as kernels  # noqa: E402
 from mdslip_core.engine.terrain import encode  # noqa: E402
 
 

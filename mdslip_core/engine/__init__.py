@@ -1,22 +1,35 @@
-"""Compiled stride engine (numba): MD-SLIP apex -> apex strides on any terrain.
+"""Compiled stride engine (numba): apex -> apex strides of SLIP, TD-SLIP and MD-SLIP.
 
-Replaces the numpy batch engine for MD-SLIP.  Every stride runs the scalar map's
-algorithm (``MDSLIP(k, c).apex_map``) in compiled code, per hopper, so one kernel
-serves a single stride, a ``prange`` batch and a multi-stride run, bit for bit::
+Every stride runs the scalar map's algorithm (``model.apex_map``) in compiled code, per
+hopper, so one kernel serves a single stride, a ``prange`` batch and a multi-stride run,
+bit for bit::
 
     from mdslip_core.engine import mdslip_stride, batch_mdslip, run_strides, encode
     r = mdslip_stride(z=1.3, ydot=1.0, theta_td=0.25, k=36.0, c=0.5, C0=0.0, C1=0.0)
     b = batch_mdslip(z_array, ydot_array, theta_array, k=36.0, terrain=paper_terrain(4))
     run = run_strides(z_array, ydot_array, theta_array, n_strides=100, k=36.0)
 
-Terrains are passed as objects or as pre-encoded ``encode(terrain)`` pairs; the
-compiled :func:`height` reproduces ``terrain.height`` bit for bit.  Failure codes
-are those of :class:`mdslip_core.Failure`.  Kernels are cached on disk
-(``cache=True``): the first call in a fresh environment compiles (tens of seconds),
-later processes load the cache.
+Units: dimensionless (paper Table 1).  Bit-identity contract: terrain heights
+(:func:`height`) and touchdown times are the Python maps' bits; stance values agree
+with the scalar maps to rounding (MD-SLIP ~1e-14, SLIP/TD-SLIP ~1e-12); a hopper gets the
+same bits from a single stride, a batch (parallel or serial) or a run.  Failure codes are
+those of :class:`mdslip_core.Failure`.  Kernels are cached on disk (``cache=True``): the
+first call in a fresh environment compiles (tens of seconds), later processes load it.
 
-Modules: :mod:`.terrain` (encoding, ``height``), :mod:`.stride` (kernels),
-:mod:`.api` (validated wrappers), :mod:`.agreement` (scalar-map comparison harness).
+Modules, bottom up:
+
+* :mod:`.terrain` terrain encoding, compiled ``height`` (bit-identical to Python);
+* :mod:`.flight` failure codes, stride record fields, brentq, descent and ascent;
+* :mod:`.closed_form` MD-SLIP closed-form stance (eqs 13-27), symmetric angle (eqs 34-36);
+* :mod:`.mdslip` MD-SLIP liftoff search, body clearance, work, the MD-SLIP stride;
+* :mod:`.stance_rhs` SLIP / TD-SLIP stance ODE (eqs 5-6, 10);
+* :mod:`.dop853` scipy's DOP853 tableau, step, error norm and dense output;
+* :mod:`.ode_stance` SLIP / TD-SLIP stance: events, integration, t_f secant, kernels;
+* :mod:`.hopper` one stride / batch / run kernel set for every model;
+* :mod:`.inputs` argument validation shared by the wrappers;
+* :mod:`.api` validated wrappers, every-model entry points, parallel-or-serial launch;
+* :mod:`.ode` stance wrappers (:func:`.ode.stance`, :func:`.ode.batch_stance`);
+* :mod:`.agreement` comparison harness against the scalar maps.
 """
 from .api import (
     EngineBatch,
@@ -27,7 +40,8 @@ from .api import (
     mdslip_stride,
     run_strides,
 )
+from .closed_form import symmetric_theta_td
 from .terrain import encode, height, heights
 
 __all__ = ["encode", "height", "heights", "mdslip_stride", "batch_mdslip", "run_strides",
-           "EngineStride", "EngineBatch", "EngineRun", "as_encoded"]
+           "EngineStride", "EngineBatch", "EngineRun", "as_encoded", "symmetric_theta_td"]

@@ -18,6 +18,10 @@ ground, both say success: z=1.1780958466722276, ydot=2.6060227508919516,
 theta_td=-0.008604876592012978, k=17.429433463104303, c=1.637220064357,
 C0=0.0017983280011532043, C1=0.0316832176343706 (dF/dt(0) = -1.77, F < 0 until
 t = 0.0022, first sample at t = 0.0235).  A fix belongs in both: test dF/dt(0) <= 0.
+
+Units: dimensionless (paper Table 1).  What it checks is the engine's bit-identity
+contract: failure codes identical, touchdown times the scalar map's bits, stance values
+(hence next apexes) equal to rounding.
 """
 from __future__ import annotations
 

@@ -1,20 +1,49 @@
-"""Python wrappers of the compiled stride kernels: validation, broadcasting, results."""
+"""Python wrappers of the compiled stride kernels: validation, broadcasting, results.
+
+Holds the MD-SLIP entry points (:func:`mdslip_stride`, :func:`batch_mdslip`,
+:func:`run_strides`, validated), the every-model entry points used inside the library
+(:func:`model_stride`, :func:`model_batch`, :func:`model_run`, :func:`next_apex`,
+:func:`stride_result`; inputs validated by their callers), terrain encoding helpers, and
+:func:`launch`, the one place that decides between a ``prange`` kernel and its serial
+twin (:func:`parallel_ok`).
+
+Units: dimensionless (paper Table 1).  Bit-identity contract: every entry point runs
+the per-hopper kernel :func:`.hopper.stride_into`, so a hopper gets the same bits from
+a single stride, a batch (parallel or serial, any thread count) or a run; terrain heights
+and touchdown times are the scalar map's bits, stance values agree with
+``model.apex_map`` to rounding (MD-SLIP ~1e-14, SLIP/TD-SLIP ~1e-12).
+"""
 from __future__ import annotations
 
 import math
-import numbers
 import os
 import threading
 from dataclasses import dataclass
 from typing import NamedTuple
 
+import numba
 import numpy as np
 
-from . import stride as _k
-from .terrain import encode
+from . import hopper as _h
+from .flight import STANCE_HORIZON
+from .inputs import (
+    ANGLE,
+    FINITE,
+    NONNEGATIVE,
+    OK,
+    POSITIVE,
+    broadcast,
+    check_count,
+    check_horizon,
+    check_option,
+    check_real,
+)
+from .mdslip import stride as _mdslip_stride
+from .terrain import as_encoded, encode_or_none
+from .terrain import flat_code as _flat
 
 __all__ = ["EngineStride", "EngineBatch", "EngineRun", "mdslip_stride", "batch_mdslip",
-           "run_strides", "as_encoded"]
+           "run_strides", "as_encoded", "encode_or_none", "launch", "parallel_ok"]
 
 
 class EngineStride(NamedTuple):
@@ -28,9 +57,7 @@ class EngineStride(NamedTuple):
     t_flight_down: float
     t_flight_up: float
 
-    @property
-    def ok(self) -> bool:
-        return self.failure == 0
+    ok = OK
 
 
 @dataclass
@@ -45,9 +72,7 @@ class EngineBatch:
     t_flight_down: np.ndarray
     t_flight_up: np.ndarray
 
-    @property
-    def ok(self) -> np.ndarray:
-        return self.failure == 0
+    ok = OK
 
 
 @dataclass
@@ -73,213 +98,21 @@ class EngineRun:
 
 
 # --------------------------------------------------------------------------- validation
-_RANGES = {  # name: (lo, hi, lo_open, text)
-    "z": (-math.inf, math.inf, False, "finite"),
-    "ydot": (0.0, math.inf, False, "finite and in [0, inf)"),
-    "y": (-math.inf, math.inf, False, "finite"),
-    "theta_td": (-math.pi / 2, math.pi / 2, False,
-                 f"finite and in [{-math.pi / 2}, {math.pi / 2}] rad"),
-    "k": (0.0, math.inf, True, "finite and > 0"),
-    "c": (0.0, math.inf, False, "finite and >= 0"),
-    "C0": (-math.inf, math.inf, False, "finite"),
-    "C1": (-math.inf, math.inf, False, "finite"),
-}
+_RANGES = {"z": FINITE, "ydot": (0.0, math.inf, False, "finite and in [0, inf)"),
+           "y": FINITE, "theta_td": ANGLE, "k": POSITIVE, "c": NONNEGATIVE, "C0": FINITE,
+           "C1": FINITE}
 
 
-def _check_scalar(name, value):
-    """Fast path of :func:`_check_array` for one real number."""
-    lo, hi, lo_open, text = _RANGES[name]
-    tv = type(value)
-    if tv is float or tv is np.float64:
-        v = float(value)
-        if math.isfinite(v) and (lo < v <= hi or (v == lo and not lo_open)):
-            return v
-        raise ValueError(f"{name} must be {text}, got {value!r}")
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Real, np.floating,
-                                                                     np.integer)):
-        if np.ndim(value) == 0:
-            return float(_check_array(name, value))
-        raise ValueError(f"mdslip_stride takes scalars; {name} has shape {np.shape(value)} "
-                         "(use batch_mdslip for arrays)")
-    v = float(value)
-    if not (math.isfinite(v) and lo <= v <= hi) or (lo_open and v == lo):
-        raise ValueError(f"{name} must be {text}, got {value!r}")
-    return v
-
-
-def _check_array(name, value):
-    lo, hi, lo_open, text = _RANGES[name]
-    if isinstance(value, (bool, np.bool_)):
-        raise ValueError(f"{name} must be a real number ({text}), got {value!r}")
-    try:
-        a = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be real number(s) ({text}), got {value!r}") from None
-    bad = ~np.isfinite(a) | (a < lo) | (a > hi)
-    if lo_open:
-        bad |= a == lo
-    if np.any(bad):
-        first = a[bad].flat[0] if a.ndim else float(a)
-        raise ValueError(f"{name} must be {text}, got {first!r}"
-                         + (f" (at index {np.argwhere(bad)[0].tolist()})" if a.ndim else ""))
-    return a
-
-
-def _check_horizon(horizon):
-    try:
-        h = float(horizon)
-    except (TypeError, ValueError):
-        raise ValueError(f"horizon must be a real number in (0, inf), got {horizon!r}") from None
-    if not (math.isfinite(h) and h > 0.0):
-        raise ValueError(f"horizon must be finite and in (0, inf), got {horizon!r}")
-    return h
-
-
-def as_encoded(terrain):
-    """A terrain object, or an already encoded ``(kind, params)`` pair, as that pair."""
-    if isinstance(terrain, tuple):
-        if len(terrain) == 2 and type(terrain[0]) is int and type(terrain[1]) is np.ndarray \
-                and terrain[1].dtype == np.float64 and terrain[1].ndim == 1 \
-                and terrain[1].flags.c_contiguous and 0 <= terrain[0] <= 5 \
-                and terrain[1].size >= 6:
-            return terrain  # as returned by encode()
-        if len(terrain) != 2:
-            raise ValueError("an encoded terrain is a (kind, params) pair")
-        kind, params = terrain
-        if isinstance(kind, bool) or not isinstance(kind, numbers.Integral) \
-                or int(kind) not in range(6):
-            raise ValueError(f"terrain kind must be an integer 0..5, got {kind!r}")
-        params = np.ascontiguousarray(params, dtype=np.float64)
-        if params.ndim != 1 or params.size < 6:
-            raise ValueError("terrain params must be a 1-D float array (see engine.terrain)")
-        return int(kind), params
-    return encode(terrain)
+def _scalar(name, value):
+    return check_real(name, value, _RANGES[name], "mdslip_stride", "batch_mdslip")
 
 
 def _inputs(z, ydot, theta_td, k, c, C0, C1, y):
-    names = ("z", "ydot", "theta_td", "k", "c", "C0", "C1", "y")
-    arrays = [_check_array(n, v) for n, v in zip(names, (z, ydot, theta_td, k, c, C0, C1, y),
-                                                  strict=True)]
-    try:
-        b = np.broadcast_arrays(*arrays)
-    except ValueError:
-        shapes = ", ".join(f"{n}{a.shape}" for n, a in zip(names, arrays, strict=True))
-        raise ValueError(f"input shapes do not broadcast: {shapes}") from None
-    shape = b[0].shape
-    flat = {n: np.ascontiguousarray(a, dtype=np.float64).ravel()
-            for n, a in zip(names, b, strict=True)}
-    return flat, shape
+    return broadcast(_RANGES, {"z": z, "ydot": ydot, "theta_td": theta_td, "k": k, "c": c,
+                               "C0": C0, "C1": C1, "y": y})
 
 
-class _threads:
-    """Temporarily set numba's thread count (None: leave it)."""
-
-    def __init__(self, n):
-        self.n = n
-
-    def __enter__(self):
-        if self.n is not None:
-            import numba
-
-            if isinstance(self.n, bool) or not isinstance(self.n, numbers.Integral) \
-                    or not 1 <= self.n <= numba.config.NUMBA_NUM_THREADS:
-                raise ValueError(f"threads must be an integer in [1, "
-                                 f"{numba.config.NUMBA_NUM_THREADS}], got {self.n!r}")
-            self.old = numba.get_num_threads()
-            numba.set_num_threads(int(self.n))
-        return self
-
-    def __exit__(self, *exc):
-        if self.n is not None:
-            import numba
-
-            numba.set_num_threads(self.old)
-
-
-# --------------------------------------------------------------------------- wrappers
-def mdslip_stride(z, ydot, theta_td, k=36.0, c=0.0, C0=0.0, C1=0.0, y=0.0, terrain=None,
-                  horizon=_k.STANCE_HORIZON) -> EngineStride:
-    """One MD-SLIP stride from apex ``(z, ydot, y)``: plain floats and an int failure code.
-
-    Same result as ``MDSLIP(k, c).apex_map(Apex(z, ydot, y), theta_td, terrain, C0=C0,
-    C1=C1)`` to rounding.  ``terrain``: a terrain object (default flat ground) or an
-    encoded ``(kind, params)`` pair from :func:`mdslip_core.engine.encode`.
-    """
-    z = _check_scalar("z", z)
-    ydot = _check_scalar("ydot", ydot)
-    theta_td = _check_scalar("theta_td", theta_td)
-    k = _check_scalar("k", k)
-    c = _check_scalar("c", c)
-    C0 = _check_scalar("C0", C0)
-    C1 = _check_scalar("C1", C1)
-    y = _check_scalar("y", y)
-    kind, params = _flat() if terrain is None else as_encoded(terrain)
-    h = horizon if horizon == _k.STANCE_HORIZON else _check_horizon(horizon)
-    r = _k.stride(z, ydot, y, theta_td, C0, C1, k, c, kind, params, h)
-    return EngineStride(float(r[0]), float(r[1]), float(r[2]), int(r[3]), float(r[4]),
-                        float(r[5]), float(r[6]))
-
-
-def batch_mdslip(z, ydot, theta_td, k=36.0, c=0.0, C0=0.0, C1=0.0, y=0.0, terrain=None,
-                 horizon=_k.STANCE_HORIZON, threads=None) -> EngineBatch:
-    """One stride of every hopper (inputs broadcast; prange over hoppers).
-
-    Hopper ``i`` gets exactly the bits :func:`mdslip_stride` gives for its inputs.
-    ``threads``: numba threads for this call (default: numba's current setting).
-    """
-    a, shape = _inputs(z, ydot, theta_td, k, c, C0, C1, y)
-    kind, params = as_encoded(_flat() if terrain is None else terrain)
-    h = _check_horizon(horizon)
-    n = a["z"].size
-    out = np.empty((6, n))
-    fail = np.empty(n, np.int64)
-    with _threads(threads):
-        _k.stride_batch(a["z"], a["ydot"], a["y"], a["theta_td"], a["C0"], a["C1"], a["k"],
-                        a["c"], kind, params, h, out, fail)
-    return EngineBatch(*(v.reshape(shape) for v in out[:3]), fail.reshape(shape),
-                       *(v.reshape(shape) for v in out[3:]))
-
-
-def run_strides(z, ydot, theta_td, n_strides, k=36.0, c=0.0, C0=0.0, C1=0.0, y=0.0,
-                terrain=None, horizon=_k.STANCE_HORIZON, record=False,
-                threads=None) -> EngineRun:
-    """Up to ``n_strides`` strides per hopper with fixed controls, all in compiled code.
-
-    A hopper stops at its first failure; the result holds the last apex it reached
-    (the start of the failing stride), the failure code and the failing stride index.
-    """
-    if isinstance(n_strides, bool) or not isinstance(n_strides, numbers.Integral) \
-            or n_strides < 0:
-        raise ValueError(f"n_strides must be an integer >= 0, got {n_strides!r}")
-    a, shape = _inputs(z, ydot, theta_td, k, c, C0, C1, y)
-    kind, params = as_encoded(_flat() if terrain is None else terrain)
-    h = _check_horizon(horizon)
-    n = a["z"].size
-    out = np.empty((4, n))
-    fail = np.empty((2, n), np.int64)
-    rec = np.full((n, int(n_strides) + 1, 3), np.nan) if record else np.empty((0, 1, 3))
-    with _threads(threads):
-        _k.run_batch(a["z"], a["ydot"], a["y"], a["theta_td"], a["C0"], a["C1"], a["k"],
-                     a["c"], kind, params, h, int(n_strides), out, fail, rec)
-    res = EngineRun(*(v.reshape(shape) for v in out[:3]), fail[0].reshape(shape),
-                    fail[1].reshape(shape), out[3].reshape(shape), int(n_strides),
-                    rec.reshape(shape + rec.shape[1:]) if record else None)
-    return res
-
-
-_FLAT_CODE = None
-
-
-def _flat():
-    global _FLAT_CODE
-    if _FLAT_CODE is None:
-        from mdslip_core import Flat
-
-        _FLAT_CODE = encode(Flat())
-    return _FLAT_CODE
-
-
-# --------------------------------------------------------------------------- every model
+# --------------------------------------------------------------------------- threads
 SERIAL = False  #: set in campaign pool workers: one engine thread per process
 _PARALLEL_PID = None
 
@@ -302,7 +135,104 @@ def parallel_ok() -> bool:
     return pid == _PARALLEL_PID
 
 
+def launch(parallel, serial, threads, *args):
+    """Run a batch kernel: ``parallel(*args)`` (``prange``) where :func:`parallel_ok`,
+    with ``threads`` numba threads for the call (None: numba's current setting), else its
+    serial twin ``serial(*args)`` on the calling thread (same per-hopper kernel, same
+    bits).  ``threads`` is validated either way."""
+    top = numba.config.NUMBA_NUM_THREADS
+    if threads is not None:
+        threads = check_option("threads", threads, 1, top, f"an integer in [1, {top}]",
+                               integer=True)
+    if not parallel_ok():
+        serial(*args)
+        return
+    if threads is None:
+        parallel(*args)
+        return
+    old = numba.get_num_threads()
+    numba.set_num_threads(threads)
+    try:
+        parallel(*args)
+    finally:
+        numba.set_num_threads(old)
+
+
+# --------------------------------------------------------------------------- MD-SLIP
+def mdslip_stride(z, ydot, theta_td, k=36.0, c=0.0, C0=0.0, C1=0.0, y=0.0, terrain=None,
+                  horizon=STANCE_HORIZON) -> EngineStride:
+    """One MD-SLIP stride from apex ``(z, ydot, y)``: plain floats and an int failure code.
+
+    Same result as ``MDSLIP(k, c).apex_map(Apex(z, ydot, y), theta_td, terrain, C0=C0,
+    C1=C1)`` to rounding.  ``terrain``: a terrain object (default flat ground) or an
+    encoded ``(kind, params)`` pair from :func:`mdslip_core.engine.encode`.
+    """
+    z = _scalar("z", z)
+    ydot = _scalar("ydot", ydot)
+    theta_td = _scalar("theta_td", theta_td)
+    k = _scalar("k", k)
+    c = _scalar("c", c)
+    C0 = _scalar("C0", C0)
+    C1 = _scalar("C1", C1)
+    y = _scalar("y", y)
+    kind, params = _flat() if terrain is None else as_encoded(terrain)
+    h = horizon if horizon == STANCE_HORIZON else check_horizon(horizon)
+    r = _mdslip_stride(z, ydot, y, theta_td, C0, C1, k, c, kind, params, h)
+    return EngineStride(float(r[0]), float(r[1]), float(r[2]), int(r[3]), float(r[4]),
+                        float(r[5]), float(r[6]))
+
+
+def batch_mdslip(z, ydot, theta_td, k=36.0, c=0.0, C0=0.0, C1=0.0, y=0.0, terrain=None,
+                 horizon=STANCE_HORIZON, threads=None) -> EngineBatch:
+    """One stride of every hopper (inputs broadcast; prange over hoppers).
+
+    Hopper ``i`` gets exactly the bits :func:`mdslip_stride` gives for its inputs.
+    ``threads``: numba threads for this call (default: numba's current setting).
+    """
+    a, shape = _inputs(z, ydot, theta_td, k, c, C0, C1, y)
+    kind, params = as_encoded(_flat() if terrain is None else terrain)
+    h = check_horizon(horizon)
+    n = a["z"].size
+    out = np.empty((n, _h.NFIELD))
+    fail = np.empty(n, np.int64)
+    launch(_h.stride_batch, _h.stride_serial, threads, _h.MDSLIP, a["z"], a["ydot"], a["y"],
+           a["theta_td"], a["C0"], a["C1"], a["k"], a["c"], kind, params, h, False, out, fail)
+
+    def col(f):
+        return np.ascontiguousarray(out[:, f]).reshape(shape)
+
+    return EngineBatch(col(_h.F_Z), col(_h.F_YD), col(_h.F_Y), fail.reshape(shape),
+                       col(_h.F_TST), col(_h.F_TD), col(_h.F_TUP))
+
+
+def run_strides(z, ydot, theta_td, n_strides, k=36.0, c=0.0, C0=0.0, C1=0.0, y=0.0,
+                terrain=None, horizon=STANCE_HORIZON, record=False,
+                threads=None) -> EngineRun:
+    """Up to ``n_strides`` strides per hopper with fixed controls, all in compiled code.
+
+    A hopper stops at its first failure; the result holds the last apex it reached
+    (the start of the failing stride), the failure code and the failing stride index.
+    """
+    n_strides = check_count("n_strides", n_strides)
+    a, shape = _inputs(z, ydot, theta_td, k, c, C0, C1, y)
+    kind, params = as_encoded(_flat() if terrain is None else terrain)
+    h = check_horizon(horizon)
+    n = a["z"].size
+    out = np.empty((4, n))
+    fail = np.empty((3, n), np.int64)
+    rec = np.full((n, n_strides + 1, 3), np.nan) if record else np.empty((0, 1, 3))
+    launch(_h.run_batch, _h.run_serial, threads, _h.MDSLIP, a["z"], a["ydot"], a["y"],
+           a["theta_td"], a["C0"], a["C1"], a["k"], a["c"], kind, params, h, n_strides,
+           False, out, fail, rec)
+    return EngineRun(*(v.reshape(shape) for v in out[:3]), fail[0].reshape(shape),
+                     fail[1].reshape(shape), out[3].reshape(shape), n_strides,
+                     rec.reshape(shape + rec.shape[1:]) if record else None)
+
+
+# --------------------------------------------------------------------------- every model
 _CODES: dict = {}  #: model class -> (kernel code, control names); filled by model_code
+
+
 def model_code(model):
     """(kernel model code, the model's control names in kernel order ``u0, u1``).
 
@@ -312,8 +242,6 @@ def model_code(model):
     from mdslip_core.models.mdslip import MDSLIP
     from mdslip_core.models.slip import SLIP, TDSLIP
 
-    from . import hopper as _h
-
     if not _CODES:
         _CODES.update({MDSLIP: (_h.MDSLIP, ("C0", "C1")), TDSLIP: (_h.ODE, ("alpha",)),
                        SLIP: (_h.ODE, ())})
@@ -322,12 +250,22 @@ def model_code(model):
     raise ValueError(f"the stride engine supports SLIP, TDSLIP and MDSLIP, got {model!r}")
 
 
-def _model_controls(model, names, controls, n):
+def _model_arrays(model, z, ydot, y, theta_td, terrain, controls):
+    """(code, z, ydot, y, theta_td, u0, u1, k, c, kind, params): flat float64 arrays of
+    one size for a batch or run of ``model``."""
+    code, names = model_code(model)
+    z = np.ascontiguousarray(z, dtype=np.float64).ravel()
+    n = z.size
+
+    def full(v):
+        return np.ascontiguousarray(np.broadcast_to(np.asarray(v, dtype=np.float64), (n,)))
+
     u = [np.zeros(n), np.zeros(n)]
     for j, name in enumerate(names):
-        u[j] = np.ascontiguousarray(np.broadcast_to(
-            np.asarray(controls.get(name, 0.0), dtype=np.float64), (n,)))
-    return u
+        u[j] = full(controls.get(name, 0.0))
+    kind, params = as_encoded(_flat() if terrain is None else terrain)
+    return (code, z, full(ydot), full(y), full(theta_td), u[0], u[1], full(model.k),
+            full(model.c), kind, params)
 
 
 def model_batch(model, z, ydot, theta_td, terrain=None, y=0.0, work=False, threads=None,
@@ -338,22 +276,24 @@ def model_batch(model, z, ydot, theta_td, terrain=None, y=0.0, work=False, threa
     Returns ``(records (n, NFIELD), failure (n,))``; record fields ``hopper.FIELDS``.
     Hopper ``i`` gets the bits :func:`model_stride` gives for its inputs.
     """
-    from . import hopper as _h
-
-    code, names = model_code(model)
-    z = np.ascontiguousarray(z, dtype=np.float64).ravel()
-    n = z.size
-    full = [np.ascontiguousarray(np.broadcast_to(np.asarray(v, dtype=np.float64), (n,)))
-            for v in (ydot, y, theta_td, model.k, model.c)]
-    u0, u1 = _model_controls(model, names, controls, n)
-    kind, params = as_encoded(_flat() if terrain is None else terrain)
+    args = _model_arrays(model, z, ydot, y, theta_td, terrain, controls)
+    n = args[1].size
     out = np.empty((n, _h.NFIELD))
     fail = np.empty(n, np.int64)
-    kernel = _h.stride_batch if parallel_ok() else _h.stride_serial
-    with _threads(threads if kernel is _h.stride_batch else None):
-        kernel(code, z, full[0], full[1], full[2], u0, u1, full[3], full[4], kind, params,
-               float(model.stance_horizon), bool(work), out, fail)
+    launch(_h.stride_batch, _h.stride_serial, threads, *args, float(model.stance_horizon),
+           bool(work), out, fail)
     return out, fail
+
+
+def _stride_row(model, names, code, z, ydot, y, theta_td, kind, params, work, controls):
+    """One stride of ``model`` (kernel ``code``, controls ``names``) into a new record."""
+    row = np.empty(_h.NFIELD)
+    fail = _h.stride_into(code, float(z), float(ydot), float(y), float(theta_td),
+                          float(controls[names[0]]) if names else 0.0,
+                          float(controls[names[1]]) if len(names) > 1 else 0.0,
+                          float(model.k), float(model.c), kind, params,
+                          float(model.stance_horizon), bool(work), row)
+    return row, int(fail)
 
 
 def model_stride(model, z, ydot, theta_td, terrain=None, y=0.0, work=False, **controls):
@@ -364,17 +304,10 @@ def model_stride(model, z, ydot, theta_td, terrain=None, y=0.0, work=False, **co
     ``model.apex_map`` to rounding (MD-SLIP ~1e-14, SLIP/TD-SLIP ~1e-12); inputs are
     not validated here beyond what the kernels need (callers validate).
     """
-    from . import hopper as _h
-
     code, names = model_code(model)
     kind, params = _flat() if terrain is None else as_encoded(terrain)
-    u0 = float(controls[names[0]]) if names else 0.0
-    u1 = float(controls[names[1]]) if len(names) > 1 else 0.0
-    row = np.empty(_h.NFIELD)
-    fail = _h.stride_into(code, float(z), float(ydot), float(y), float(theta_td), u0, u1,
-                          float(model.k), float(model.c), kind, params,
-                          float(model.stance_horizon), bool(work), row)
-    return row, int(fail)
+    return _stride_row(model, names, code, z, ydot, y, theta_td, kind, params, work,
+                       controls)
 
 
 def model_run(model, z, ydot, theta_td, n_strides, terrain=None, y=0.0, shortcut=True,
@@ -387,45 +320,16 @@ def model_run(model, z, ydot, theta_td, n_strides, terrain=None, y=0.0, shortcut
     y and time continue along the cycle to rounding.  ``EngineRun.computed`` holds the
     strides actually computed per hopper.
     """
-    from . import hopper as _h
-
-    if isinstance(n_strides, bool) or not isinstance(n_strides, numbers.Integral) \
-            or n_strides < 0:
-        raise ValueError(f"n_strides must be an integer >= 0, got {n_strides!r}")
-    code, names = model_code(model)
-    z = np.ascontiguousarray(z, dtype=np.float64).ravel()
-    n = z.size
-    full = [np.ascontiguousarray(np.broadcast_to(np.asarray(v, dtype=np.float64), (n,)))
-            for v in (ydot, y, theta_td, model.k, model.c)]
-    u0, u1 = _model_controls(model, names, controls, n)
-    kind, params = as_encoded(_flat() if terrain is None else terrain)
+    n_strides = check_count("n_strides", n_strides)
+    args = _model_arrays(model, z, ydot, y, theta_td, terrain, controls)
+    n = args[1].size
     out = np.empty((4, n))
     fail = np.empty((3, n), np.int64)
-    rec = np.empty((0, 1, 3))
-    kernel = _h.run_batch if parallel_ok() else _h.run_serial
-    with _threads(threads if kernel is _h.run_batch else None):
-        kernel(code, z, full[0], full[1], full[2], u0, u1, full[3], full[4], kind, params,
-               float(model.stance_horizon), int(n_strides), bool(shortcut), out, fail, rec)
-    res = EngineRun(out[0], out[1], out[2], fail[0], fail[1], out[3], int(n_strides))
+    launch(_h.run_batch, _h.run_serial, threads, *args, float(model.stance_horizon),
+           n_strides, bool(shortcut), out, fail, np.empty((0, 1, 3)))
+    res = EngineRun(out[0], out[1], out[2], fail[0], fail[1], out[3], n_strides)
     res.computed = fail[2]
     return res
-
-
-def encode_or_none(terrain):
-    """The engine encoding of ``terrain`` (None, or a flat ground at 0: the cached flat
-    pair), or None if the engine cannot compile it."""
-    if terrain is None:
-        return _flat()
-    if isinstance(terrain, tuple):
-        return as_encoded(terrain)
-    from mdslip_core.terrain import Flat
-
-    if type(terrain) is Flat and terrain.h == 0.0:
-        return _flat()
-    try:
-        return encode(terrain)
-    except ValueError:
-        return None
 
 
 def _fast_inputs(model, apex, theta_td, terrain, controls):
@@ -452,26 +356,24 @@ def _supported(model):
     return True
 
 
+def _scalar_map(model, apex, theta_td, terrain, controls):
+    """``model.apex_map`` itself (terrain None: flat ground), which validates."""
+    from mdslip_core.terrain import FLAT
+
+    return model.apex_map(apex, theta_td, terrain=FLAT if terrain is None else terrain,
+                          **controls)
+
+
 def next_apex(model, apex, theta_td, terrain=None, **controls):
     """(z, ydot) of the next apex of ``model.apex_map(apex, theta_td, terrain, **controls)``
     on the compiled kernel, or None if the stride fails (the inverse solvers' residual)."""
     code = _fast_inputs(model, apex, theta_td, terrain, controls)
     if code is None:
-        from mdslip_core.terrain import FLAT
-
-        r = model.apex_map(apex, theta_td, terrain=FLAT if terrain is None else terrain,
-                           **controls)
+        r = _scalar_map(model, apex, theta_td, terrain, controls)
         return (r.apex.z, r.apex.ydot) if r.ok else None
-    from . import hopper as _h
-
     m, names = _CODES[type(model)]
-    row = np.empty(_h.NFIELD)
-    kind, params = code
-    fail = _h.stride_into(m, float(apex.z), float(apex.ydot), float(apex.y), float(theta_td),
-                          float(controls[names[0]]) if names else 0.0,
-                          float(controls[names[1]]) if len(names) > 1 else 0.0,
-                          float(model.k), float(model.c), kind, params,
-                          float(model.stance_horizon), False, row)
+    row, fail = _stride_row(model, names, m, apex.z, apex.ydot, apex.y, theta_td, *code,
+                            False, controls)
     return None if fail else (float(row[0]), float(row[1]))
 
 
@@ -482,14 +384,9 @@ def stride_result(model, apex, theta_td, terrain=None, work=True, **controls):
     scalar map would reject, go to ``model.apex_map`` itself (which validates)."""
     from mdslip_core.state import Apex, Failure, PolarState, StrideResult
 
-    from . import hopper as _h
-
     code = _fast_inputs(model, apex, theta_td, terrain, controls)
     if code is None:
-        from mdslip_core.terrain import FLAT
-
-        t = FLAT if terrain is None else terrain
-        return model.apex_map(apex, theta_td, terrain=t, **controls)
+        return _scalar_map(model, apex, theta_td, terrain, controls)
     row, fail = model_stride(model, apex.z, apex.ydot, theta_td, code, apex.y, work,
                              **{n: controls.get(n, 0.0) for n in model.controls})
     fail = Failure(fail)

@@ -2,10 +2,10 @@
 
 A model is a small integer (:data:`MDSLIP`, :data:`ODE`) plus two controls ``u0, u1``:
 
-* ``MDSLIP``: ``u0, u1 = C0, C1``; the closed-form stride of :mod:`.stride`;
+* ``MDSLIP``: ``u0, u1 = C0, C1``; the closed-form stride of :mod:`.mdslip` (eqs 13-27);
 * ``ODE``: SLIP and TD-SLIP, ``u0 = alpha`` (0: passive SLIP, any ``c``), ``u1`` unused:
-  the shared descent of :mod:`.stride`, the compiled DOP853 stance of :mod:`.ode`
-  (``TDSLIP._consistent_tf`` included), the body-clearance check of
+  the shared descent of :mod:`.flight`, the compiled DOP853 stance of :mod:`.ode_stance`
+  (eqs 5-6, 10; ``TDSLIP._consistent_tf`` included), the body-clearance check of
   ``hopper._body_clearance`` on rough ground (the converged stance is integrated once
   more and its dense output sampled at the scalar map's 129 times), then the ascent.
 
@@ -16,10 +16,19 @@ map's to ~1e-14 whether or not the work terms are asked for.
 Kernels (all ``@njit(cache=True, error_model="numpy")``):
 
 * :func:`stride_into` one stride into a full record (fields :data:`FIELDS`);
-* :func:`stride_batch` the same for every hopper (``prange``);
+* :func:`stride_batch` the same for every hopper (``prange``), :func:`stride_serial` its
+  single-threaded twin;
 * :func:`run_batch` up to ``n`` strides per hopper with fixed controls, stopping at the
   first failure (``prange`` over hoppers, no Python per stride), with the exact
-  flat-ground shortcut (below).
+  flat-ground shortcut (below); :func:`run_serial` its single-threaded twin.
+
+Which of a pair runs is decided in one place, :func:`.api.launch` (numba's workqueue
+layer aborts on a ``prange`` launch from a second Python thread or a forked child).
+
+Units: dimensionless (paper Table 1).  Bit-identity contract: every batch and run calls
+the per-hopper :func:`stride_into`, so a hopper gets the same bits from one stride, a
+parallel or serial batch, or a run; terrain heights and touchdown times are the Python
+maps' bits, stance values agree with the scalar maps to rounding.
 
 **Exact shortcut.**  On flat ground the stride does not depend on ``y`` (the heights
 are one constant), so the map acts on ``(z, ydot)`` alone.  If an apex ``(z, ydot)``
@@ -36,8 +45,9 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from . import ode as _ode
-from .stride import (
+from . import ode_stance as _ode
+from .dop853 import W_ROWS
+from .flight import (
     BODY_HIT_GROUND,
     CLEARANCE_SAMPLES,
     F_DAMP,
@@ -60,16 +70,15 @@ from .stride import (
     F_Z,
     F_ZTOE,
     FIELDS,
-    FLAT,
     NFIELD,
     NONE,
     SKIP_MARGIN,
-    _descent,
-    _linspace_at,
-    _mdslip_into,
     ascend,
+    linspace_at,
+    touchdown_into,
 )
-from .terrain import height
+from .mdslip import mdslip_into
+from .terrain import FLAT, height
 
 MDSLIP, ODE = 0, 1  #: model codes
 CYCLE_MAX = 16  #: longest cycle the flat-ground shortcut looks for
@@ -87,12 +96,12 @@ def _body_hits_ode(k, c, rd_td, theta_td, thd_td, tau0, t_f, t_lo, horizon, y_to
     n = CLEARANCE_SAMPLES - 1
     ts = np.empty(CLEARANCE_SAMPLES)
     for j in range(CLEARANCE_SAMPLES):
-        ts[j] = _linspace_at(j, t_lo, n)
+        ts[j] = linspace_at(j, t_lo, n)
     xs = np.full((CLEARANCE_SAMPLES, 4), math.nan)
-    W = np.empty((_ode._W_ROWS, _ode.NWORK))
+    W = np.empty((W_ROWS, _ode.NWORK))
     res = np.empty(_ode.NWORK)
-    _ode._integrate(k, c, 1.0, theta_td, rd_td, thd_td, tau0, t_f, horizon, _ode.RTOL,
-                    _ode.ATOL, _ode.NWORK, W, res, ts, xs)
+    _ode.integrate(k, c, 1.0, theta_td, rd_td, thd_td, tau0, t_f, horizon, _ode.RTOL,
+                   _ode.ATOL, _ode.NWORK, W, res, ts, xs)
     zmax = tp[1]
     for j in range(CLEARANCE_SAMPLES):
         r = xs[j, 0]
@@ -109,28 +118,13 @@ def _body_hits_ode(k, c, rd_td, theta_td, thd_td, tau0, t_f, t_lo, horizon, y_to
 def _ode_into(z, ydot, y, theta_td, alpha, k, c, kind, tp, horizon, row):
     """One SLIP / TD-SLIP stride into ``row``: ``TDSLIP(k, c).apex_map`` (alpha = 0:
     ``SLIP(k, c).apex_map``); returns the failure code."""
-    nan = math.nan
-    for i in range(NFIELD):
-        row[i] = nan
-    s = math.sin(theta_td)
-    co = math.cos(theta_td)
-    t_d, fail = _descent(z, ydot, y, s, co, kind, tp)
+    fail, rd_td, thd_td, y_toe, z_toe = touchdown_into(z, ydot, y, theta_td, kind, tp, row)
     if fail != NONE:
         return fail
-    y_toe = y + ydot * t_d + s
-    z_toe = z - 0.5 * t_d * t_d - co
-    zd = -t_d
-    rd_td = -ydot * s + zd * co
-    thd_td = -ydot * co - zd * s
-    row[F_TD] = t_d
-    row[F_RD_TD] = rd_td
-    row[F_THD_TD] = thd_td
-    row[F_YTOE] = y_toe
-    row[F_ZTOE] = z_toe
     out = np.empty(_ode.NOUT)
     codes = np.empty(_ode.NCODE, np.int64)
-    _ode._stance_into(k, c, 1.0, theta_td, rd_td, thd_td, alpha, horizon, _ode.RTOL,
-                      _ode.ATOL, _ode.NWORK, _ode.TF_TOL, _ode.MAX_ITER, out, codes)
+    _ode.stance_into(k, c, 1.0, theta_td, rd_td, thd_td, alpha, horizon, _ode.RTOL,
+                     _ode.ATOL, _ode.NWORK, _ode.TF_TOL, _ode.MAX_ITER, out, codes)
     if codes[0] != NONE:
         return codes[0]
     t_lo = out[_ode.O_T]
@@ -151,11 +145,7 @@ def _ode_into(z, ydot, y, theta_td, alpha, k, c, kind, tp, horizon, row):
         if _body_hits_ode(k, c, rd_td, theta_td, thd_td, tau0, t_f, t_lo, horizon, y_toe,
                           z_toe, kind, tp):
             return BODY_HIT_GROUND
-    sn = math.sin(th)
-    cs = math.cos(th)
-    yd = -rd * sn - r * cs * thd
-    zdot = rd * cs - r * sn * thd
-    return ascend(r, sn, cs, yd, zdot, y_toe, z_toe, row)
+    return ascend(r, th, rd, thd, y_toe, z_toe, row)
 
 
 @njit(cache=True, error_model="numpy")
@@ -166,7 +156,7 @@ def stride_into(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, wo
     ``work``: fill the work terms (MD-SLIP computes them only when asked; the
     integrated models always integrate them)."""
     if model == MDSLIP:
-        return _mdslip_into(z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, work, row)
+        return mdslip_into(z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, work, row)
     return _ode_into(z, ydot, y, theta_td, u0, k, c, kind, tp, horizon, row)
 
 
@@ -247,6 +237,21 @@ def _run_one(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, n_str
     return z, ydot, y, NONE, -1, time, n_strides
 
 
+@njit(cache=True, error_model="numpy")
+def _run_into(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, n_strides,
+              shortcut, out, fail, rec, i, row, hist):
+    """:func:`_run_one` of hopper i into column i of ``out`` and ``fail``."""
+    r = _run_one(model, z[i], ydot[i], y[i], theta_td[i], u0[i], u1[i], k[i], c[i], kind, tp,
+                 horizon, n_strides, shortcut, rec, i, row, hist)
+    out[0, i] = r[0]
+    out[1, i] = r[1]
+    out[2, i] = r[2]
+    out[3, i] = r[5]
+    fail[0, i] = r[3]
+    fail[1, i] = r[4]
+    fail[2, i] = r[6]
+
+
 @njit(cache=True, parallel=True, error_model="numpy")
 def run_batch(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, n_strides,
               shortcut, out, fail, rec):
@@ -254,22 +259,8 @@ def run_batch(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, n_st
     last apex reached; ``fail`` (3, n): failure code, failing stride index (-1: none),
     strides computed."""
     for i in prange(z.size):
-        row = np.empty(NFIELD)
-        hist = np.empty((CYCLE_MAX, 4))
-        r = _run_one(model, z[i], ydot[i], y[i], theta_td[i], u0[i], u1[i], k[i], c[i], kind,
-                     tp, horizon, n_strides, shortcut, rec, i, row, hist)
-        out[0, i] = r[0]
-        out[1, i] = r[1]
-        out[2, i] = r[2]
-        out[3, i] = r[5]
-        fail[0, i] = r[3]
-        fail[1, i] = r[4]
-        fail[2, i] = r[6]
-
-
-# the field indices are importable from here
-_ = (F_HIP, F_LEG, F_DAMP, F_POS, F_UNLOAD, F_R, F_TH, F_RD, F_THD, F_RD_TD, F_THD_TD,
-     F_YTOE, F_ZTOE)
+        _run_into(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, n_strides,
+                  shortcut, out, fail, rec, i, np.empty(NFIELD), np.empty((CYCLE_MAX, 4)))
 
 
 @njit(cache=True, error_model="numpy")
@@ -279,12 +270,10 @@ def run_serial(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, n_s
     row = np.empty(NFIELD)
     hist = np.empty((CYCLE_MAX, 4))
     for i in range(z.size):
-        r = _run_one(model, z[i], ydot[i], y[i], theta_td[i], u0[i], u1[i], k[i], c[i], kind,
-                     tp, horizon, n_strides, shortcut, rec, i, row, hist)
-        out[0, i] = r[0]
-        out[1, i] = r[1]
-        out[2, i] = r[2]
-        out[3, i] = r[5]
-        fail[0, i] = r[3]
-        fail[1, i] = r[4]
-        fail[2, i] = r[6]
+        _run_into(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, n_strides,
+                  shortcut, out, fail, rec, i, row, hist)
+
+
+# the field indices are importable from here
+_ = (F_HIP, F_LEG, F_DAMP, F_POS, F_UNLOAD, F_R, F_TH, F_RD, F_THD, F_RD_TD, F_THD_TD,
+     F_YTOE, F_ZTOE, FIELDS)

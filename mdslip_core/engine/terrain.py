@@ -19,10 +19,17 @@ map's flight search uses them); the slope bound ``L >= |dz/dy|`` (padded) lets t
 compiled descent skip grid samples whose toe gap is provably positive.
 
 ``height = f_0 * (f_1 * (... * base(y)))`` exactly as nested ``ScaledTerrain`` computes it.
+
+Also the wrappers' terrain helpers: :func:`as_encoded` (object or pair -> pair),
+:func:`flat_code` (flat ground, cached), :func:`encode_or_none`.
+
+Units: dimensionless (paper Table 1: heights and positions in leg lengths).
+Bit-identity contract: :func:`height` returns the Python ``terrain.height`` bits.
 """
 from __future__ import annotations
 
 import math
+import numbers
 
 import numpy as np
 from numba import njit
@@ -226,3 +233,55 @@ def heights(kind, params, ys):
     for i in range(ys.size):
         out[i] = height(kind, params, ys[i])
     return out
+
+
+# --------------------------------------------------------------------------- wrappers
+def as_encoded(terrain):
+    """A terrain object, or an already encoded ``(kind, params)`` pair, as that pair."""
+    if isinstance(terrain, tuple):
+        if len(terrain) == 2 and type(terrain[0]) is int and type(terrain[1]) is np.ndarray \
+                and terrain[1].dtype == np.float64 and terrain[1].ndim == 1 \
+                and terrain[1].flags.c_contiguous and 0 <= terrain[0] <= 5 \
+                and terrain[1].size >= 6:
+            return terrain  # as returned by encode()
+        if len(terrain) != 2:
+            raise ValueError("an encoded terrain is a (kind, params) pair")
+        kind, params = terrain
+        if isinstance(kind, bool) or not isinstance(kind, numbers.Integral) \
+                or int(kind) not in range(6):
+            raise ValueError(f"terrain kind must be an integer 0..5, got {kind!r}")
+        params = np.ascontiguousarray(params, dtype=np.float64)
+        if params.ndim != 1 or params.size < 6:
+            raise ValueError("terrain params must be a 1-D float array (see engine.terrain)")
+        return int(kind), params
+    return encode(terrain)
+
+
+_FLAT_CODE = None
+
+
+def flat_code():
+    """The encoding of flat ground at height 0 (computed once)."""
+    global _FLAT_CODE
+    if _FLAT_CODE is None:
+        from mdslip_core import Flat
+
+        _FLAT_CODE = encode(Flat())
+    return _FLAT_CODE
+
+
+def encode_or_none(terrain):
+    """The engine encoding of ``terrain`` (None, or a flat ground at 0: the cached flat
+    pair), or None if the engine cannot compile it."""
+    if terrain is None:
+        return flat_code()
+    if isinstance(terrain, tuple):
+        return as_encoded(terrain)
+    from mdslip_core.terrain import Flat
+
+    if type(terrain) is Flat and terrain.h == 0.0:
+        return flat_code()
+    try:
+        return encode(terrain)
+    except ValueError:
+        return None

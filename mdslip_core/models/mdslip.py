@@ -208,7 +208,7 @@ class MDSLIP(HopperModel):
         n_scan = int(n_scan)
         if n_scan < 2:
             raise ValueError(f"n_scan must be an integer >= 2, got {n_scan!r}")
-        from mdslip_core.engine.stride import symmetric_theta_td
+        from mdslip_core.engine.closed_form import symmetric_theta_td
 
         return float(symmetric_theta_td(float(apex.z), float(apex.ydot), float(self.k), n_scan))
 

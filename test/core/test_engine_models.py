@@ -186,3 +186,55 @@ def test_open_loop_tables_with_the_shortcut_equal_the_full_run(monkeypatch, mode
         assert np.array_equal(bits(np.asarray(full[key], float)),
                               bits(np.asarray(cut[key], float))), key
     assert cp.open_loop_tables(table, full) == cp.open_loop_tables(table, cut)
+
+
+def test_batch_wrappers_from_a_second_thread_keep_the_bits():
+    """numba's workqueue layer aborts the process if a second Python thread launches a
+    prange kernel: every batch wrapper must fall back to its serial twin there (one
+    decision, ``engine.api.launch``) and give the main thread's bits."""
+    import threading
+
+    from mdslip_core.engine import batch_mdslip, run_strides
+    from mdslip_core.engine.ode import batch_stance
+
+    rng = np.random.default_rng(3)
+    n = 64
+    z, yd, th = rng.uniform(1.1, 1.8, n), rng.uniform(0.5, 2.5, n), rng.uniform(0.1, 0.5, n)
+    k, c, C0 = rng.uniform(20.0, 80.0, n), rng.uniform(0.0, 1.0, n), rng.uniform(-0.05, 0.05, n)
+    rd, thd = -yd * np.sin(th) - np.cos(th), -yd * np.cos(th) + np.sin(th)
+    calls = {
+        "batch_mdslip": lambda: batch_mdslip(z, yd, th, k, c, C0, terrain=paper_terrain(2),
+                                             threads=2),
+        "run_strides": lambda: run_strides(z, yd, th, 6, k, c, C0, record=True, threads=2),
+        "batch_stance": lambda: batch_stance(th, rd, thd, k, c, 0.3 * C0, threads=2),
+        "model_batch": lambda: model_batch(TDSLIP(36.0, 0.5), z, yd, th, alpha=C0)[0],
+        "model_run": lambda: model_run(MDSLIP(36.0, 0.5), z, yd, th, 5, C0=C0).z,
+    }
+
+    def fields(res):
+        if isinstance(res, np.ndarray):
+            return [res]
+        return [np.asarray(v) for v in vars(res).values() if isinstance(v, np.ndarray)]
+
+    main = {name: fields(call()) for name, call in calls.items()}
+    got, errors = {}, []
+
+    def worker():
+        try:
+            for name, call in calls.items():
+                got[name] = fields(call())
+        except Exception as exc:  # pragma: no cover - reported below
+            errors.append(exc)
+
+    t = threading.Thread(target=worker)
+    t.start()
+    t.join()
+    assert not errors
+    for name in calls:
+        assert len(got[name]) == len(main[name]) > 0
+        for a, b in zip(main[name], got[name], strict=True):
+            assert a.dtype == b.dtype and a.shape == b.shape, name
+            if a.dtype.kind == "f":
+                assert np.array_equal(bits(a), bits(b)), name
+            else:
+                assert np.array_equal(a, b), name

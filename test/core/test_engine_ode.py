@@ -38,6 +38,13 @@ def touchdown(z, ydot, theta):
     return -ydot * s + zd * c, -ydot * c - zd * s  # rdot, thetadot
 
 
+def touchdowns(z, ydot, theta):
+    """:func:`touchdown` on arrays (every apex above its toe): (rdot, thetadot)."""
+    s, co = np.sin(theta), np.cos(theta)
+    zd = -np.sqrt(2.0 * (z - co))
+    return -ydot * s + zd * co, -ydot * co - zd * s
+
+
 def ascent(r, th, rd, thd):
     """Liftoff (toe at y = 0 on flat ground) -> next apex (z, ydot), or None if no flight."""
     s, c = math.sin(th), math.cos(th)
@@ -286,9 +293,8 @@ def test_conservative_slip_conserves_energy():
 def test_energy_balance_with_damping_and_hip_torque():
     """E_lo (with the spring energy still stored = unload) = E_td + hip - damping, 1e-10."""
     k, c, z, yd, th, alpha = paper_box(300, 6, td=True)
-    s, co = np.sin(th), np.cos(th)
-    zd = -np.sqrt(2.0 * (z - co))
-    rd, thd = -yd * s + zd * co, -yd * co - zd * s
+    rd, thd = touchdowns(z, yd, th)
+    co = np.cos(th)
     b = batch_stance(th, rd, thd, k, c, alpha)
     ok = b.failure == 0
     assert ok.mean() > 0.8
@@ -310,9 +316,7 @@ def test_tdslip_torque_is_zero_at_liftoff():
     1e-10 relative to the ramp height tau0 = alpha / th'_td (which reaches ~1e2 for slow
     touchdowns, th'_td ~ 1e-2: the secant's 1e-12 is on t_f, as in the scalar model)."""
     k, c, z, yd, th, alpha = paper_box(300, 7, td=True)
-    s, co = np.sin(th), np.cos(th)
-    zd = -np.sqrt(2.0 * (z - co))
-    rd, thd = -yd * s + zd * co, -yd * co - zd * s
+    rd, thd = touchdowns(z, yd, th)
     b = batch_stance(th, rd, thd, k, c, alpha)
     ok = b.failure == 0
     assert ok.mean() > 0.8
@@ -337,9 +341,7 @@ def test_alpha_zero_is_passive_slip_bit_for_bit():
 def test_work_false_integrates_states_only():
     """work=False: same outcome to the tolerance, work integrals nan, unload kept."""
     k, c, z, yd, th, alpha = paper_box(60, 8, td=True)
-    s, co = np.sin(th), np.cos(th)
-    zd = -np.sqrt(2.0 * (z - co))
-    rd, thd = -yd * s + zd * co, -yd * co - zd * s
+    rd, thd = touchdowns(z, yd, th)
     a = batch_stance(th, rd, thd, k, c, alpha)
     w = batch_stance(th, rd, thd, k, c, alpha, work=False)
     assert np.array_equal(a.failure, w.failure)
@@ -353,10 +355,9 @@ def test_scalar_equals_batch_bit_for_bit():
     """Every field of every hopper, successes and failures, one and several threads."""
     k, c, th, rd, thd, alpha = wide_box(56, 11)
     k2, c2, z, yd, th2, al2 = paper_box(40, 12, td=True)
-    s, co = np.sin(th2), np.cos(th2)
-    zd = -np.sqrt(2.0 * (z - co))
+    rd2, thd2 = touchdowns(z, yd, th2)
     k, c, alpha = np.r_[k, k2], np.r_[c, c2], np.r_[alpha, al2]
-    th, rd, thd = np.r_[th, th2], np.r_[rd, -yd * s + zd * co], np.r_[thd, -yd * co - zd * s]
+    th, rd, thd = np.r_[th, th2], np.r_[rd, rd2], np.r_[thd, thd2]
     b = batch_stance(th, rd, thd, k, c, alpha)
     b1 = batch_stance(th, rd, thd, k, c, alpha, threads=1)
     names = list(b.__dataclass_fields__)
