@@ -194,7 +194,7 @@ def test_batch_wrappers_from_a_second_thread_keep_the_bits():
     decision, ``engine.api.launch``) and give the main thread's bits."""
     import threading
 
-    from mdslip_core.engine import batch_mdslip, run_strides
+    from mdslip_core.engine import api, batch_mdslip, run_strides
     from mdslip_core.engine.ode import batch_stance
 
     rng = np.random.default_rng(3)
@@ -217,10 +217,12 @@ def test_batch_wrappers_from_a_second_thread_keep_the_bits():
         return [np.asarray(v) for v in vars(res).values() if isinstance(v, np.ndarray)]
 
     main = {name: fields(call()) for name, call in calls.items()}
+    assert api.parallel_ok() or api.SERIAL
     got, errors = {}, []
 
     def worker():
         try:
+            assert not api.parallel_ok()  # the serial twins run here
             for name, call in calls.items():
                 got[name] = fields(call())
         except Exception as exc:  # pragma: no cover - reported below
