@@ -202,7 +202,7 @@ class MDSLIP(HopperModel):
 
         The scan (``n_scan`` grid points from ``max(1e-4, acos z + 1e-9)`` to pi/2 - 1e-4,
         the first sign change refined by brentq, xtol = rtol = 1e-15) runs compiled
-        (``engine.stride.symmetric_theta_td``); :meth:`_theta_at_bottom` is its Python
+        (``engine.closed_form.symmetric_theta_td``); :meth:`_theta_at_bottom` is its Python
         reference.
         """
         n_scan = int(n_scan)

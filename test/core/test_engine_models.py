@@ -139,7 +139,8 @@ def test_multi_stride_run_equals_iterated_strides(model):
 
 def test_flat_ground_shortcut_finds_cycles_and_keeps_the_bits():
     """A stable gait reaches a bit-exact cycle of the map: the shortcut skips the rest and
-    returns the full run's z, ydot and failure codes bit for bit."""
+    returns the full run's z, ydot and failure codes bit for bit (an unstable gait of the
+    grid falls in both runs at the same stride)."""
     model = MDSLIP(36.0, 0.96)
     z0, yd0 = cp.ic_grid(3, 3)
     g = cp.gait_controls("MD-SLIP", z0, yd0)
@@ -153,7 +154,8 @@ def test_flat_ground_shortcut_finds_cycles_and_keeps_the_bits():
     assert np.array_equal(bits(full.z), bits(cut.z)) and np.array_equal(bits(full.ydot),
                                                                         bits(cut.ydot))
     np.testing.assert_allclose(cut.y, full.y, rtol=1e-12)
-    assert np.all(full.computed == 600) and np.any(cut.computed < 600)
+    ran = np.where(full.failure == 0, 600, full.failed_stride + 1)  # a fall ends the run
+    assert np.array_equal(full.computed, ran) and np.any(cut.computed[full.failure == 0] < 600)
     # never on rough ground
     rough = model_run(model, *args[1:4], 50, paper_terrain(3), 0.0, shortcut=True, **ctrl)
     assert np.all((rough.computed == 50) | (rough.failure != 0))
