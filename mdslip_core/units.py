@@ -13,8 +13,37 @@ from functools import cached_property
 from mdslip_core.validate import check_finite
 
 
+import numpy as np
+
+# Valid SI ranges (issue 12): every derived scale stays a finite positive float.
+SI_RANGES = {"mass": (1e-3, 1e4), "rest_length": (1e-3, 1e2), "stiffness": (1e-3, 1e9),
+             "damping": (0.0, 1e7), "gravity": (1e-2, 1e3)}  #: kg, m, N/m, N s/m, m/s^2
+
+
 def _positive(name: str, value: float, allow_zero: bool = False) -> float:
-    return check_finite(name, value, 0, lo_open=not allow_zero)
+    lo, hi = SI_RANGES.get(name, (0.0, 1e300))
+    return check_finite(name, value, lo, hi, lo_open=not allow_zero and lo == 0.0)
+
+
+def _finite_values(name: str, value):
+    """``value`` (float or array) finite with |value| <= 1e300, else ValueError."""
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be real numbers in [-1e300, 1e300], got {value!r}") \
+            from None
+    if not np.all(np.isfinite(a)) or np.any(np.abs(a) > 1e300):
+        raise ValueError(f"{name} must be finite and in [-1e300, 1e300], got {value!r}")
+
+
+def _convert(value, quantity, scale, invert):
+    _finite_values("value", value)
+    with np.errstate(all="ignore"):
+        out = value / scale if invert else value * scale
+    if not np.all(np.isfinite(np.asarray(out, dtype=float))):
+        raise ValueError(f"value {value!r} overflows when converting {quantity}: "
+                         "the result must be finite")
+    return out
 
 
 @dataclass(frozen=True)
@@ -22,7 +51,9 @@ class RobotParams:
     """Physical hopper parameters in SI.
 
     mass [kg], rest_length r0 [m], stiffness k_bar [N/m], damping c_bar [N s/m],
-    gravity g [m/s^2].
+    gravity g [m/s^2].  Valid ranges (ValueError naming the field outside):
+    mass [1e-3, 1e4], rest_length [1e-3, 1e2], stiffness [1e-3, 1e9], damping
+    [0, 1e7], gravity [1e-2, 1e3] (:data:`SI_RANGES`).
     """
 
     mass: float = 10.0
@@ -39,9 +70,11 @@ class RobotParams:
     @classmethod
     def from_dimensionless(cls, k: float, c: float, mass: float = 10.0,
                            rest_length: float = 1.0, gravity: float = 9.81) -> "RobotParams":
-        """SI parameters that realise dimensionless stiffness ``k`` and damping ``c``."""
-        _positive("k", k)
-        _positive("c", c, True)
+        """SI parameters that realise dimensionless stiffness ``k`` and damping ``c``
+        (k in [1e-3, 1e5], c in [0, 1e3], the model ranges; the SI values must then lie
+        in :data:`SI_RANGES`)."""
+        check_finite("k", k, 1e-3, 1e5)
+        check_finite("c", c, 0.0, 1e3)
         p = cls(mass, rest_length, 1.0, 0.0, gravity)
         return cls(mass, rest_length, k * p.force / rest_length, c * mass / p.time, gravity)
 
@@ -101,18 +134,20 @@ def _scale(params: RobotParams, quantity: str) -> float:
 
 
 def to_si(value, quantity: str, params: RobotParams):
-    """Dimensionless -> SI for ``quantity`` (works on floats and numpy arrays)."""
+    """Dimensionless -> SI for ``quantity`` (works on floats and numpy arrays).
+
+    ``value`` finite, |value| <= 1e300, and the result finite (ValueError otherwise)."""
     try:
-        return value * params.scales[quantity]
+        return _convert(value, quantity, params.scales[quantity], False)
     except KeyError:
         raise ValueError(f"quantity must be one of {sorted(QUANTITIES)}, got {quantity!r}") \
             from None
 
 
 def to_dimensionless(value, quantity: str, params: RobotParams):
-    """SI -> dimensionless for ``quantity`` (inverse of :func:`to_si`)."""
+    """SI -> dimensionless for ``quantity`` (inverse of :func:`to_si`; same ranges)."""
     try:
-        return value / params.scales[quantity]
+        return _convert(value, quantity, params.scales[quantity], True)
     except KeyError:
         raise ValueError(f"quantity must be one of {sorted(QUANTITIES)}, got {quantity!r}") \
             from None

@@ -48,7 +48,8 @@ from mdslip_core.engine.api import encode_or_none, stride_result
 from mdslip_core.models.mdslip import MDSLIP
 from mdslip_core.state import Apex, Failure
 from mdslip_core.terrain import FLAT, Terrain
-from mdslip_core.validate import check_finite
+from mdslip_core.models.hopper import HopperModel, check_apex
+from mdslip_core.validate import check_finite, quiet
 
 MODES = ("blind", "terrain")
 SPARE_RULES = ("symmetric", "C0=0", "C1=0", "min-change")
@@ -71,10 +72,9 @@ class Plan:
 
 
 def _check_apex(name: str, apex: Apex, need_speed: bool) -> Apex:
-    z = check_finite(f"{name}.z", apex.z)
-    lo = 1e-12 if need_speed else 0.0
-    yd = check_finite(f"{name}.ydot", apex.ydot, lo)
-    return Apex(z, yd, check_finite(f"{name}.y", apex.y))
+    """z in [-1e3, 1e3], ydot in [0, 100] ([1e-12, 100] if ``need_speed``), y in
+    [-1e6, 1e6] (the apex_map ranges, ValueError naming the field outside)."""
+    return check_apex(apex, name, 1e-12 if need_speed else 0.0)
 
 
 class DeadbeatPlanner:
@@ -82,6 +82,12 @@ class DeadbeatPlanner:
 
     ``bounds`` overrides entries of :data:`DEFAULT_BOUNDS`; ``terrain`` is used
     for prediction only in ``mode="terrain"`` (default flat ground).
+
+    Valid inputs (ValueError naming the field outside): ``model`` a HopperModel;
+    ``target`` z in (0, 1e3], ydot in [1e-12, 100], y in [-1e6, 1e6]; ``tol`` in [0, 1];
+    ``bounds`` finite lo < hi, theta_td within (-pi/2, pi/2) and controls within the
+    model's ``control_bounds``.  :meth:`plan` takes an apex in the apex_map ranges and
+    never raises on unreachable targets (``Plan.ok`` False).
     """
 
     def __init__(self, model, target: Apex, terrain: Terrain | None = None, mode: str = "blind",
@@ -90,18 +96,26 @@ class DeadbeatPlanner:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         if spare not in SPARE_RULES:
             raise ValueError(f"spare must be one of {SPARE_RULES}, got {spare!r}")
+        if not isinstance(model, HopperModel):
+            raise ValueError(f"model must be a HopperModel, got {model!r}")
         self.model, self.mode, self.spare = model, mode, spare
         self.target = _check_apex("target", target, need_speed=True)
         if self.target.z <= 0.0:
             raise ValueError(f"target.z must be > 0, got {target.z!r}")
         self.set_terrain(terrain)
-        self.tol = check_finite("tol", tol, 0.0)
+        self.tol = check_finite("tol", tol, 0.0, 1.0)
         self.names = ("theta_td",) + tuple(model.controls)
         self.bounds = dict(DEFAULT_BOUNDS)
         for key, val in (bounds or {}).items():
             if key not in self.names:
                 raise ValueError(f"bounds key must be one of {self.names}, got {key!r}")
-            lo, hi = (check_finite(f"bounds[{key}]", v) for v in val)
+            try:
+                lo, hi = val
+            except (TypeError, ValueError):
+                raise ValueError(f"bounds[{key}] must be (lo, hi), got {val!r}") from None
+            rng = ((-math.pi / 2, math.pi / 2) if key == "theta_td"
+                   else model.control_bounds.get(key, (-math.inf, math.inf)))
+            lo, hi = (check_finite(f"bounds[{key}]", v, *rng) for v in (lo, hi))
             if not lo < hi:
                 raise ValueError(f"bounds[{key}] needs lo < hi, got {val!r}")
             self.bounds[key] = (lo, hi)
@@ -135,6 +149,10 @@ class DeadbeatPlanner:
     def plan(self, apex: Apex) -> Plan:
         """Controls for the stride starting at ``apex`` (never raises on unreachable targets)."""
         apex = _check_apex("apex", apex, need_speed=False)
+        with quiet():
+            return self._plan(apex)
+
+    def _plan(self, apex: Apex) -> Plan:
         start = self._initial_guess(apex)
         if start is None:
             return Plan(float("nan"), {n: 0.0 for n in self.model.controls}, None, False,

@@ -24,7 +24,8 @@ from mdslip_core.analysis.inverse import DEFAULT_BOUNDS, apex_error, solve_inver
 from mdslip_core.models.mdslip import MDSLIP
 from mdslip_core.models.slip import SLIP, TDSLIP
 from mdslip_core.state import Apex
-from mdslip_core.validate import check_finite
+from mdslip_core.models.hopper import APEX_Z_RANGE, check_apex
+from mdslip_core.validate import check_finite, quiet
 
 FP_TOL = 1e-9  #: max |F(w) - w| accepted as a fixed point
 
@@ -58,7 +59,9 @@ def map_residual(model, apex: Apex, theta_td: float, controls: dict) -> float:
 
 
 def _apex(apex: Apex) -> Apex:
-    return Apex(check_finite("apex.z", apex.z, 0.0), check_finite("apex.ydot", apex.ydot, 0.0))
+    """z in [0, 1e3], ydot in [0, 100] (ValueError naming the field outside)."""
+    a = check_apex(apex)
+    return Apex(check_finite("apex.z", a.z, 0.0, APEX_Z_RANGE[1]), a.ydot)
 
 
 def _theta_range(apex: Apex):
@@ -166,7 +169,17 @@ def _alpha_guess(model: TDSLIP, apex: Apex, theta_td: float) -> float:
 
 
 def fixed_point(model, apex: Apex, **kwargs) -> FixedPoint:
-    """Dispatch: SLIP (c=0), TD-SLIP, MD-SLIP (symmetric unless theta_td/C1 given)."""
+    """Dispatch: SLIP (c=0), TD-SLIP, MD-SLIP (symmetric unless theta_td/C1 given).
+
+    Valid inputs (ValueError naming the field outside): ``apex.z`` in [0, 1e3],
+    ``apex.ydot`` in [0, 100]; ``theta_td`` / ``C1`` / guesses as their solvers
+    document.  No fixed point gives ``FixedPoint.ok`` False; no RuntimeWarning escapes."""
+    _apex(apex)
+    with quiet():
+        return _fixed_point(model, apex, **kwargs)
+
+
+def _fixed_point(model, apex: Apex, **kwargs) -> FixedPoint:
     if isinstance(model, MDSLIP):
         if kwargs:
             return mdslip_fixed_point(model, apex, **kwargs)

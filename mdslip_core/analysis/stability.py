@@ -31,16 +31,31 @@ import numpy as np
 
 from mdslip_core.analysis.fixed_points import FixedPoint, fixed_point
 from mdslip_core.models import paper_model
-from mdslip_core.state import Apex
+from mdslip_core.models.hopper import check_apex, check_theta
+from mdslip_core.state import Apex, Failure
+from mdslip_core.validate import check_finite, quiet
 
 METHODS = ("forward", "central", "richardson")
 PAPER_STEP = 1e-5
 
 
+class StrideFailedError(ArithmeticError, ValueError):
+    """A stride of a finite-difference stencil failed (``.failure`` tells why)."""
+
+    def __init__(self, message, failure):
+        super().__init__(message)
+        self.failure = failure
+
+
 def _next(model, z, ydot, theta_td, controls):
-    res = model.apex_map(Apex(z, ydot), theta_td, **controls)
+    try:
+        res = model.apex_map(Apex(z, ydot), theta_td, **controls)
+    except ValueError as e:  # a perturbed apex left the valid range
+        raise StrideFailedError(f"stride refused at z={z}, ydot={ydot}: {e}",
+                                Failure.NO_TOUCHDOWN) from None
     if not res.ok:
-        raise ArithmeticError(f"stride failed at z={z}, ydot={ydot}: {res.failure.name}")
+        raise StrideFailedError(f"stride failed at z={z}, ydot={ydot}: {res.failure.name}",
+                                res.failure)
     return np.array([res.apex.z, res.apex.ydot])
 
 
@@ -48,12 +63,27 @@ def jacobian(model, apex: Apex, theta_td: float, controls: dict | None = None,
              method: str = "central", step: float = PAPER_STEP) -> np.ndarray:
     """2x2 Jacobian of the flat-ground apex map at ``apex`` (eqs 38-42), controls fixed.
 
-    Raises ArithmeticError if a perturbed stride fails."""
+    Valid inputs (ValueError naming the field outside): ``apex`` in the apex_map ranges
+    (z in [-1e3, 1e3], ydot in [0, 100]), ``theta_td`` in (-pi/2, pi/2), controls in
+    the model's ``control_bounds``, ``step`` in (0, 0.1].  Raises
+    :class:`StrideFailedError` (an ArithmeticError and a ValueError) if a perturbed
+    stride fails; the returned matrix is finite."""
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
-    if not (math.isfinite(step) and step > 0.0):
-        raise ValueError(f"step must be finite and > 0, got {step!r}")
-    controls = controls or {}
+    step = check_finite("step", step, 0.0, 0.1, lo_open=True)
+    apex = check_apex(apex)
+    theta_td = check_theta("theta_td", theta_td)
+    if not isinstance(controls, (dict, type(None))):
+        raise ValueError(f"controls must be a dict, got {controls!r}")
+    controls = model._controls(controls or {})
+    with quiet():
+        jac = _jacobian(model, apex, theta_td, controls, method, step)
+    if not np.all(np.isfinite(jac)):
+        raise StrideFailedError(f"non-finite Jacobian at {apex}", Failure.NO_LIFTOFF)
+    return jac
+
+
+def _jacobian(model, apex, theta_td, controls, method, step):
     w = np.array([apex.z, apex.ydot], float)
     f = lambda x: _next(model, x[0], x[1], theta_td, controls)  # noqa: E731
     if method == "forward":
@@ -105,12 +135,17 @@ def gait_stability(model, fp: FixedPoint, method: str = "central",
 
 def stability_at(model, apex: Apex, method: str = "central", **kwargs) -> GaitStability | None:
     """Fixed point of ``model`` through ``apex`` (see :func:`fixed_point`) and its stability;
-    None if there is no fixed point or a perturbed stride fails."""
+    None if there is no fixed point or a perturbed stride fails.  Valid inputs: those
+    of :func:`fixed_point` and :func:`jacobian` (ValueError outside)."""
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     try:
         fp = fixed_point(model, apex, **kwargs)
         if not fp.ok:
             return None
         return gait_stability(model, fp, method)
+    except StrideFailedError:
+        return None
     except ArithmeticError:
         return None
 

@@ -22,11 +22,13 @@ import numpy as np
 from mdslip_core.engine import hopper as _h
 from mdslip_core.engine.api import model_batch, model_code
 from mdslip_core.engine.terrain import encode
-from mdslip_core.models.hopper import HopperModel
+from mdslip_core.models.hopper import (APEX_Y_RANGE, APEX_YDOT_RANGE, APEX_Z_RANGE,
+                                       THETA_RANGE, HopperModel)
 from mdslip_core.models.mdslip import MDSLIP
 from mdslip_core.models.slip import SLIP, TDSLIP
 from mdslip_core.state import Apex
 from mdslip_core.terrain import FLAT, Terrain
+from mdslip_core.validate import check_array, quiet
 
 WORK_KEYS = ("leg", "hip", "damping", "unload", "positive")
 
@@ -83,10 +85,15 @@ def _as_arrays(model: HopperModel, z, ydot, theta_td, y, controls):
         raise ValueError(f"input shapes do not broadcast: {shapes}") from None
     out = dict(zip(names, (np.array(a, dtype=np.float64, order="C").ravel() for a in arrays),
                    strict=True))
-    if np.any(out["ydot"] < 0.0):
-        raise ValueError("ydot must be in [0, inf) (forward hopping)")
-    if np.any(np.abs(out["theta_td"]) > math.pi / 2):
-        raise ValueError(f"theta_td must be in [{-math.pi / 2}, {math.pi / 2}] rad")
+    if out["z"].size > 2**26:
+        raise ValueError(f"at most {2**26} hoppers per call, got {out['z'].size}")
+    # the ranges of model.apex_map (issue 12)
+    check_array("z", out["z"], *APEX_Z_RANGE)
+    check_array("ydot", out["ydot"], *APEX_YDOT_RANGE)
+    check_array("y", out["y"], *APEX_Y_RANGE)
+    check_array("theta_td", out["theta_td"], *THETA_RANGE, lo_open=True, hi_open=True)
+    for n in model.controls:
+        check_array(n, out[n], *model.control_bounds.get(n, (-math.inf, math.inf)))
     return out, arrays[0].shape
 
 
@@ -101,6 +108,11 @@ def batch_apex_map(model: HopperModel, z, ydot, theta_td, terrain: Terrain = FLA
     MD-SLIP and the passive SLIP, ~1e-12 for TD-SLIP: the engine's steps end at the
     torque ramp's kink, see :mod:`mdslip_core.engine.ode`).
 
+    Valid inputs (ValueError naming the field outside): the ranges of
+    ``model.apex_map`` (z in [-1e3, 1e3], ydot in [0, 100], y in [-1e6, 1e6], theta_td
+    in (-pi/2, pi/2), controls in ``model.control_bounds``), at most 2^26 hoppers.  A
+    hopper is ``ok`` only if every number of its stride is finite (else NO_LIFTOFF).
+
     ``tf_guess`` (TD-SLIP only; validated, nan = no guess) is accepted for
     compatibility and has no effect: the engine always runs the scalar map's t_f secant
     from its own start, so results do not depend on it.  ``threads``: numba threads
@@ -114,8 +126,10 @@ def batch_apex_map(model: HopperModel, z, ydot, theta_td, terrain: Terrain = FLA
     except ValueError:
         rec, fail = _scalar_fallback(model, a, terrain, work)
     else:
-        rec, fail = model_batch(model, a["z"], a["ydot"], a["theta_td"], code, a["y"],
-                                work, threads, **{n: a[n] for n in model.controls})
+        with quiet():
+            rec, fail = model_batch(model, a["z"], a["ydot"], a["theta_td"], code, a["y"],
+                                    work, threads, **{n: a[n] for n in model.controls})
+    _ok_finite(rec, fail, work)
 
     def out(j):
         return rec[:, j].reshape(shape)
@@ -131,6 +145,18 @@ def batch_apex_map(model: HopperModel, z, ydot, theta_td, terrain: Terrain = FLA
                  "thetadot": out(_h.F_THD)},
         toe=(out(_h.F_YTOE), out(_h.F_ZTOE)),
         work={key: out(_h.FIELDS.index(key)) for key in WORK_KEYS} if work else {})
+
+
+def _ok_finite(rec, fail, work):
+    """No hopper is ok unless every number of its stride is finite (else NO_LIFTOFF)."""
+    cols = [_h.F_Z, _h.F_YD, _h.F_Y, _h.F_TST, _h.F_TD, _h.F_TUP, _h.F_RD_TD, _h.F_THD_TD,
+            _h.F_R, _h.F_TH, _h.F_RD, _h.F_THD, _h.F_YTOE, _h.F_ZTOE]
+    if work:
+        cols += [_h.FIELDS.index(key) for key in WORK_KEYS]
+    bad = (fail == 0) & ~np.all(np.isfinite(rec[:, cols]), axis=1)
+    if np.any(bad):
+        fail[bad] = 5  # Failure.NO_LIFTOFF
+        rec[np.ix_(bad, [_h.F_Z, _h.F_YD, _h.F_Y, _h.F_TUP])] = np.nan
 
 
 def _scalar_fallback(model, a, terrain, work):

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import numbers
 import os
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from pathlib import Path
@@ -27,17 +28,23 @@ MANIFEST = "manifest.json"
 
 def split(table: dict, chunk_size: int) -> list[dict]:
     """Cut a table of equal-length 1-D arrays into consecutive row chunks."""
-    if not table:
-        raise ValueError("table must hold at least one column")
+    if not isinstance(table, dict) or not table:
+        raise ValueError("table must be a dict holding at least one column")
     n = _rows(table)
-    if int(chunk_size) < 1:
-        raise ValueError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
-    edges = range(0, n, int(chunk_size))
-    return [{k: np.asarray(v)[i:i + int(chunk_size)] for k, v in table.items()} for i in edges]
+    chunk_size = _positive_int("chunk_size", chunk_size)
+    edges = range(0, n, chunk_size)
+    return [{k: np.asarray(v)[i:i + chunk_size] for k, v in table.items()} for i in edges]
+
+
+def _positive_int(name: str, value, hi: int = 2**31) -> int:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) \
+            or not 1 <= value <= hi:
+        raise ValueError(f"{name} must be an integer in [1, {hi}], got {value!r}")
+    return int(value)
 
 
 def _rows(table: dict) -> int:
-    sizes = {k: np.asarray(v).shape[0] if np.ndim(v) else -1 for k, v in table.items()}
+    sizes = {k: np.asarray(v).shape[0] if np.ndim(v) == 1 else -1 for k, v in table.items()}
     if len(set(sizes.values())) != 1 or -1 in sizes.values():
         raise ValueError(f"table columns must be 1-D arrays of one length, got sizes {sizes}")
     return next(iter(sizes.values()))
@@ -59,8 +66,16 @@ def run_chunked(task: Callable[[dict], dict], table: dict, *, chunk_size: int = 
     (a dict) receives ``loaded`` and ``computed`` chunk counts.  ``progress``: a bar
     factory ``progress(total=, initial=, desc=)`` returning an object with ``update(n)``
     and ``close()`` (``mdslip_core.cli.progress.bar`` draws tqdm bars); None = silent.
+
+    Valid inputs (ValueError outside): ``table`` a non-empty dict of equal-length 1-D
+    arrays (0 rows: the task runs once on the empty table); ``chunk_size`` an integer in [1, 2^31]; ``workers``
+    None or an integer in [1, 4096].
     """
     chunks = split(table, chunk_size)
+    if _rows(table) == 0:  # no chunk: run the task once on the empty table for its columns
+        return {k: np.asarray(v) for k, v in task(dict(table)).items()}
+    if workers is not None:
+        workers = _positive_int("workers", workers, 4096)
     config = {"config": config or {}, "chunk_size": int(chunk_size), "rows": _rows(table),
               "table": _table_digest(table)}
     out = _prepare(out_dir, config, resume) if out_dir is not None else None

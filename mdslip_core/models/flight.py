@@ -17,6 +17,8 @@ from mdslip_core.state import Apex, Failure
 from mdslip_core.terrain import Flat, Terrain
 
 FLIGHT_HORIZON = 50.0  #: longest descent searched on unbounded terrain [sqrt(r0/g)]
+MAX_SAMPLES = 2**25  #: most grid points of one touchdown scan (ValueError beyond)
+CHUNK = 2**16  #: grid points evaluated at once
 
 
 class Touchdown(NamedTuple):
@@ -69,16 +71,29 @@ def _first_root(gap, apex: Apex, terrain: Terrain, theta_td: float):
     else:
         t_end = FLIGHT_HORIZON
     dt = min(0.01, terrain.resolution / (4.0 * max(abs(apex.ydot), 1e-9)))
-    t = np.linspace(0.0, t_end, max(int(math.ceil(t_end / dt)), 1) + 1)
-    g = (apex.z - 0.5 * t * t - math.cos(theta_td)
-         - terrain.height(apex.y + apex.ydot * t + math.sin(theta_td)))
-    hit = np.flatnonzero(g <= 0.0)
-    if hit.size == 0:
-        return None
-    i = hit[0]
-    if i == 0:
-        return 0.0
-    return brentq(gap, t[i - 1], t[i], xtol=1e-15, rtol=1e-15)
+    n = t_end / dt if dt > 0.0 else math.inf
+    if not n <= MAX_SAMPLES:
+        raise ValueError(f"terrain feature size (resolution {terrain.resolution!r} r0) too "
+                         f"fine for apex.ydot = {apex.ydot!r} and a descent of {t_end!r}: "
+                         f"the touchdown scan would need more than {MAX_SAMPLES} samples")
+    n = max(int(math.ceil(n)), 1)
+    # np.linspace(0, t_end, n + 1) scanned in chunks (bit-identical samples)
+    step = t_end / n
+    for i0 in range(0, n + 1, CHUNK):
+        t = np.arange(i0, min(i0 + CHUNK, n + 1), dtype=float) * step
+        if i0 + CHUNK >= n + 1:
+            t[-1] = t_end
+        g = (apex.z - 0.5 * t * t - math.cos(theta_td)
+             - terrain.height(apex.y + apex.ydot * t + math.sin(theta_td)))
+        hit = np.flatnonzero(g <= 0.0)
+        if hit.size:
+            i = i0 + int(hit[0])
+            if i == 0:
+                return 0.0
+            t0 = (i - 1) * step if i - 1 < n else t_end
+            t1 = i * step if i < n else t_end
+            return brentq(gap, t0, t1, xtol=1e-15, rtol=1e-15)
+    return None
 
 
 def liftoff_to_apex(y, z, ydot, zdot) -> tuple[Apex, float]:

@@ -14,9 +14,73 @@ import numpy as np
 from mdslip_core.models.flight import apex_to_touchdown, liftoff_to_apex
 from mdslip_core.state import Apex, Failure, PolarState, StrideResult, polar_to_cartesian
 from mdslip_core.terrain import FLAT, Flat, Terrain
-from mdslip_core.validate import check_finite
+from mdslip_core.validate import all_finite, check_finite, quiet
 
 STANCE_HORIZON = 20.0  #: longest stance searched [sqrt(r0/g)]
+
+# Valid input ranges of every public entry (issue 12), dimensionless (Table 1).  Wide
+# enough for every paper box and test, tight enough that no float overflows.
+K_RANGE = (1e-3, 1e5)          #: stiffness k
+C_RANGE = (0.0, 1e3)           #: damping c
+APEX_Z_RANGE = (-1e3, 1e3)     #: apex height z (absolute, world frame) [r0]
+APEX_YDOT_RANGE = (0.0, 100.0)  #: apex forward speed [sqrt(g r0)]
+APEX_Y_RANGE = (-1e6, 1e6)     #: apex position y [r0]
+THETA_RANGE = (-math.pi / 2, math.pi / 2)  #: touchdown / leg angle, open interval [rad]
+TD_R_RANGE = (0.0, 10.0)       #: measured leg length r (> 0) [r0]
+TD_RATE_RANGE = (-1e3, 1e3)    #: measured rdot, thetadot [sqrt(g/r0)]
+LAW_T_RANGE = (0.0, 1e6)       #: stance time t >= 0 of a law's call / predict
+
+
+def check_apex(apex, name: str = "apex", ydot_lo: float = 0.0,
+               lo_open: bool = False) -> Apex:
+    """``apex`` validated: z in :data:`APEX_Z_RANGE`, ydot in :data:`APEX_YDOT_RANGE`
+    (from ``ydot_lo``), y in :data:`APEX_Y_RANGE`; ValueError naming the field."""
+    for f in ("z", "ydot", "y"):
+        if not hasattr(apex, f):
+            raise ValueError(f"{name} must be an Apex(z, ydot, y), got {apex!r}")
+    return Apex(check_finite(f"{name}.z", apex.z, *APEX_Z_RANGE),
+                check_finite(f"{name}.ydot", apex.ydot, ydot_lo, APEX_YDOT_RANGE[1],
+                             lo_open=lo_open),
+                check_finite(f"{name}.y", apex.y, *APEX_Y_RANGE))
+
+
+def check_theta(name: str, theta) -> float:
+    """An angle in the open interval :data:`THETA_RANGE`."""
+    return check_finite(name, theta, *THETA_RANGE, lo_open=True, hi_open=True)
+
+
+def check_touchdown(td, name: str = "touchdown") -> PolarState:
+    """A measured polar leg state: r in (0, 10], theta in (-pi/2, pi/2), rdot and
+    thetadot in [-1e3, 1e3]; ValueError naming the field."""
+    for f in ("r", "theta", "rdot", "thetadot"):
+        if not hasattr(td, f):
+            raise ValueError(f"{name} must be a PolarState(r, theta, rdot, thetadot), "
+                             f"got {td!r}")
+    return PolarState(check_finite(f"{name}.r", td.r, *TD_R_RANGE, lo_open=True),
+                      check_theta(f"{name}.theta", td.theta),
+                      check_finite(f"{name}.rdot", td.rdot, *TD_RATE_RANGE),
+                      check_finite(f"{name}.thetadot", td.thetadot, *TD_RATE_RANGE))
+
+
+def check_state(x, name: str = "x") -> tuple:
+    """A measured leg state (r, theta, rdot, thetadot) for a law's call: four finite
+    reals, r in (0, 10], |theta| <= pi, rates in [-1e3, 1e3]."""
+    try:
+        r, th, rd, thd = x
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be (r, theta, rdot, thetadot), got {x!r}") from None
+    return (check_finite(f"{name}.r", r, *TD_R_RANGE, lo_open=True),
+            check_finite(f"{name}.theta", th, -math.pi, math.pi),
+            check_finite(f"{name}.rdot", rd, *TD_RATE_RANGE),
+            check_finite(f"{name}.thetadot", thd, *TD_RATE_RANGE))
+
+
+def check_law_time(t, name: str = "t"):
+    """Stance time(s) ``t`` in :data:`LAW_T_RANGE` (a float or an array)."""
+    if np.ndim(t) == 0:
+        return check_finite(name, t, *LAW_T_RANGE)
+    from mdslip_core.validate import check_array
+    return check_array(name, t, *LAW_T_RANGE)
 
 
 @dataclass
@@ -32,15 +96,18 @@ class StanceOutcome:
 
 
 class HopperModel:
-    """Base class: dimensionless stiffness ``k`` and damping ``c`` (Table 1)."""
+    """Base class: dimensionless stiffness ``k`` in [1e-3, 1e5] and damping ``c`` in
+    [0, 1e3] (Table 1); ValueError outside."""
 
     name = "hopper"
     controls: tuple[str, ...] = ()
+    #: valid range of each control (ValueError outside)
+    control_bounds: dict = {}
     stance_horizon: float = STANCE_HORIZON  #: longest stance searched [sqrt(r0/g)]
 
     def __init__(self, k: float = 36.0, c: float = 0.0):
-        self.k = check_finite("k", k, 1e-9)
-        self.c = check_finite("c", c, 0.0)
+        self.k = check_finite("k", k, *K_RANGE)
+        self.c = check_finite("c", c, *C_RANGE)
         self.omega = math.sqrt(self.k)
 
     def __repr__(self):
@@ -53,22 +120,42 @@ class HopperModel:
         unknown = set(controls) - set(self.controls)
         if unknown:
             raise ValueError(f"{self.name} takes controls {self.controls}, got {sorted(unknown)}")
-        return {n: check_finite(n, controls.get(n, 0.0)) for n in self.controls}
+        return {n: check_finite(n, controls.get(n, 0.0),
+                                *self.control_bounds.get(n, (-math.inf, math.inf)))
+                for n in self.controls}
 
     def apex_map(self, apex: Apex, theta_td: float, terrain: Terrain = FLAT,
                  trajectory: bool = False, **controls) -> StrideResult:
-        """One stride from ``apex`` with touchdown angle ``theta_td`` [rad] on ``terrain``."""
-        apex = Apex(check_finite("apex.z", apex.z), check_finite("apex.ydot", apex.ydot, 0.0),
-                    check_finite("apex.y", apex.y))
-        theta_td = check_finite("theta_td", theta_td, -math.pi / 2, math.pi / 2)
+        """One stride from ``apex`` with touchdown angle ``theta_td`` [rad] on ``terrain``.
+
+        Valid inputs (ValueError naming the field outside them): ``apex.z`` in
+        [-1e3, 1e3], ``apex.ydot`` in [0, 100], ``apex.y`` in [-1e6, 1e6], ``theta_td``
+        in (-pi/2, pi/2), each control in ``control_bounds``.  Inside them a stride that
+        cannot complete returns ``ok=False`` with a :class:`Failure` code; an ``ok``
+        result has only finite numbers, and no RuntimeWarning escapes.
+        """
+        apex = check_apex(apex)
+        theta_td = check_theta("theta_td", theta_td)
         ctrl = self._controls(controls)
+        with quiet():
+            res = self._apex_map(apex, theta_td, terrain, trajectory, ctrl)
+        if res.ok and not all_finite(res.apex, res.liftoff, res.touchdown, res.toe,
+                                     res.t_flight_down, res.t_stance, res.t_flight_up,
+                                     res.work):
+            res.ok, res.failure, res.apex = False, Failure.NO_LIFTOFF, None
+        return res
+
+    def _apex_map(self, apex, theta_td, terrain, trajectory, ctrl) -> StrideResult:
         t_d, y_td, z_td, yd_td, zd_td, y_toe, z_toe, fail = apex_to_touchdown(
             apex, theta_td, terrain)
         if fail:
             return StrideResult(False, fail)
         s, c = math.sin(theta_td), math.cos(theta_td)
         td = PolarState(1.0, theta_td, -yd_td * s + zd_td * c, -yd_td * c - zd_td * s)
-        st = self.stance(td, **ctrl)
+        try:
+            st = self.stance(td, **ctrl)
+        except ArithmeticError:  # overflow / division inside the stance: no valid liftoff
+            st = StanceOutcome(Failure.NO_LIFTOFF)
         res = StrideResult(False, st.failure, touchdown=td, liftoff=st.liftoff,
                            toe=(y_toe, z_toe), t_flight_down=t_d, t_stance=st.t_lo, work=st.work)
         if not st.failure and not isinstance(terrain, Flat):

@@ -30,9 +30,15 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
-from mdslip_core.models.hopper import STANCE_HORIZON, HopperModel, StanceOutcome
+from mdslip_core.models.hopper import (C_RANGE, K_RANGE, STANCE_HORIZON, HopperModel,
+                                       StanceOutcome, check_law_time, check_state,
+                                       check_touchdown)
 from mdslip_core.models.riccati import phi_of_t
 from mdslip_core.state import Apex, Failure, PolarState
+from mdslip_core.validate import check_finite, quiet
+
+C0_RANGE = (-10.0, 10.0)  #: MD-SLIP radial control C0
+C1_RANGE = (-1.5, 1.5)    #: MD-SLIP angular control C1 [rad]
 
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(96)
 
@@ -96,27 +102,49 @@ class StanceLaw:
     ``law(t, (r, theta, rdot, thetadot)) -> (dr_act, tau)`` is feedback on the
     measured state (eqs 13, 21); ``law.predict(t)`` the closed-form state;
     ``law.t_liftoff`` the predicted liftoff time (nan if none within the horizon).
+
+    Valid inputs (ValueError naming the field outside): k in [1e-3, 1e5], c in [0, 1e3],
+    ``touchdown`` r in (0, 10], theta in (-pi/2, pi/2), rates in [-1e3, 1e3], C0 in
+    [-10, 10], C1 in [-1.5, 1.5]; the law must be defined (thetadot_td != 0,
+    sin(theta_td + C1) != 0, finite coefficients).
     """
 
     def __init__(self, k: float, c: float, touchdown: PolarState, C0: float = 0.0,
                  C1: float = 0.0, horizon: float = STANCE_HORIZON):
+        k, c = check_finite("k", k, *K_RANGE), check_finite("c", c, *C_RANGE)
+        touchdown = check_touchdown(touchdown)
+        C0, C1 = check_finite("C0", C0, *C0_RANGE), check_finite("C1", C1, *C1_RANGE)
+        horizon = check_finite("horizon", horizon, 0.0, 1e4, lo_open=True)
         if touchdown.thetadot == 0.0 or math.sin(touchdown.theta + C1) == 0.0:
             raise ValueError("MD-SLIP stance law undefined: need thetadot_td != 0 and "
                              "sin(theta_td + C1) != 0 (eq 22)")
         self.k, self.c, self.C0, self.C1 = k, c, C0, C1
         self.touchdown = touchdown
-        self.coef = coefficients(touchdown.rdot, touchdown.theta, touchdown.thetadot, k, C0, C1)
-        self.A0, self.A1, self.B0, self.B1 = (float(x) for x in self.coef)
-        self.failure, self.t_liftoff = _find_liftoff(self, horizon)
+        with quiet():
+            self.coef = coefficients(touchdown.rdot, touchdown.theta, touchdown.thetadot,
+                                     k, C0, C1)
+            self.A0, self.A1, self.B0, self.B1 = (float(x) for x in self.coef)
+            if not all(math.isfinite(x) for x in (self.A0, self.A1, self.B0, self.B1)):
+                raise ValueError("MD-SLIP stance law undefined: non-finite coefficients "
+                                 "(sin(theta_td + C1) or thetadot_td too close to 0, eq 22)")
+            self.failure, self.t_liftoff = _find_liftoff(self, horizon)
 
     def __call__(self, t, x):
-        """(dr_act, tau) for measured leg state x = (r, theta, rdot, thetadot) at time t."""
-        return control(t, x, self.coef, self.k, self.c, self.C0, self.C1)
+        """(dr_act, tau) for measured leg state x = (r, theta, rdot, thetadot) at time t:
+        t in [0, 1e6], r in (0, 10], |theta| <= pi, rates in [-1e3, 1e3] (ValueError
+        outside); the commands are finite."""
+        t = check_law_time(t)
+        x = check_state(x)
+        with quiet():
+            out = control(t, x, self.coef, self.k, self.c, self.C0, self.C1)
+        return out
 
     def predict(self, t):
-        """Closed-form (r, theta, rdot, thetadot) at stance time(s) ``t``."""
-        return state(np.asarray(t, float), self.touchdown.theta, self.coef, self.k,
-                     self.C0, self.C1)
+        """Closed-form (r, theta, rdot, thetadot) at stance time(s) ``t`` in [0, 1e6]."""
+        t = check_law_time(t)
+        with quiet():
+            return state(np.asarray(t, float), self.touchdown.theta, self.coef, self.k,
+                         self.C0, self.C1)
 
     def leg_force(self, t):
         return leg_force(np.asarray(t, float), self.touchdown.theta, self.coef, self.k,
@@ -173,9 +201,13 @@ class MDSLIP(HopperModel):
 
     name = "MD-SLIP"
     controls = ("C0", "C1")
+    control_bounds = {"C0": C0_RANGE, "C1": C1_RANGE}
 
-    def stance_law(self, touchdown: PolarState, C0: float = 0.0, C1: float = 0.0) -> StanceLaw:
-        """Build the stance law (eqs 13, 21) from the measured touchdown state."""
+    def stance_law(self, touchdown: PolarState, C0: float = 0.0, C1: float = 0.0,
+                   **controls) -> StanceLaw:
+        """Build the stance law (eqs 13, 21) from the measured touchdown state
+        (valid ranges: :class:`StanceLaw`; ValueError outside or for unknown controls)."""
+        self._controls(controls)
         return StanceLaw(self.k, self.c, touchdown, C0, C1, self.stance_horizon)
 
     def stance(self, td: PolarState, C0: float = 0.0, C1: float = 0.0) -> StanceOutcome:

@@ -17,8 +17,10 @@ import math
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from mdslip_core.models.hopper import STANCE_HORIZON, HopperModel, StanceOutcome
+from mdslip_core.models.hopper import (STANCE_HORIZON, HopperModel, StanceOutcome,
+                                       check_law_time, check_state, check_touchdown)
 from mdslip_core.state import Failure, PolarState
+from mdslip_core.validate import quiet
 
 RTOL, ATOL = 1e-12, 1e-13
 
@@ -52,6 +54,9 @@ def integrate_stance(k, c, td: PolarState, torque=None, gravity=1.0,
                     method="DOP853", rtol=rtol, atol=atol, events=(liftoff, horizontal, collapse),
                     dense_output=True)
 
+    if sol.status == -1 or sol.sol is None:  # the integrator gave up: no trajectory
+        return StanceOutcome(Failure.NO_LIFTOFF)
+
     def sample(t):
         x = sol.sol(np.asarray(t, float))
         return x[0], x[1], x[2], x[3]
@@ -78,9 +83,16 @@ class SLIP(HopperModel):
     def stance(self, td: PolarState) -> StanceOutcome:
         return integrate_stance(self.k, self.c, td, horizon=self.stance_horizon)
 
-    def stance_law(self, touchdown: PolarState) -> "TorqueProfileLaw":
-        """Passive stance: zero commands, integrated prediction."""
-        return TorqueProfileLaw(self.k, self.c, touchdown, 0.0, None, self.stance_horizon)
+    def stance_law(self, touchdown: PolarState, **controls) -> "TorqueProfileLaw":
+        """Passive stance: zero commands, integrated prediction.
+
+        ``touchdown``: r in (0, 10], theta in (-pi/2, pi/2), rdot and thetadot in
+        [-1e3, 1e3] (ValueError naming the field outside); a stance that cannot
+        complete gives ``law.failure`` != 0."""
+        self._controls(controls)
+        touchdown = check_touchdown(touchdown)
+        with quiet():
+            return TorqueProfileLaw(self.k, self.c, touchdown, 0.0, None, self.stance_horizon)
 
 
 class TDSLIP(HopperModel):
@@ -88,14 +100,25 @@ class TDSLIP(HopperModel):
 
     name = "TD-SLIP"
     controls = ("alpha",)
+    control_bounds = {"alpha": (-100.0, 100.0)}
     max_iter = 60
 
     def stance(self, td: PolarState, alpha: float = 0.0) -> StanceOutcome:
-        law = self.stance_law(td, alpha)
+        law = self._stance_law(td, alpha)
         return law.outcome
 
-    def stance_law(self, touchdown: PolarState, alpha: float = 0.0) -> "TorqueProfileLaw":
-        """Self-consistent torque profile tau0 (1 - t/t_f) from the touchdown state (eq 10)."""
+    def stance_law(self, touchdown: PolarState, alpha: float = 0.0,
+                   **controls) -> "TorqueProfileLaw":
+        """Self-consistent torque profile tau0 (1 - t/t_f) from the touchdown state (eq 10).
+
+        ``touchdown`` as :meth:`SLIP.stance_law`; ``alpha`` in [-100, 100] (ValueError
+        naming the field outside); a stance that cannot complete gives ``law.failure``."""
+        alpha = self._controls({"alpha": alpha, **controls})["alpha"]
+        touchdown = check_touchdown(touchdown)
+        with quiet():
+            return self._stance_law(touchdown, alpha)
+
+    def _stance_law(self, touchdown: PolarState, alpha: float) -> "TorqueProfileLaw":
         if alpha != 0.0 and touchdown.thetadot == 0.0:
             return TorqueProfileLaw.invalid(touchdown)
         tau0 = alpha / touchdown.thetadot if alpha != 0.0 else 0.0
@@ -111,6 +134,10 @@ class TDSLIP(HopperModel):
             return t_lo if math.isfinite(t_lo) else self.stance_horizon
         if not math.isfinite(t_lo):
             t_lo = math.pi / self.omega
+        if t_lo <= 0.0:
+            # the passive leg lifts at once (c = 0: the leg force is 0 at touchdown):
+            # no ramp tau0 (1 - t/t_f) with t_f = 0 exists; NO_LIFTOFF, as the engine
+            return None
         x0, g0 = t_lo, self._g(td, tau0, t_lo)
         x1 = x0 + g0 if math.isfinite(g0) else 0.9 * x0
         for _ in range(self.max_iter):
@@ -160,7 +187,17 @@ class TorqueProfileLaw:
         return self.tau0 * (1.0 - t / self.t_f)
 
     def __call__(self, t, x):
+        """(dr_act, tau) = (0, tau(t)); ``t`` in [0, 1e6], ``x`` a finite leg state
+        (r in (0, 10], |theta| <= pi, rates in [-1e3, 1e3]); ValueError outside."""
+        t = check_law_time(t)
+        check_state(x)
         return 0.0, self.torque(t)
 
     def predict(self, t):
-        return self.outcome.sample(t)
+        """Integrated (r, theta, rdot, thetadot) at stance time(s) ``t`` in [0, 1e6]
+        (ValueError outside, or if the law has no stance trajectory: ``law.failure``)."""
+        t = check_law_time(t)
+        if self.outcome.sample is None:
+            raise ValueError(f"no stance trajectory to predict: {self.failure.name}")
+        with quiet():
+            return self.outcome.sample(t)

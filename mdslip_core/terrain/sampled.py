@@ -16,6 +16,7 @@ from mdslip_core.terrain.shapes import (
     pl_moments,
     pl_resolution,
 )
+from mdslip_core.terrain.shapes import HEIGHT_RANGE, LENGTH_RANGE, MAX_POINTS
 from mdslip_core.validate import check_finite
 
 
@@ -49,6 +50,12 @@ class CsvTerrain(PeriodicTerrain):
             raise ValueError(f"{source}: a terrain needs at least 2 points, got {y.size}")
         if not (np.all(np.isfinite(y)) and np.all(np.isfinite(z))):
             raise ValueError(f"{source}: y and z must be finite (no NaN/inf)")
+        if y.size > MAX_POINTS:
+            raise ValueError(f"{source}: at most {MAX_POINTS} points, got {y.size}")
+        if np.any(np.abs(y) > 1e9):
+            raise ValueError(f"{source}: y must be in [-1e9, 1e9]")
+        if np.any(z < HEIGHT_RANGE[0]) or np.any(z > HEIGHT_RANGE[1]):
+            raise ValueError(f"{source}: z must be in {list(HEIGHT_RANGE)}")
         if np.any(np.diff(y) <= 0.0):
             i = int(np.flatnonzero(np.diff(y) <= 0.0)[0]) + 1
             raise ValueError(f"{source}: y must increase strictly (point {i}: y = {y[i]!r} "
@@ -58,7 +65,7 @@ class CsvTerrain(PeriodicTerrain):
         self.y, self.z, self.outside, self.source = y, z, outside, source
         span = float(y[-1] - y[0])
         if outside == "periodic":
-            P = span if period is None else check_finite("period", period, 0.0, lo_open=True)
+            P = span if period is None else check_finite("period", period, *LENGTH_RANGE)
             if P < span:
                 raise ValueError(f"{source}: period {P} is shorter than the sampled span {span}")
             if P == span and z[-1] != z[0]:
@@ -214,19 +221,19 @@ class RandomTerrain(PeriodicTerrain):
                  corner_wavelength: float = 1.0, seed: int = 0, period: float = 64.0,
                  spectrum="lowpass", order: int = 2, bandwidth: float = 0.25,
                  min_wavelength: float | None = None, dy: float | None = None):
-        self.mean = check_finite("mean", mean)
-        self.variance = check_finite("variance", variance, 0.0)
-        lc = check_finite("corner_wavelength", corner_wavelength, 0.0, lo_open=True)
-        self.period = check_finite("period", period, 0.0, lo_open=True)
+        self.mean = check_finite("mean", mean, *HEIGHT_RANGE)
+        self.variance = check_finite("variance", variance, 0.0, 1e6)
+        lc = check_finite("corner_wavelength", corner_wavelength, *LENGTH_RANGE)
+        self.period = check_finite("period", period, *LENGTH_RANGE)
         if self.period < lc:
             raise ValueError(f"period ({self.period}) must be >= corner_wavelength ({lc})")
         if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
             raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
         lmin = lc / 8.0 if min_wavelength is None else check_finite(
-            "min_wavelength", min_wavelength, 0.0, lo_open=True)
+            "min_wavelength", min_wavelength, *LENGTH_RANGE)
         if lmin > lc:
             raise ValueError(f"min_wavelength ({lmin}) must be <= corner_wavelength ({lc})")
-        step = lmin / 8.0 if dy is None else check_finite("dy", dy, 0.0, lo_open=True)
+        step = lmin / 8.0 if dy is None else check_finite("dy", dy, 1e-9, LENGTH_RANGE[1])
         n = int(math.ceil(self.period / step))
         if n > 2**24:
             raise ValueError(f"grid of {n} points is too fine; raise dy or min_wavelength")

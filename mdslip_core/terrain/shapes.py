@@ -9,7 +9,13 @@ import math
 import numpy as np
 
 from mdslip_core.terrain.base import Terrain
-from mdslip_core.validate import check_finite
+from mdslip_core.validate import check_array, check_finite
+
+# Valid parameter ranges of the terrain constructors (issue 12), in r0.
+HEIGHT_RANGE = (-1e3, 1e3)   #: any height, amplitude, offset or base
+LENGTH_RANGE = (1e-6, 1e6)   #: periods, widths, wavelengths
+HARMONIC_MAX = 10_000        #: largest MultiSine harmonic
+MAX_POINTS = 2**24           #: most knots / samples / mounds a terrain holds
 
 TWO_PI = 2.0 * math.pi
 
@@ -89,12 +95,24 @@ class PeriodicTerrain(Terrain):
 
 
 class MultiSine(PeriodicTerrain):
-    """``z = offset + sum_i a_i sin(2 pi n_i y / period + phi_i)``, distinct integers ``n_i``."""
+    """``z = offset + sum_i a_i sin(2 pi n_i y / period + phi_i)``, distinct integers ``n_i``.
+
+    Valid: period in [1e-6, 1e6], 1 to 64 harmonics, integers in [1, 1e4]; amplitudes,
+    offset in [-1e3, 1e3], phases in [-1e6, 1e6] (ValueError naming the field outside).
+    """
 
     name = "multi-sine"
 
     def __init__(self, period, harmonics, amplitudes, phases=None, offset=0.0):
-        self.period = check_finite("period", period, 0.0, lo_open=True)
+        self.period = check_finite("period", period, *LENGTH_RANGE)
+        try:
+            n = np.asarray(harmonics, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"harmonics must be positive integers, got {harmonics!r}") from None
+        if n.ndim != 1 or n.size == 0 or n.size > 64 or not np.all(np.isfinite(n)) \
+                or not np.all(n == np.round(n)) or np.any(n < 1) or np.any(n > HARMONIC_MAX):
+            raise ValueError(f"harmonics must be 1 to 64 integers in [1, {HARMONIC_MAX}], "
+                             f"got {harmonics!r}")
         n = np.asarray(harmonics)
         if n.ndim != 1 or n.size == 0 or not np.all(n == np.round(n)) or np.any(n < 1):
             raise ValueError(f"harmonics must be positive integers, got {harmonics!r}")
@@ -105,10 +123,12 @@ class MultiSine(PeriodicTerrain):
         if a.shape != n.shape or ph.shape != n.shape or not np.all(np.isfinite(a)) \
                 or not np.all(np.isfinite(ph)):
             raise ValueError("amplitudes and phases must be finite and match harmonics")
+        check_array("amplitudes", a, *HEIGHT_RANGE)
+        check_array("phases", ph, -1e6, 1e6)
         self.harmonics = n.astype(int)
         self.amplitudes = a
         self.phases = ph
-        self.offset = check_finite("offset", offset)
+        self.offset = check_finite("offset", offset, *HEIGHT_RANGE)
         self._w = TWO_PI * self.harmonics / self.period
         self.design_wavelengths = tuple(self.period / self.harmonics)
         # bounds from a dense sample, padded by the interpolation error bound |z''| dy^2 / 8
@@ -155,12 +175,18 @@ class Mounds(PeriodicTerrain):
     name = "mounds"
 
     def __init__(self, period, centres, half_widths, heights, base=0.0):
-        self.period = check_finite("period", period, 0.0, lo_open=True)
-        c = np.mod(np.asarray(centres, float), self.period)
+        """Valid: period in [1e-6, 1e6], at most 2^24 mounds, centres in [-1e9, 1e9],
+        half_widths in [1e-6, 1e6], heights and base in [-1e3, 1e3] (ValueError)."""
+        self.period = check_finite("period", period, *LENGTH_RANGE)
+        c = np.mod(check_array("centres", centres, -1e9, 1e9), self.period)
         w = np.asarray(half_widths, float)
         h = np.asarray(heights, float)
-        if not (c.shape == w.shape == h.shape) or c.ndim != 1 or c.size == 0:
-            raise ValueError("centres, half_widths and heights must be 1-D of equal length")
+        if not (c.shape == w.shape == h.shape) or c.ndim != 1 or c.size == 0 \
+                or c.size > MAX_POINTS:
+            raise ValueError("centres, half_widths and heights must be 1-D of equal length "
+                             f"in [1, {MAX_POINTS}]")
+        check_array("half_widths", w, *LENGTH_RANGE)
+        check_array("heights", h, *HEIGHT_RANGE)
         if not (np.all(np.isfinite(h)) and np.all(np.isfinite(w)) and np.all(w > 0)):
             raise ValueError("heights must be finite and half_widths finite and > 0")
         order = np.argsort(c)
@@ -169,7 +195,7 @@ class Mounds(PeriodicTerrain):
         if np.any(gaps < 0.0):
             raise ValueError("mounds overlap (modulo the period)")
         self.centres, self.half_widths, self.heights = c, w, h
-        self.base = check_finite("base", base)
+        self.base = check_finite("base", base, *HEIGHT_RANGE)
         self.zmin = self.base + min(0.0, float(h.min()))
         self.zmax = self.base + max(0.0, float(h.max()))
         g = int(np.argmax(gaps))  # widest gap: after mound g, before mound g + 1
@@ -223,10 +249,13 @@ class PiecewiseLinear(PeriodicTerrain):
     name = "piecewise-linear"
 
     def __init__(self, knots_y, knots_z):
-        y = np.asarray(knots_y, float)
-        z = np.asarray(knots_z, float)
-        if y.ndim != 1 or y.shape != z.shape or y.size < 2:
-            raise ValueError("knots_y and knots_z must be 1-D of equal length >= 2")
+        """Valid: 2 to 2^24 knots, knots_y from 0 strictly increasing to a period in
+        [1e-6, 1e6], knots_z in [-1e3, 1e3] (ValueError naming the field outside)."""
+        y = check_array("knots_y", knots_y, 0.0, LENGTH_RANGE[1])
+        z = check_array("knots_z", knots_z, *HEIGHT_RANGE)
+        if y.ndim != 1 or y.shape != z.shape or y.size < 2 or y.size > MAX_POINTS:
+            raise ValueError(f"knots_y and knots_z must be 1-D of equal length in "
+                             f"[2, {MAX_POINTS}]")
         if not (np.all(np.isfinite(y)) and np.all(np.isfinite(z))):
             raise ValueError("knots must be finite")
         if y[0] != 0.0 or np.any(np.diff(y) <= 0.0):
@@ -234,7 +263,7 @@ class PiecewiseLinear(PeriodicTerrain):
         if z[-1] != z[0]:
             raise ValueError("periodic profile needs knots_z[-1] == knots_z[0]")
         self.y, self.z = y, z
-        self.period = float(y[-1])
+        self.period = check_finite("knots_y[-1] (period)", y[-1], *LENGTH_RANGE)
         self.zmin, self.zmax = float(z.min()), float(z.max())
         self.resolution = pl_resolution(y, z, periodic=True)
 
