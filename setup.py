@@ -23,7 +23,7 @@ setup(
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces", "rosbags>=0.10"],
         "plot": ["matplotlib>=3.7", "tqdm>=4.60"],
         "dask": ["dask[distributed]>=2023.1"],
-        "test": ["pytest>=7", "ruff>=0.4", "matplotlib>=3.7", "tqdm>=4.60", "pyyaml",
+        "test": ["pytest>=7", "hypothesis>=6", "ruff>=0.4", "matplotlib>=3.7", "tqdm>=4.60", "pyyaml",
                  "dask[distributed]>=2023.1", "colcon-core", "colcon-ros",
                  "colcon-python-setup-py"],
     },

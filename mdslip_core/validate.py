@@ -51,7 +51,7 @@ def check_array(name: str, value, lo: float = -math.inf, hi: float = math.inf,
             bad |= a == hi
     if np.any(bad):
         first = a[bad].ravel()[0]
-        raise ValueError(f"{name} must be finite and in {rng}, got {first!r}")
+        raise ValueError(f"{name} must be in {rng} (finite), got {first!r}")
     return a
 
 
