@@ -106,7 +106,8 @@ from mdslip_core.batch import batch_apex_map
 from mdslip_core.analysis.deadbeat import DeadbeatPlanner
 from mdslip_core.analysis.fixed_points import fixed_point, FixedPoint
 from mdslip_core.analysis.stability import (jacobian, stability_at, gait_stability, spectral_measure,
-                                   map_model, stability_map)
+                                   stability_map)
+from mdslip_core.models import make_model as map_model
 from mdslip_core.terrain.shapes import MultiSine, Mounds, PiecewiseLinear
 from mdslip_core.terrain.sampled import TerrainFileError
 from mdslip_core.units import RobotParams, to_si, to_dimensionless

@@ -213,17 +213,16 @@ def test_failure_codes_match_scalar_stance_everywhere():
     assert {0, 2, 3, 5, 6, 7} <= seen, seen
 
 
-def test_leg_lifting_at_once_gives_no_liftoff_where_the_scalar_model_raises():
+def test_leg_lifting_at_once_gives_no_liftoff_in_both():
     """c = 0 and a fast swing: the passive leg force is 0 at touchdown and negative
-    right after, so the passive liftoff time is 0.  TD-SLIP's secant then starts at
-    t_f = 0: the scalar model divides by it (ZeroDivisionError); the kernel's ramp gives
-    nan there, and a nan step ends the integration (scipy's step loop would never end)
+    right after, so the passive liftoff time is 0.  TD-SLIP's secant would start at
+    t_f = 0: the scalar model refuses that start (NO_LIFTOFF; it used to divide by it,
+    issue 12); the kernel's ramp gives nan there, and a nan step ends the integration
     with NO_LIFTOFF, promptly."""
     td = PolarState(1.0, -0.7606285050643418, -0.15099204931226762, 5.301065476196353)
     passive = SLIP(4.0, 0.0).stance(td)
     assert passive.failure == Failure.NONE and passive.t_lo == 0.0
-    with pytest.raises(ZeroDivisionError):
-        TDSLIP(4.0, 0.0).stance(td, alpha=-1.611871380146726)
+    assert TDSLIP(4.0, 0.0).stance(td, alpha=-1.611871380146726).failure == Failure.NO_LIFTOFF
     s = stance(td.theta, td.rdot, td.thetadot, k=4.0, c=0.0)
     assert s.failure == Failure.NONE and s.t_lo == 0.0
     s = stance(td.theta, td.rdot, td.thetadot, k=4.0, c=0.0, alpha=-1.611871380146726)

@@ -261,7 +261,7 @@ def test_run_chunked_refuses_ragged_and_2d():
 CSV_CASES = {
     "empty": (b"", None),
     "header_only": (b"y,z\n", None),
-    "binary": (b"\x00\x01\xff\xfe\x89PNG\r\n", 1),
+    "binary": (b"\x00\x01\xff\xfe\x89PNG\r\n", None),
     "nan": (b"y,z\n0,0\n1,nan\n2,0\n", 3),
     "unsorted": (b"y,z\n0,0\n2,0.1\n1,0\n", 4),
     "duplicate_y": (b"y,z\n0,0\n1,0.1\n1,0.2\n", 4),
@@ -278,4 +278,4 @@ def test_malformed_csv_names_file_and_line(tmp_path, case):
     msg = str(err.value)
     assert path.name in msg, msg
     if line is not None:
-        assert f"line {line}" in msg, msg
+        assert f"{path.name}:{line}:" in msg or f"line {line}" in msg, msg

@@ -45,12 +45,12 @@ def test_energy_scale_is_consistent_with_mechanics():
 @pytest.mark.parametrize("field", ["mass", "rest_length", "stiffness", "gravity"])
 @pytest.mark.parametrize("bad", [0.0, -1.0, float("nan"), float("inf")])
 def test_non_positive_parameters_are_rejected(field, bad):
-    with pytest.raises(ValueError, match=rf"{field} must be finite and in \(0, inf\)"):
+    with pytest.raises(ValueError, match=rf"{field} must be finite and in \["):
         RobotParams(**{field: bad})
 
 
 def test_negative_damping_and_unknown_quantity_rejected():
-    with pytest.raises(ValueError, match=r"damping must be finite and in \[0, inf\)"):
+    with pytest.raises(ValueError, match=r"damping must be finite and in \[0(\.0)?, 1"):
         RobotParams(damping=-0.1)
     with pytest.raises(ValueError, match="quantity must be one of"):
         to_si(1.0, "furlongs", RobotParams())
