@@ -830,7 +830,7 @@ def _failure_ok(code) -> bool:
 
 
 def check_stride(res, S: Spec, ns):
-    from mdslip_core.model import StrideResult
+    from mdslip_core.state import StrideResult
     if not isinstance(res, StrideResult):
         return "bad", [f"returned {type(res).__name__}"]
     if not _failure_ok(res.failure):
