@@ -105,8 +105,13 @@ from mdslip_core import (MDSLIP, SLIP, TDSLIP, ActiveSLIP, Apex, Failure, Flat, 
 from mdslip_core.batch import batch_apex_map
 from mdslip_core.analysis.deadbeat import DeadbeatPlanner
 from mdslip_core.analysis.fixed_points import fixed_point, FixedPoint
-from mdslip_core.analysis.stability import (jacobian, stability_at, gait_stability, spectral_measure,
-                                   stability_map)
+from mdslip_core.analysis.stability import (
+    gait_stability,
+    jacobian,
+    spectral_measure,
+    stability_at,
+    stability_map,
+)
 from mdslip_core.models import make_model as map_model
 from mdslip_core.terrain.shapes import MultiSine, Mounds, PiecewiseLinear
 from mdslip_core.terrain.sampled import TerrainFileError
@@ -1030,7 +1035,6 @@ def execute(S: Spec, timeout: float = TIMEOUT) -> Record:
     base = base_namespace()
     ns = dict(base)
     warns: list = []
-    tmpdirs_before = None
 
     def hook(message, category, filename, lineno, file=None, line=None):
         loc = None

@@ -10,10 +10,9 @@ import math
 from dataclasses import dataclass
 from functools import cached_property
 
-from mdslip_core.validate import check_finite
-
-
 import numpy as np
+
+from mdslip_core.validate import check_finite
 
 # Valid SI ranges (issue 12): every derived scale stays a finite positive float.
 SI_RANGES = {"mass": (1e-3, 1e4), "rest_length": (1e-3, 1e2), "stiffness": (1e-3, 1e9),

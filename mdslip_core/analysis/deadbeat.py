@@ -45,10 +45,10 @@ import numpy as np
 
 from mdslip_core.analysis.inverse import DEFAULT_BOUNDS, apex_error, solve_inverse
 from mdslip_core.engine.api import encode_or_none, stride_result
+from mdslip_core.models.hopper import HopperModel, check_apex
 from mdslip_core.models.mdslip import MDSLIP
 from mdslip_core.state import Apex, Failure
 from mdslip_core.terrain import FLAT, Terrain
-from mdslip_core.models.hopper import HopperModel, check_apex
 from mdslip_core.validate import check_finite, quiet
 
 MODES = ("blind", "terrain")

@@ -21,10 +21,10 @@ import numpy as np
 from scipy.optimize import brentq
 
 from mdslip_core.analysis.inverse import DEFAULT_BOUNDS, apex_error, solve_inverse
+from mdslip_core.models.hopper import APEX_Z_RANGE, check_apex
 from mdslip_core.models.mdslip import MDSLIP
 from mdslip_core.models.slip import SLIP, TDSLIP
 from mdslip_core.state import Apex
-from mdslip_core.models.hopper import APEX_Z_RANGE, check_apex
 from mdslip_core.validate import check_finite, quiet
 
 FP_TOL = 1e-9  #: max |F(w) - w| accepted as a fixed point

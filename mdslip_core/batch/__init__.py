@@ -22,8 +22,13 @@ import numpy as np
 from mdslip_core.engine import hopper as _h
 from mdslip_core.engine.api import model_batch, model_code
 from mdslip_core.engine.terrain import encode
-from mdslip_core.models.hopper import (APEX_Y_RANGE, APEX_YDOT_RANGE, APEX_Z_RANGE,
-                                       THETA_RANGE, HopperModel)
+from mdslip_core.models.hopper import (
+    APEX_Y_RANGE,
+    APEX_YDOT_RANGE,
+    APEX_Z_RANGE,
+    THETA_RANGE,
+    HopperModel,
+)
 from mdslip_core.models.mdslip import MDSLIP
 from mdslip_core.models.slip import SLIP, TDSLIP
 from mdslip_core.state import Apex

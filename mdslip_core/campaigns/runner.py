@@ -68,8 +68,8 @@ def run_chunked(task: Callable[[dict], dict], table: dict, *, chunk_size: int = 
     and ``close()`` (``mdslip_core.cli.progress.bar`` draws tqdm bars); None = silent.
 
     Valid inputs (ValueError outside): ``table`` a non-empty dict of equal-length 1-D
-    arrays (0 rows: the task runs once on the empty table); ``chunk_size`` an integer in [1, 2^31]; ``workers``
-    None or an integer in [1, 4096].
+    arrays (0 rows: the task runs once on the empty table); ``chunk_size`` an integer in
+    [1, 2^31]; ``workers`` None or an integer in [1, 4096].
     """
     chunks = split(table, chunk_size)
     if _rows(table) == 0:  # no chunk: run the task once on the empty table for its columns

@@ -30,9 +30,16 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
-from mdslip_core.models.hopper import (C_RANGE, K_RANGE, STANCE_HORIZON, HopperModel,
-                                       StanceOutcome, check_law_time, check_state,
-                                       check_touchdown)
+from mdslip_core.models.hopper import (
+    C_RANGE,
+    K_RANGE,
+    STANCE_HORIZON,
+    HopperModel,
+    StanceOutcome,
+    check_law_time,
+    check_state,
+    check_touchdown,
+)
 from mdslip_core.models.riccati import phi_of_t
 from mdslip_core.state import Apex, Failure, PolarState
 from mdslip_core.validate import check_finite, quiet

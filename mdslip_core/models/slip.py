@@ -17,8 +17,14 @@ import math
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from mdslip_core.models.hopper import (STANCE_HORIZON, HopperModel, StanceOutcome,
-                                       check_law_time, check_state, check_touchdown)
+from mdslip_core.models.hopper import (
+    STANCE_HORIZON,
+    HopperModel,
+    StanceOutcome,
+    check_law_time,
+    check_state,
+    check_touchdown,
+)
 from mdslip_core.state import Failure, PolarState
 from mdslip_core.validate import quiet
 

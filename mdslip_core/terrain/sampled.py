@@ -10,13 +10,15 @@ import os
 import numpy as np
 
 from mdslip_core.terrain.shapes import (
+    HEIGHT_RANGE,
+    LENGTH_RANGE,
+    MAX_POINTS,
     TWO_PI,
     PeriodicTerrain,
     _as_array,
     pl_moments,
     pl_resolution,
 )
-from mdslip_core.terrain.shapes import HEIGHT_RANGE, LENGTH_RANGE, MAX_POINTS
 from mdslip_core.validate import check_finite
 
 
