@@ -1,6 +1,9 @@
 # mdslip ROS 2 stack parameters (ros__parameters per node).  SI units, REP 103/105.
 # Robot: 10 kg, 1 m leg, k = 36 and c = 0.96 dimensionless (paper Table 1).  Every node that
-# models the robot must get the same robot block; write floats with a decimal point.
+# models the robot must get the same robot block.  Float parameters accept integers (1 = 1.0).
+# use_sim_time comes from the launch argument (default true: the simulator's /clock is the
+# one time base of every stamp); QoS can be overridden per topic with
+# qos_overrides./<topic>.<publisher|subscription>.<history|depth|reliability>.
 /**:
   ros__parameters:
     mass: 10.0
@@ -11,11 +14,18 @@
 
 simulator:
   ros__parameters:
+    autostart: true              # false: wait for the lifecycle transitions (the launch file)
+    diagnostic_period: 1.0       # s, heartbeat on /diagnostics (steady clock)
+    leg_joint: leg
+    hip_joint: hip
+    leg_actuator_joint: leg_actuator
     control_rate: 1000.0         # Hz; one lockstep sample per tick (plus events)
     real_time_factor: 0.0        # 0 = lockstep sim time (deterministic)
-    lockstep_timeout: 1.0        # s of wall time before a sample is advanced with the held command
+    lockstep_timeout: 1.0        # s of wall time before a sample is advanced without its answer
+    command_timeout: 0.05        # s of sim time a command stays valid; then the safe command
+    command_source: leg_command  # leg_command | ros2_control (real-time mode only)
     initial_apex_z: 1.5          # m
-    initial_apex_xdot: 10.02     # m/s (3.2 sqrt(g r0))
+    initial_apex_xdot: 6.89      # m/s (2.2 sqrt(g r0))
     reset_on_fall: true
     max_strides: 0               # 0 = run until stopped
     dr_act_stroke: 0.0           # m, 0 = ideal actuator
@@ -30,17 +40,25 @@ simulator:
 
 stance_controller:
   ros__parameters:
+    autostart: true
+    diagnostic_period: 1.0
+    leg_joint: leg
+    hip_joint: hip
+    leg_actuator_joint: leg_actuator
     model: MDSLIP
     theta_td_default: 0.25
     watchdog_timeout: 0.25
+    hip_mode: position_and_effort  # position_and_effort | effort | position (SLIP only)
 
 apex_planner:
   ros__parameters:
+    autostart: true
+    diagnostic_period: 1.0
     model: MDSLIP
     planner_mode: blind          # blind | terrain | fixed
     spare: symmetric
     target_z: 1.5
-    target_xdot: 10.02
+    target_xdot: 6.89
     fixed_theta_td: 0.25
     fixed_C0: 0.0
     fixed_C1: 0.0
@@ -48,6 +66,8 @@ apex_planner:
 
 terrain:
   ros__parameters:
+    autostart: true
+    diagnostic_period: 1.0
     terrain: paper               # paper | flat | csv
     terrain_number: 3
     flat_height: 0.0

@@ -8,22 +8,26 @@ predicted next apex goes to ``PREDICTED_APEX``.  A new target (parameters or
 ``TARGET_APEX``) is accepted only if the model has a periodic gait there (the
 planner reaches the target from the target itself); otherwise it is rejected
 with a diagnostic and the old target is kept.
+
+Managed node (:mod:`mdslip_ros.managed`): configure checks the target and builds the
+planner, activate starts answering apexes, deactivate stops (the controller keeps the
+last plan).
 """
 from __future__ import annotations
 
 import math
 
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.node import Node
 
 from mdslip_core.analysis.deadbeat import DeadbeatPlanner
 from mdslip_core.state import Apex
 
 from . import conversions as cv
 from . import topics
-from .diagnostics import ERROR, OK, WARN, Diagnostics
+from .diagnostics import ERROR, OK, WARN
 from .entry import run
-from .params import MODEL, ROBOT, Spec, declare_model_node
+from .managed import ManagedNode
+from .params import MODEL, ROBOT, Spec, make_model, robot_params
 
 SPECS = ROBOT + (
     MODEL,
@@ -40,13 +44,19 @@ SPECS = ROBOT + (
 )
 
 
-class ApexPlanner(Node):
+class ApexPlanner(ManagedNode):
     """The planner node; ``plans`` holds (apex, Plan) pairs of the run (dimensionless)."""
 
+    SPECS = SPECS
+
     def __init__(self, name: str = "apex_planner", **kwargs):
+        self.planner = None
         super().__init__(name, **kwargs)
-        self.cfg, self.p, self.model_name, self.model = declare_model_node(self, SPECS)
-        self.diag = Diagnostics(self)
+        self.add_on_set_parameters_callback(self._on_set)
+
+    def configure(self):
+        self.p = robot_params(self.cfg)
+        self.model_name, self.model = self.cfg["model"], make_model(self.cfg["model"], self.p)
         self.terrain = None
         self.deferred = None  # (apex, ns) waiting for a terrain profile (terrain mode)
         self.last_ns = -1
@@ -57,14 +67,20 @@ class ApexPlanner(Node):
         if error:
             raise ValueError(f"target apex (target_z, target_xdot) refused: {error}")
         self.planner = self._make_planner(target)
-        self.add_on_set_parameters_callback(self._on_set)
-        self.pub = self.create_publisher(topics.TYPES[topics.PLAN], topics.PLAN,
-                                         topics.QOS[topics.PLAN])
-        self.pred = self.create_publisher(topics.TYPES[topics.PREDICTED_APEX],
-                                          topics.PREDICTED_APEX, topics.QOS[topics.PREDICTED_APEX])
+        self.pub = self.publisher(topics.PLAN)
+        self.pred = self.publisher(topics.PREDICTED_APEX)
         for name, cb in ((topics.APEX, self._on_apex), (topics.TARGET_APEX, self._on_target),
                          (topics.TERRAIN_PROFILE, self._on_terrain)):
-            self.create_subscription(topics.TYPES[name], name, cb, topics.QOS[name])
+            self.subscription(name, cb)
+
+    def health(self) -> dict:
+        if self.planner is None:
+            return {}
+        t = self.planner.target
+        return {"mode": self.cfg["planner_mode"], "plans": len(self.plans),
+                "target_z_m": cv.si(t.z, "length", self.p),
+                "target_xdot_mps": cv.si(t.ydot, "velocity", self.p),
+                "terrain": self.terrain is not None}
 
     @property
     def target(self) -> Apex:
@@ -106,6 +122,8 @@ class ApexPlanner(Node):
     # -- callbacks ---------------------------------------------------------------------------
     def _on_set(self, params):
         new = {p.name: p.value for p in params}
+        if self.planner is None:  # not configured: configure checks the values
+            return SetParametersResult(successful=True)
         if "planner_mode" in new:
             self.cfg["planner_mode"] = new["planner_mode"]
             self.planner = self._make_planner(self.target)
@@ -120,6 +138,8 @@ class ApexPlanner(Node):
         return SetParametersResult(successful=True)
 
     def _on_target(self, msg):
+        if not self.active:
+            return
         try:
             target = cv.apex_from_msg(msg, self.p, "target apex")
         except ValueError as e:
@@ -142,6 +162,8 @@ class ApexPlanner(Node):
             self._answer(apex, ns)
 
     def _on_apex(self, msg):
+        if not self.active:
+            return
         ns = cv.from_stamp(msg.header.stamp)
         if ns <= self.last_ns:
             self.diag.bad_input(topics.APEX, ValueError(

@@ -4,10 +4,23 @@ Bags are written as rosbag2 metadata version 9 (ROS 2 Jazzy): ``metadata.yaml`` 
 ``offered_qos_profiles`` per topic as a YAML sequence, and each MCAP channel carries the same
 profiles as a serialized YAML string, as ``rosbag2_storage`` itself does for version 9.
 This module never imports rclpy at module level, so the readers work without ROS.
+
+A bag whose recorder died (SIGKILL, power loss) has no ``metadata.yaml`` and, for MCAP,
+no summary or footer.  The recorder flushes what it has every ``flush_period``
+(:meth:`BagWriter.flush`: complete MCAP chunks, or an sqlite3 commit), and
+:func:`reindex` rebuilds a complete, readable bag from whatever complete records are
+on disk::
+
+    python -m mdslip_ros.bag reindex <bag dir>      # or: recorder --reindex <bag dir>
 """
 from __future__ import annotations
 
 import os
+import shutil
+import sqlite3
+import struct
+import sys
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -155,6 +168,20 @@ class BagWriter:
         self._writer.write(self._connections[topic], int(stamp_ns), data)
         self.counts[topic] += 1
 
+    def flush(self) -> None:
+        """Put everything written so far on disk in a form :func:`reindex` can recover
+        after a crash: the pending MCAP chunk is closed and the file flushed (sqlite3:
+        a commit)."""
+        storage = getattr(self._writer, "storage", None)
+        if storage is None:
+            return
+        if hasattr(storage, "close_chunk"):  # MCAP
+            if storage.chunk.bio.tell():
+                storage.close_chunk()
+            storage.bio.flush()
+        elif hasattr(storage, "conn"):  # sqlite3
+            storage.conn.commit()
+
     def close(self) -> None:
         """Finish the storage file and write ``metadata.yaml`` (idempotent)."""
         if self._writer is not None:
@@ -197,3 +224,168 @@ def topic_counts(path: str | os.PathLike) -> dict[str, int]:
     info = read_metadata(path)
     return {t["topic_metadata"]["name"]: t["message_count"]
             for t in info["topics_with_message_count"]}
+
+
+# -- recovery of a bag whose recorder died ---------------------------------------------------
+_MAGIC = b"\x89MCAP0\r\n"
+
+
+@dataclass
+class _Channel:
+    topic: str
+    msgtype: str
+    encoding: str
+    qos: list
+    msgdef: str
+
+
+def _mcap_str(buf, pos):
+    (n,) = struct.unpack_from("<I", buf, pos)
+    return bytes(buf[pos + 4:pos + 4 + n]).decode(), pos + 4 + n
+
+
+def scan_mcap(path: str | os.PathLike):
+    """Channels and messages of the complete records of an MCAP file, even a truncated one.
+
+    Returns (channels {id: _Channel}, messages [(channel id, log time ns, data)]); a
+    record cut off by the end of the file ends the scan."""
+    from rosbags.rosbag2.storage_mcap import DECOMPRESSORS, get_qos
+
+    data = Path(path).read_bytes()
+    if data[:8] != _MAGIC:
+        raise ValueError(f"{path}: not an MCAP file")
+    schemas, channels, messages = {}, {}, []
+
+    def visit(op, rec):
+        if op == 0x03:      # schema: id, name, encoding, data
+            (sid,) = struct.unpack_from("<H", rec)
+            name, pos = _mcap_str(rec, 2)
+            _, pos = _mcap_str(rec, pos)
+            text, _ = _mcap_str(rec, pos)
+            schemas[sid] = (name, text)
+        elif op == 0x04:    # channel: id, schema id, topic, encoding, metadata
+            cid, sid = struct.unpack_from("<HH", rec)
+            topic, pos = _mcap_str(rec, 4)
+            encoding, pos = _mcap_str(rec, pos)
+            (n,) = struct.unpack_from("<I", rec, pos)
+            name, text = schemas.get(sid, ("", ""))
+            channels[cid] = _Channel(topic, name, encoding,
+                                     get_qos(bytes(rec[pos + 4:pos + 4 + n])), text)
+        elif op == 0x05:    # message: channel, sequence, log time, publish time, data
+            cid, _, log_time = struct.unpack_from("<HIQ", rec)
+            messages.append((cid, log_time, bytes(rec[22:])))
+        elif op == 0x06:    # chunk: start, end, size, crc, compression, records
+            size = struct.unpack_from("<Q", rec, 16)[0]
+            compression, pos = _mcap_str(rec, 28)
+            (n,) = struct.unpack_from("<Q", rec, pos)
+            inner = DECOMPRESSORS[compression](bytes(rec[pos + 8:pos + 8 + n]), size)
+            for op2, rec2 in _records(inner, 0, len(inner)):
+                visit(op2, rec2)
+
+    for op, rec in _records(data, 8, len(data)):
+        if op in (0x02, 0x0F):  # footer, data end
+            break
+        visit(op, rec)
+    return channels, messages
+
+
+def _records(buf, pos, end):
+    view = memoryview(buf)
+    while pos + 9 <= end:
+        op, n = struct.unpack_from("<BQ", buf, pos)
+        if pos + 9 + n > end:
+            return  # truncated record: the recorder died while writing it
+        yield op, view[pos + 9:pos + 9 + n]
+        pos += 9 + n
+
+
+def _scan_sqlite(path: Path):
+    from rosbags.rosbag2.metadata import parse_qos
+
+    conn = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+    try:
+        defs = {}
+        try:
+            defs = {t: d for t, d in conn.execute(
+                "SELECT topic_type, encoded_message_definition FROM message_definitions")}
+        except sqlite3.DatabaseError:
+            pass
+        channels = {cid: _Channel(name, typ, fmt, parse_qos(qos) if qos else [],
+                                  defs.get(typ, ""))
+                    for cid, name, typ, fmt, qos, *_ in conn.execute("SELECT * FROM topics")}
+        messages = list(conn.execute(
+            "SELECT topic_id, timestamp, data FROM messages ORDER BY timestamp, id"))
+    finally:
+        conn.close()
+    return channels, messages
+
+
+def reindex(path: str | os.PathLike) -> dict[str, int]:
+    """Rebuild a complete bag (storage file + ``metadata.yaml``) in place from the readable
+    records of a bag whose recorder died; returns the message count per topic.
+
+    MCAP: every complete record (chunks the recorder flushed) is kept; sqlite3: every
+    committed row.  A bag that already has ``metadata.yaml`` is rebuilt the same way."""
+    path = Path(path)
+    mcaps, dbs = sorted(path.glob("*.mcap")), sorted(path.glob("*.db3"))
+    if not mcaps and not dbs:
+        raise ValueError(f"{path}: no .mcap or .db3 file to reindex")
+    storage = "mcap" if mcaps else "sqlite3"
+    channels, messages = {}, []
+    for f in mcaps or dbs:
+        ch, msgs = scan_mcap(f) if storage == "mcap" else _scan_sqlite(f)
+        offset = max(channels, default=0)
+        channels.update({cid + offset: c for cid, c in ch.items()})
+        messages.extend((cid + offset, t, d) for cid, t, d in msgs)
+    messages.sort(key=lambda m: m[1])
+    tmp = Path(tempfile.mkdtemp(prefix=".reindex-", dir=path.parent))
+    try:
+        writer = BagWriter(tmp / path.name, storage=storage)
+        topics = {}
+        for cid, c in channels.items():
+            if c.topic in topics:
+                topics[cid] = topics[c.topic]
+                continue
+            try:
+                ensure_type(writer.typestore, c.msgtype)
+            except ValueError:
+                if not c.msgdef:
+                    raise
+                writer.typestore.register(get_types_from_msg(c.msgdef, c.msgtype))
+            writer.add_topic(c.topic, c.msgtype, c.qos)
+            topics[cid] = topics[c.topic] = c.topic
+        for cid, t, d in messages:
+            if cid in topics:
+                writer.write(topics[cid], t, d)
+        writer.close()
+        for f in mcaps or dbs:
+            f.unlink()
+        (path / "metadata.yaml").unlink(missing_ok=True)
+        for f in (tmp / path.name).iterdir():
+            shutil.move(str(f), path / f.name)
+        return dict(writer.counts)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def main(argv=None) -> int:
+    """``python -m mdslip_ros.bag reindex <bag dir> ...``"""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if len(argv) < 2 or argv[0] != "reindex":
+        print("usage: python -m mdslip_ros.bag reindex <bag dir> [<bag dir> ...]",
+              file=sys.stderr)
+        return 2
+    status = 0
+    for bag in argv[1:]:
+        try:
+            counts = reindex(bag)
+        except (OSError, ValueError) as e:
+            print(f"reindex: {bag}: {e}", file=sys.stderr)
+            status = 1
+            continue
+        print(f"reindexed {bag}: {sum(counts.values())} messages on {len(counts)} topics")
+    return status
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -4,17 +4,31 @@ Scales come from :class:`mdslip_core.units.RobotParams` (Table 1).  Packing
 functions build the messages of :mod:`mdslip_ros.topics` from core values;
 unpacking functions validate an incoming message and raise ``ValueError``
 naming the bad field (the nodes turn that into a log line and a diagnostic).
+
+The per-sample messages (leg states, events, commands) also have a *raw* form: the
+nodes publish and subscribe them as CDR bytes (``publish(bytes)``, ``raw=True``
+subscriptions) through :class:`JointStateWriter` and :func:`decode_joint_state`, which
+skip building Python message objects.  The bytes on the wire are exactly what rclpy
+serialises (``test_raw_codec_matches_rclpy``), so the topics and their contract are
+unchanged for every other node, driver, recorder and tool.
+
+Joint states are read **by name**: the joints a reader needs are picked out of
+``msg.name`` wherever they are, extra joints are ignored, and a missing joint, a wrong
+array length or a non-finite value of a needed joint is a ``ValueError``.
 """
 from __future__ import annotations
 
 import math
+import struct
 
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
+from rclpy.serialization import serialize_message
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension
+from std_msgs.msg import Bool, Float64MultiArray, Header, MultiArrayDimension
 
 from mdslip_core.state import Apex, Command, PolarState
 from mdslip_core.terrain import CsvTerrain, Flat
@@ -86,30 +100,236 @@ def _finite(name: str, values) -> list[float]:
     return out
 
 
+_INDEX: dict = {}  # (names in the message, names wanted) -> indexes
+
+
+def _indexes(got, names: tuple[str, ...], what: str) -> tuple[int, ...]:
+    """Positions of ``names`` in the message's joint names ``got`` (extra joints ignored)."""
+    key = (got, names)
+    found = _INDEX.get(key)
+    if found is None:
+        got = list(got)
+        missing = [n for n in names if n not in got]
+        if missing:
+            raise ValueError(f"{what}: joint(s) {missing} missing; names must include "
+                             f"{list(names)}, got {got}")
+        dup = sorted({n for n in names if got.count(n) > 1})
+        if dup:
+            raise ValueError(f"{what}: joint(s) {dup} appear more than once in {got}")
+        if len(_INDEX) > 1000:
+            _INDEX.clear()
+        found = _INDEX[key] = tuple(got.index(n) for n in names)
+    return found
+
+
+def _pick(values, n_names: int, index, field: str, what: str) -> list[float]:
+    """``values[i]`` for i in ``index``; checks the array length and finiteness."""
+    if len(values) != n_names:
+        raise ValueError(f"{what}: {field} needs {n_names} entries (one per name), "
+                         f"got {len(values)}")
+    out = [float(values[i]) for i in index]
+    for v in out:
+        if not math.isfinite(v):
+            raise ValueError(f"{what}: {field} must be finite, got {out}")
+    return out
+
+
 def _by_name(msg: JointState, names: tuple[str, ...], field: str, what: str) -> list[float]:
     """Values of ``field`` ordered as ``names``; checks names, lengths and finiteness."""
-    values = getattr(msg, field)
-    got = list(msg.name)
-    if got == list(names) and len(values) == len(names) and math.isfinite(sum(values)):
-        return list(values)  # the usual message: right order, all finite
-    if len(set(got)) != len(got) or set(got) != set(names):
-        raise ValueError(f"{what}: joint names must be {list(names)}, got {got}")
-    if len(values) != len(got):
-        raise ValueError(f"{what}: {field} needs {len(got)} entries, got {len(values)}")
-    vals = _finite(f"{what}.{field}", values)
-    index = {n: i for i, n in enumerate(got)}
-    return [vals[index[n]] for n in names]
+    got = tuple(msg.name)
+    return _pick(getattr(msg, field), len(got), _indexes(got, names, what), field, what)
+
+
+# raw CDR (sensor_msgs/JointState) -------------------------------------------------------
+# Layout (classic CDR, as Fast DDS writes for ROS 2): 4-byte encapsulation header
+# (0x00 0x01 = little endian, 0x00 0x00 = big endian), then, aligned relative to byte 4:
+# stamp (int32 sec, uint32 nanosec), frame_id (uint32 length incl. NUL, bytes), name
+# (uint32 count, strings), position / velocity / effort (uint32 count, float64s).
+_ORDER = {1: "<", 0: ">"}
+_STRUCTS = {o: (struct.Struct(o + "I").unpack_from, struct.Struct(o + "iI").unpack_from)
+            for o in _ORDER.values()}
+
+
+def decode_joint_state(data: bytes):
+    """(stamp ns, names tuple, position, velocity, effort) of a serialized JointState.
+
+    Raises ValueError for bytes that are not a well-formed CDR JointState."""
+    try:
+        order = _ORDER[data[1]] if data[0] == 0 else None
+    except IndexError:
+        order = None
+    if order is None:
+        raise ValueError(f"not a CDR-encoded message (header {bytes(data[:4]).hex()})")
+    u32, stamp = _STRUCTS[order]
+    try:
+        sec, nsec = stamp(data, 4)
+        pos = 16 + u32(data, 12)[0]                  # past frame_id
+        pos += -(pos - 4) % 4
+        (count,) = u32(data, pos)
+        pos += 4
+        if count > 10000:
+            raise ValueError(f"{count} joint names")
+        names = []
+        for _ in range(count):
+            pos += -(pos - 4) % 4
+            (n,) = u32(data, pos)
+            names.append(bytes(data[pos + 4:pos + 3 + n]).decode())
+            pos += 4 + n
+        arrays = []
+        for _ in range(3):
+            pos += -(pos - 4) % 4
+            (m,) = u32(data, pos)
+            pos += 4
+            if m:
+                pos += -(pos - 4) % 8
+                if pos + 8 * m > len(data):
+                    raise ValueError(f"array of {m} doubles past the end")
+                arrays.append(struct.unpack_from(f"{order}{m}d", data, pos))
+                pos += 8 * m
+            else:
+                arrays.append(())
+    except (struct.error, UnicodeDecodeError) as e:
+        raise ValueError(f"malformed JointState bytes ({e})") from None
+    if pos > len(data):
+        raise ValueError("malformed JointState bytes (truncated)")
+    return sec * 1_000_000_000 + nsec, tuple(names), arrays[0], arrays[1], arrays[2]
+
+
+def _layout(data: bytes) -> tuple[int, list[int]]:
+    """Byte offsets of the stamp and of each array's first double (little endian)."""
+    u32 = _STRUCTS["<"][0]
+    pos = 16 + u32(data, 12)[0]
+    pos += -(pos - 4) % 4
+    (count,) = u32(data, pos)
+    pos += 4
+    for _ in range(count):
+        pos += -(pos - 4) % 4
+        pos += 4 + u32(data, pos)[0]
+    offsets = []
+    for _ in range(3):
+        pos += -(pos - 4) % 4
+        (m,) = u32(data, pos)
+        pos += 4
+        if m:
+            pos += -(pos - 4) % 8
+        offsets.append(pos)
+        pos += 8 * m
+    return 4, offsets
+
+
+class JointStateWriter:
+    """Serialized JointState with fixed names and frame, refilled in place per sample.
+
+    ``sizes``: entries in (position, velocity, effort); a field of size 0 is empty."""
+
+    def __init__(self, names, frame_id: str, sizes=(2, 2, 2)):
+        proto = JointState(header=Header(frame_id=frame_id), name=list(names))
+        proto.position, proto.velocity, proto.effort = ([0.0] * n for n in sizes)
+        self.buf = bytearray(serialize_message(proto))
+        self.stamp_at, offsets = _layout(self.buf)
+        self.fields = [(struct.Struct(f"<{n}d").pack_into, off)
+                       for n, off in zip(sizes, offsets, strict=True) if n]
+        self._stamp = struct.Struct("<iI").pack_into
+
+    def encode(self, ns: int, *values) -> bytes:
+        """Bytes of the message stamped ``ns`` with one tuple per non-empty field."""
+        buf = self.buf
+        self._stamp(buf, self.stamp_at, *divmod(ns, 1_000_000_000))
+        for (pack, off), v in zip(self.fields, values, strict=True):
+            pack(buf, off, *v)
+        return bytes(buf)
+
+
+class _Template:
+    """A serialized prototype message with doubles (and a stamp) rewritten in place."""
+
+    def __init__(self, proto, sentinels: dict, stamp_at: int | None = 4):
+        data = serialize_message(proto)
+        self.buf = bytearray(data)
+        self.at = {}
+        for name, value in sentinels.items():
+            i = data.find(struct.pack("<d", value))
+            if i < 0 or data.find(struct.pack("<d", value), i + 1) >= 0:
+                raise RuntimeError(f"sentinel for {name} not unique in {type(proto).__name__}")
+            self.at[name] = i
+        self.stamp_at = stamp_at
+        self._d = struct.Struct("<d").pack_into
+        self._stamp = struct.Struct("<iI").pack_into
+
+    def encode(self, ns: int | None = None, **values) -> bytes:
+        if ns is not None:
+            self._stamp(self.buf, self.stamp_at, *divmod(ns, 1_000_000_000))
+        for name, v in values.items():
+            self._d(self.buf, self.at[name], v)
+        return bytes(self.buf)
+
+
+def odom_template(frame: str = "", child: str = "") -> _Template:
+    """Serialized Odometry in ``frame`` (identity orientation) with x, z, xdot, zdot fields."""
+    proto = Odometry(header=Header(frame_id=frame or topics.WORLD_FRAME),
+                     child_frame_id=child or topics.BODY_FRAME)
+    proto.pose.pose.orientation.w = 1.0
+    sent = {"x": 1.0000000000000123e-300, "z": 2.0000000000000123e-300,
+            "xdot": 3.0000000000000123e-300, "zdot": 4.0000000000000123e-300}
+    proto.pose.pose.position.x, proto.pose.pose.position.z = sent["x"], sent["z"]
+    proto.twist.twist.linear.x, proto.twist.twist.linear.z = sent["xdot"], sent["zdot"]
+    return _Template(proto, sent)
+
+
+def clock_template() -> _Template:
+    return _Template(Clock(), {})
+
+
+BOOL_BYTES = {v: bytes(serialize_message(Bool(data=v))) for v in (False, True)}
+
+
+def leg_state_from_raw(data: bytes, p: RobotParams, names=topics.STATE_JOINTS):
+    """(stamp ns, dimensionless PolarState) of a serialized LEG_STATE / event message."""
+    ns, got, position, velocity, _ = decode_joint_state(data)
+    index = _indexes(got, names, "leg state")
+    r, th = _pick(position, len(got), index, "position", "leg state")
+    rd, thd = _pick(velocity, len(got), index, "velocity", "leg state")
+    s = _scales(p)
+    if r <= 0.0:
+        raise ValueError(f"leg state: leg length must be in (0, inf) m, got {r!r}")
+    return ns, PolarState(r / s["length"], th, rd / s["velocity"], thd / s["angular_velocity"])
+
+
+def command_from_raw(data: bytes, p: RobotParams, names=topics.COMMAND_JOINTS):
+    """(stamp ns, dimensionless Command) of a serialized LEG_COMMAND message."""
+    ns, got, position, _, effort = decode_joint_state(data)
+    index = _indexes(got, names, "leg command")
+    dr, th = _pick(position, len(got), index, "position", "leg command")
+    _, tau = _pick(effort, len(got), index, "effort", "leg command")
+    s = _scales(p)
+    return ns, Command(dr / s["length"], tau / s["torque"], th)
+
+
+def stamp_of_raw(data: bytes) -> int:
+    """Header stamp [ns] of any serialized stamped message (header first), -1 if unreadable."""
+    try:
+        order = _ORDER[data[1]]
+        sec, nsec = _STRUCTS[order][1](data, 4)
+    except (KeyError, IndexError, struct.error):
+        return -1
+    return sec * 1_000_000_000 + nsec
 
 
 # leg state (JointState [leg, hip]) -------------------------------------------------------
+def leg_state_values(x: PolarState, force: float, tau: float, p: RobotParams):
+    """SI (position, velocity, effort) pairs of a leg state (see :func:`leg_state_msg`)."""
+    s = _scales(p)
+    return ((x.r * s["length"], x.theta), (x.rdot * s["velocity"], x.thetadot * s[
+        "angular_velocity"]), (force * s["force"], tau * s["torque"]))
+
+
 def leg_state_msg(x: PolarState, force: float, tau: float, ns: int, p: RobotParams,
-                  out: JointState | None = None) -> JointState:
+                  out: JointState | None = None, names=topics.STATE_JOINTS) -> JointState:
     """Leg state in SI: position (r m, theta rad), velocity (m/s, rad/s), effort (N, N m).
 
     ``out``: a message from an earlier call to refill (cheaper than a new one)."""
     s = _scales(p)
-    msg = out or JointState(header=Header(frame_id=topics.BODY_FRAME),
-                            name=list(topics.STATE_JOINTS))
+    msg = out or JointState(header=Header(frame_id=topics.BODY_FRAME), name=list(names))
     _set_stamp(msg.header.stamp, ns)
     msg.position = [x.r * s["length"], x.theta]
     msg.velocity = [x.rdot * s["velocity"], x.thetadot * s["angular_velocity"]]
@@ -117,10 +337,10 @@ def leg_state_msg(x: PolarState, force: float, tau: float, ns: int, p: RobotPara
     return msg
 
 
-def leg_state_from_msg(msg: JointState, p: RobotParams) -> PolarState:
+def leg_state_from_msg(msg: JointState, p: RobotParams, names=topics.STATE_JOINTS) -> PolarState:
     """Dimensionless leg state of a LEG_STATE / TOUCHDOWN / LIFTOFF message."""
-    r, th = _by_name(msg, topics.STATE_JOINTS, "position", "leg state")
-    rd, thd = _by_name(msg, topics.STATE_JOINTS, "velocity", "leg state")
+    r, th = _by_name(msg, names, "position", "leg state")
+    rd, thd = _by_name(msg, names, "velocity", "leg state")
     if r <= 0.0:
         raise ValueError(f"leg state: leg length must be in (0, inf) m, got {r!r}")
     return PolarState(core(r, "length", p), th, core(rd, "velocity", p),
@@ -128,37 +348,49 @@ def leg_state_from_msg(msg: JointState, p: RobotParams) -> PolarState:
 
 
 # commands --------------------------------------------------------------------------------
-def command_msg(cmd: Command, ns: int, p: RobotParams,
-                out: JointState | None = None) -> JointState:
+def command_values(cmd: Command, p: RobotParams):
+    """SI (position, effort) pairs of a command (see :func:`command_msg`)."""
+    s = _scales(p)
+    return (cmd.dr_act * s["length"], cmd.theta), (0.0, cmd.tau * s["torque"])
+
+
+def command_msg(cmd: Command, ns: int, p: RobotParams, out: JointState | None = None,
+                names=topics.COMMAND_JOINTS) -> JointState:
     """Stamped command: position (dr_act m, theta_ref rad), effort (0, tau N m)."""
-    msg = out or JointState(header=Header(frame_id=topics.BODY_FRAME),
-                            name=list(topics.COMMAND_JOINTS))
+    msg = out or JointState(header=Header(frame_id=topics.BODY_FRAME), name=list(names))
     _set_stamp(msg.header.stamp, ns)
     msg.position = [si(cmd.dr_act, "length", p), cmd.theta]
     msg.effort = [0.0, si(cmd.tau, "torque", p)]
     return msg
 
 
-def command_from_msg(msg: JointState, p: RobotParams) -> Command:
-    dr, th = _by_name(msg, topics.COMMAND_JOINTS, "position", "leg command")
-    _, tau = _by_name(msg, topics.COMMAND_JOINTS, "effort", "leg command")
+def command_from_msg(msg: JointState, p: RobotParams, names=topics.COMMAND_JOINTS) -> Command:
+    dr, th = _by_name(msg, names, "position", "leg command")
+    _, tau = _by_name(msg, names, "effort", "leg command")
     return Command(core(dr, "length", p), core(tau, "torque", p), th)
 
 
-def forward_command_msg(cmd: Command, p: RobotParams) -> Float64MultiArray:
-    """ros2_control forward command: data as topics.COMMAND_LAYOUT."""
-    msg = Float64MultiArray(data=[si(cmd.dr_act, "length", p), cmd.theta,
-                                  si(cmd.tau, "torque", p)])
-    msg.layout.dim = [MultiArrayDimension(label="interfaces", size=3, stride=3)]
+# ros2_control forward command streams (Float64MultiArray, one joint each) ----------------
+def stream_msg(value: float) -> Float64MultiArray:
+    """One ForwardCommandController command: data = [value] (SI)."""
+    msg = Float64MultiArray(data=[float(value)])
+    msg.layout.dim = [MultiArrayDimension(label="joints", size=1, stride=1)]
     return msg
 
 
-def forward_command_from_msg(msg: Float64MultiArray, p: RobotParams) -> Command:
-    if len(msg.data) != len(topics.COMMAND_LAYOUT):
-        raise ValueError(f"forward command: data needs {len(topics.COMMAND_LAYOUT)} entries "
-                         f"{list(topics.COMMAND_LAYOUT)}, got {len(msg.data)}")
-    dr, th, tau = _finite("forward command.data", msg.data)
-    return Command(core(dr, "length", p), core(tau, "torque", p), th)
+def stream_values(cmd: Command, p: RobotParams) -> dict:
+    """SI value of each ros2_control stream (topics.CONTROLLER_COMMANDS) for ``cmd``."""
+    s = _scales(p)
+    return {topics.LEG_ACTUATOR_COMMANDS: cmd.dr_act * s["length"],
+            topics.HIP_POSITION_COMMANDS: cmd.theta,
+            topics.HIP_EFFORT_COMMANDS: cmd.tau * s["torque"]}
+
+
+def stream_value_from_msg(msg: Float64MultiArray, topic: str) -> float:
+    """The single finite value of a forward command stream message."""
+    if len(msg.data) != 1:
+        raise ValueError(f"{topic}: data needs 1 entry (one joint), got {len(msg.data)}")
+    return _finite(f"{topic}.data", msg.data)[0]
 
 
 # body and apex (Odometry) ---------------------------------------------------------------

@@ -1,31 +1,78 @@
 """/diagnostics reporting shared by the nodes (diagnostic_msgs/DiagnosticArray).
 
-Each report is one DiagnosticStatus named ``<node>/<check>`` with key/value
-details; ``counts`` keeps how often each check fired (for summaries and tests).
+Two kinds of status, both on the absolute ``/diagnostics`` topic:
+
+* **event reports**: one DiagnosticStatus named ``<node>/<check>`` (``<node>`` is the
+  node's fully qualified name without the leading slash, e.g. ``simulator`` or
+  ``h1/simulator``) with key/value details, published when the event happens;
+  ``counts`` keeps how often each check fired;
+* **heartbeat** (the ``diagnostic_updater`` convention): every ``period`` seconds of the
+  *steady* clock, whatever the ROS time does, one status named ``<node>: status`` with the
+  worst level reported since the previous heartbeat, the lifecycle state and the node's
+  own health values.  A node that stops (crash, hang) stops its heartbeat, so a monitor
+  (``rqt_runtime_monitor``, ``diagnostic_aggregator``, :func:`stale`) shows it as stale.
+
+Stamps: ``stamp()`` (default: the node's ROS clock) gives the header stamp, so every
+status is stamped in the graph's one time base (see docs/ros.md, "Time").
 """
 from __future__ import annotations
 
 from collections import Counter
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock, ClockType
+from rclpy.qos import QoSPolicyKind
 
 from . import topics
 
-OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+OK, WARN, ERROR, STALE = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR,
+                          DiagnosticStatus.STALE)
+HARDWARE_ID = "mdslip"
+
+
+def node_label(node) -> str:
+    """The node's fully qualified name without the leading slash (``h1/simulator``)."""
+    return node.get_fully_qualified_name().lstrip("/")
+
+
+def policy_name(kind) -> str:
+    try:
+        return QoSPolicyKind(int(kind)).name
+    except ValueError:
+        return f"policy {int(kind)}"
 
 
 class Diagnostics:
-    """Publisher of diagnostics for ``node``; ``report`` also writes the log line."""
+    """Publisher of diagnostics for ``node``; ``report`` also writes the log line.
 
-    def __init__(self, node):
+    ``health()`` (optional) returns the node's key/values for the heartbeat and
+    ``state()`` its lifecycle state label."""
+
+    def __init__(self, node, period: float = 1.0, stamp=None, health=None, state=None):
         self.node = node
+        self.label = node_label(node)
         self.pub = node.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
-                                         topics.DIAGNOSTICS_QOS)
+                                         topics.qos(topics.DIAGNOSTICS))
         self.counts: Counter = Counter()
+        self.worst = OK            # worst level reported since the last heartbeat
+        self.last_message = ""
+        self.beats = 0
+        self.stamp = stamp or (lambda: node.get_clock().now().to_msg())
+        self.health = health or dict
+        self.state = state or (lambda: "active")
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.timer = node.create_timer(period, self.heartbeat, clock=self.steady)
+
+    def _publish(self, status: DiagnosticStatus):
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.stamp()
+        self.pub.publish(msg)
 
     def report(self, check: str, level, message: str, log: bool = True, **values):
         """Publish one status ``<node>/<check>`` at ``level`` with ``values`` as key/values."""
         self.counts[check] += 1
+        if level > self.worst:
+            self.worst, self.last_message = level, f"{check}: {message}"
         if log:  # one call site per severity: rclpy refuses a severity change per call site
             text, logger = f"{check}: {message}", self.node.get_logger()
             if level == ERROR:
@@ -34,14 +81,45 @@ class Diagnostics:
                 logger.warning(text)
             else:
                 logger.info(text)
-        status = DiagnosticStatus(
-            level=level, name=f"{self.node.get_name()}/{check}", message=message,
-            hardware_id="mdslip", values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = self.node.get_clock().now().to_msg()
-        self.pub.publish(msg)
+        self._publish(DiagnosticStatus(
+            level=level, name=f"{self.label}/{check}", message=message, hardware_id=HARDWARE_ID,
+            values=[KeyValue(key=k, value=str(v)) for k, v in values.items()]))
 
     def bad_input(self, topic: str, error: Exception, action: str):
         """A rejected message: log + WARN naming the topic, the reason and the safe action."""
         self.report("bad_input", WARN, f"rejected message on {topic}: {error}; {action}",
                     topic=topic, reason=str(error), action=action)
+
+    def heartbeat(self):
+        """The periodic ``<node>: status`` (steady clock)."""
+        state = self.state()
+        level, message = self.worst, self.last_message or "ok"
+        if state != "active":
+            level, message = max(level, WARN), f"{state}" + (
+                f"; {self.last_message}" if self.last_message else "")
+        self.worst, self.last_message = OK, ""
+        self.beats += 1
+        values = {"lifecycle_state": state, **self.health(),
+                  **{f"count/{k}": v for k, v in sorted(self.counts.items())}}
+        self._publish(DiagnosticStatus(
+            level=level, name=f"{self.label}: status", message=message, hardware_id=HARDWARE_ID,
+            values=[KeyValue(key=k, value=str(v)) for k, v in values.items()]))
+
+    # -- QoS events -----------------------------------------------------------------------------
+    def incompatible_qos(self, topic: str, role: str):
+        """Event callback for an entity on ``topic``: reports ``incompatible_qos`` (ERROR)."""
+        def callback(info):
+            policy = policy_name(info.last_policy_kind)
+            self.report("incompatible_qos", ERROR, f"{role} on {topic}: a matching endpoint "
+                        f"has an incompatible {policy} policy ({info.total_count} so far); no "
+                        "messages flow between them", topic=topic, role=role, policy=policy,
+                        total_count=info.total_count)
+        return callback
+
+    def destroy(self):
+        self.node.destroy_timer(self.timer)
+
+
+def stale(last_seen: dict, now: float, timeout: float) -> list[str]:
+    """Names in ``last_seen`` ({status name: receive time}) not heard from for ``timeout``."""
+    return sorted(n for n, t in last_seen.items() if now - t > timeout)

@@ -5,16 +5,20 @@ appear in the graph, so late publishers are recorded too. Each topic's request Q
 adapted to its publishers' offers the way ``ros2 bag record`` does (reliable / transient
 local only when every publisher offers it), and the offered profiles are stored in the bag
 so that ``ros2 bag play`` re-offers them. On SIGINT/SIGTERM the node first drains what is
-still queued, then closes the bag, so it is complete and readable.
+still queued, then closes the bag, so it is complete and readable.  Every ``flush_period``
+(steady clock) what was recorded goes to disk, so a bag whose recorder was killed can be
+rebuilt with ``recorder --reindex <bag dir>`` (:func:`mdslip_ros.bag.reindex`).
 """
 from __future__ import annotations
 
 import importlib
 import signal
+import sys
 import threading
 import time
 
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
@@ -27,6 +31,8 @@ from rclpy.validate_topic_name import validate_topic_name
 
 from mdslip_ros import topics
 from mdslip_ros.bag import STORAGES, BagWriter, qos_from_rclpy
+from mdslip_ros.bag import main as bag_main
+from mdslip_ros.diagnostics import Diagnostics
 from mdslip_ros.params import Spec, declare
 
 SPECS = (
@@ -44,6 +50,10 @@ SPECS = (
          read_only=True),
     Spec("drain_quiet", 0.3, "on shutdown, stop after this long with no new message [s]",
          0.0, 10.0, read_only=True),
+    Spec("flush_period", 0.5, "put what was recorded on disk this often (steady clock), so a "
+         "killed recorder's bag can be reindexed [s]", 0.01, 3600.0, read_only=True),
+    Spec("diagnostic_period", 1.0, "period of the heartbeat status on /diagnostics [s]",
+         1e-3, 60.0, read_only=True),
 )
 _SKIPPED = ("/rosout", "/parameter_events")  # per-node infrastructure, never bagged
 
@@ -80,7 +90,13 @@ class RecorderNode(Node):
         self.bag = BagWriter(output, storage=p["storage"])
         self._subs = {}
         self._last_rx = time.monotonic()
-        self._timer = self.create_timer(float(p["discovery_period"]), self.discover)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)  # runs with use_sim_time too
+        self._timer = self.create_timer(float(p["discovery_period"]), self.discover,
+                                        clock=steady)
+        self._flush_timer = self.create_timer(float(p["flush_period"]), self.flush, clock=steady)
+        self.diag = Diagnostics(self, period=p["diagnostic_period"], health=lambda: {
+            "bag": str(self.bag.path), "topics": len(self.bag.counts),
+            "messages": sum(self.bag.counts.values())})
         self.get_logger().info(f"recording to {self.bag.path} ({p['storage']})")
         self.discover()
 
@@ -131,6 +147,11 @@ class RecorderNode(Node):
             self.bag.write(topic, self.get_clock().now().nanoseconds, raw)
             self._last_rx = time.monotonic()
 
+    def flush(self) -> None:
+        """Everything written so far to disk (recoverable by reindex after a crash)."""
+        if self.bag.is_open:
+            self.bag.flush()
+
     @property
     def counts(self) -> dict[str, int]:
         """Messages written per topic so far."""
@@ -166,7 +187,11 @@ def _stop_on_signals() -> threading.Event:
 
 
 def main(args=None) -> int:
-    """Console script ``recorder``: record until SIGINT/SIGTERM, then drain and close."""
+    """Console script ``recorder``: record until SIGINT/SIGTERM, then drain and close.
+    ``recorder --reindex <bag dir>`` rebuilds the bag of a recorder that died."""
+    argv = sys.argv[1:] if args is None else list(args)
+    if "--reindex" in argv:
+        return bag_main(["reindex", *argv[argv.index("--reindex") + 1:]])
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = _stop_on_signals()
     node = None

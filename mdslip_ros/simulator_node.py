@@ -4,12 +4,22 @@ Lockstep (``real_time_factor = 0``, default): the plant advances one control tic
 only when the stance controller's command stamped with the current sample has
 arrived; after an apex only when the planner's plan *and* the controller's
 answer to it (both stamped with the apex) have arrived.  A sample that gets no
-answer within ``lockstep_timeout`` wall seconds is advanced with the last command
-and reported on /diagnostics.  Real time (``real_time_factor > 0``): a wall timer
-advances one tick per ``1/(control_rate*real_time_factor)`` s with the latest command
-(a lag behind the wall clock is reported, not caught up in bursts of stale commands).
+answer within ``lockstep_timeout`` wall seconds is advanced without it and reported
+on /diagnostics.  Real time (``real_time_factor > 0``): a steady-clock timer advances
+one tick per ``1/(control_rate*real_time_factor)`` s with the latest command (a lag
+behind the wall clock is reported, not caught up in bursts of stale commands).
 Events (touchdown, liftoff, apex) split a tick: the state at the event is published on
 the event topic and answered like a tick.
+
+Safety, in both modes: a command is valid for ``command_timeout`` seconds of sim time
+after the sample it answers (its stamp); after that, and while the e-stop
+(``hopper/estop``) is pressed or the node is inactive, the *safe command* acts
+instead (tau = 0, dr_act held at its touchdown value, leg angle held).
+
+Time: the plant's time is the graph's time base.  It is published on ``/clock`` and
+stamps every message and diagnostic the simulator sends; the simulator itself paces
+and times out on the steady clock only, so it runs the same with ``use_sim_time``
+true or false.
 
 Real-robot effects (default ideal): stroke and torque limits, seeded Gaussian
 noise on the published leg state, and a control delay of whole samples.
@@ -21,10 +31,8 @@ import time
 from collections import deque
 
 import numpy as np
-from rclpy.node import Node
+from rclpy.clock import Clock, ClockType
 from rclpy.task import Future
-from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -33,18 +41,24 @@ from mdslip_core.state import Apex, Command, PolarState
 
 from . import conversions as cv
 from . import topics
-from .diagnostics import ERROR, OK, WARN, Diagnostics
+from .diagnostics import ERROR, OK, WARN
 from .entry import run
-from .params import ROBOT, Spec, declare, robot_params
+from .managed import ManagedNode
+from .params import JOINTS, ROBOT, Spec, joint_names, robot_params
 
 RT_MAX_TICKS = 1  #: ticks per real-time timer call (no catch-up bursts)
 
-SPECS = ROBOT + (
+SPECS = ROBOT + JOINTS + (
     Spec("control_rate", 1000.0, "control (sample) rate [Hz]", 1.0, 1e6, read_only=True),
     Spec("real_time_factor", 0.0, "0 = lockstep sim time; > 0 follow the wall clock scaled "
          "by this factor with the latest command", 0.0, 1000.0, read_only=True),
     Spec("lockstep_timeout", 1.0, "wall time a lockstep sample waits for its answer [s]",
          1e-3, 600.0),
+    Spec("command_timeout", 0.05, "sim time a command stays valid after the sample it answers; "
+         "older, the safe command acts [s]", 1e-4, 600.0),
+    Spec("command_source", "leg_command", "commands from hopper/leg_command (stamped) or from "
+         "the ros2_control forward command streams (real-time mode only)",
+         choices=("leg_command", "ros2_control"), read_only=True),
     Spec("initial_apex_z", 1.2, "initial (and reset) apex height above z = 0 [m]", 1e-3, 1e3),
     Spec("initial_apex_xdot", 3.13, "initial (and reset) apex forward speed [m/s]", 0.0, 1e3),
     Spec("reset_on_fall", True, "reset to the initial apex after a fall"),
@@ -66,28 +80,40 @@ SPECS = ROBOT + (
 )
 
 
-class Simulator(Node):
+class Simulator(ManagedNode):
     """The simulator node; ``apexes`` (dimensionless Apex list) and ``falls`` record the run."""
 
+    SPECS = SPECS
+
     def __init__(self, name: str = "simulator", **kwargs):
-        super().__init__(name, **kwargs)
-        self.cfg = declare(self, SPECS)
-        self.p = robot_params(self.cfg)
-        self.dt = cv.core(1.0 / self.cfg["control_rate"], "time", self.p)
-        self.plant = Plant(self.p.k, self.p.c, limits=self._limits())
-        self.rng = np.random.default_rng(self.cfg["noise_seed"])
-        self.diag = Diagnostics(self)
-        self._make_publishers()
-        self._make_subscriptions()
+        self.plant = None
         self.apexes: list[Apex] = []
         self.falls = 0
         self.done = False
         self.finished = Future()  # completed when max_strides apexes are done
+        self.estop = False
+        super().__init__(name, **kwargs)
+
+    # -- lifecycle -----------------------------------------------------------------------------
+    def configure(self):
+        cfg = self.cfg
+        if cfg["command_source"] == "ros2_control" and cfg["real_time_factor"] == 0.0:
+            raise ValueError("command_source 'ros2_control' needs real_time_factor > 0 (the "
+                             "forward command streams carry no stamp to lock step on)")
+        self.p = robot_params(cfg)
+        self.state_joints, self.command_joints = joint_names(cfg)
+        self.dt = cv.core(1.0 / cfg["control_rate"], "time", self.p)
+        self.plant = Plant(self.p.k, self.p.c, limits=self._limits())
+        self.rng = np.random.default_rng(cfg["noise_seed"])
+        self.timeout_ns = int(round(cfg["command_timeout"] * 1e9))
+        self.apexes, self.falls, self.done = [], 0, False
         self.started = False
         self.tick = 0
         self.awaiting = None   # (ns, need_plan) of the sample waiting for its answer
         self.answer = {}       # what arrived for the awaited sample: "command", "plan"
-        self.cmd = Command()   # last command received (held on timeout)
+        self.cmd = Command()   # last command received (held until command_timeout)
+        self.cmd_ns = 0        # stamp of the sample the last command answered
+        self.timed_out = False
         self.pending = deque() # commands in flight for the control delay
         self.sat_count = [0, 0]
         self.t_marker = self.t_state = -math.inf
@@ -95,14 +121,49 @@ class Simulator(Node):
         self.wait_since = time.monotonic()
         self.dr_touchdown = 0.0
         self.terrain_ok = False
-        self._leg_out = None  # reused leg-state message
-        self.state_period = cv.core(1.0 / self.cfg["state_rate"], "time", self.p)
-        self.create_timer(0.01, self._watch)
-        if self.cfg["real_time_factor"] > 0.0:
+        self.last_sample = None  # (publisher, bytes) of the newest lockstep sample
+        self.streams = {}        # ros2_control mode: latest value per stream
+        self.state_period = cv.core(1.0 / cfg["state_rate"], "time", self.p)
+        self.marker_period = (cv.core(1.0 / cfg["marker_rate"], "time", self.p)
+                              if cfg["marker_rate"] > 0.0 else math.inf)
+        self.leg_writer = cv.JointStateWriter(self.state_joints, topics.BODY_FRAME)
+        self.odom_writer = cv.odom_template()
+        self.clock_writer = cv.clock_template()
+        self._make_publishers()
+        self._make_subscriptions()
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.timer(0.01, self._watch, self.steady)
+        if cfg["real_time_factor"] > 0.0:
             self.rt_origin, self.rt_reported = None, -math.inf
-            period = 1.0 / (self.cfg["control_rate"] * self.cfg["real_time_factor"])
-            self.create_timer(period, self._real_time_tick)
-        self.create_service(Trigger, topics.RESET_SERVICE, self._reset_srv)
+            period = 1.0 / (cfg["control_rate"] * cfg["real_time_factor"])
+            self.timer(period, self._real_time_tick, self.steady)
+        self.service(Trigger, topics.RESET_SERVICE, self._reset_srv)
+
+    def activate(self):
+        if self.started and self.awaiting is not None and self.last_sample is not None:
+            self.wait_since = time.monotonic()  # ask again for the sample we stopped at
+            pub, data = self.last_sample
+            pub.publish(data)
+
+    def deactivate(self):
+        if self.plant is not None:
+            self.cmd = self.safe_command()
+            self.diag.report("safe_command", WARN, "deactivated: the plant holds the safe "
+                             "command and does not advance", stamp_ns=self.now_ns())
+
+    def health(self) -> dict:
+        if self.plant is None:
+            return {}
+        return {"sim_time_s": cv.si(self.plant.t, "time", self.p), "tick": self.tick,
+                "phase": self.plant.phase.name.lower(), "strides": max(len(self.apexes) - 1, 0),
+                "falls": self.falls, "estop": self.estop, "command_timed_out": self.timed_out,
+                "mode": "lockstep" if self.lockstep else "real_time"}
+
+    def diagnostics_stamp(self):
+        return cv.to_stamp(self.now_ns() if self.plant is not None else 0)
+
+    def now_ns(self) -> int:
+        return cv.stamp_ns(self.plant.t, self.p)
 
     # -- set-up -----------------------------------------------------------------------------
     def _limits(self) -> Limits:
@@ -112,20 +173,21 @@ class Simulator(Node):
         return Limits(-s, s, t)
 
     def _make_publishers(self):
-        def pub(name):
-            return self.create_publisher(topics.TYPES[name], name, topics.QOS[name])
-        self.pubs = {n: pub(n) for n in (topics.ODOM, topics.LEG_STATE, topics.CONTACT,
-                                         topics.TOUCHDOWN, topics.LIFTOFF, topics.APEX,
-                                         topics.CLOCK, topics.HOPPER_MARKERS)}
+        self.pubs = {n: self.publisher(n) for n in (
+            topics.ODOM, topics.LEG_STATE, topics.CONTACT, topics.TOUCHDOWN, topics.LIFTOFF,
+            topics.APEX, topics.CLOCK, topics.HOPPER_MARKERS)}
+        self.leg_pub = self.pubs[topics.LEG_STATE]
 
     def _make_subscriptions(self):
-        def sub(name, cb):
-            return self.create_subscription(topics.TYPES[name], name, cb, topics.QOS[name])
-        self.subs = {topics.LEG_COMMAND: sub(topics.LEG_COMMAND, self._on_command),
-                     topics.PLAN: sub(topics.PLAN, self._on_plan),
-                     topics.TERRAIN_PROFILE: sub(topics.TERRAIN_PROFILE, self._on_terrain)}
-        if self.cfg["real_time_factor"] > 0.0:
-            sub(topics.FORWARD_COMMAND, self._on_forward_command)
+        self.subs = {topics.LEG_COMMAND: self.subscription(topics.LEG_COMMAND, self._on_command,
+                                                           raw=True),
+                     topics.PLAN: self.subscription(topics.PLAN, self._on_plan),
+                     topics.TERRAIN_PROFILE: self.subscription(topics.TERRAIN_PROFILE,
+                                                               self._on_terrain),
+                     topics.ESTOP: self.subscription(topics.ESTOP, self._on_estop)}
+        if self.cfg["command_source"] == "ros2_control":
+            for t in topics.CONTROLLER_COMMANDS:
+                self.subs[t] = self.subscription(t, lambda m, t=t: self._on_stream(t, m))
 
     @property
     def lockstep(self) -> bool:
@@ -145,34 +207,58 @@ class Simulator(Node):
         self.diag.report("terrain", OK, f"terrain profile received ({len(msg.poses)} samples)")
         self.terrain_ok = True
 
-    def _on_command(self, msg):
-        ns = cv.from_stamp(msg.header.stamp)
+    def _on_estop(self, msg):
+        if bool(msg.data) == self.estop:
+            return
+        self.estop = bool(msg.data)
+        if self.estop:
+            self.diag.report("estop", ERROR, "e-stop pressed: the safe command acts until "
+                             "released", stamp_ns=self.now_ns())
+        else:
+            self.diag.report("estop", OK, "e-stop released", stamp_ns=self.now_ns())
+
+    def _on_command(self, raw):
         try:
-            cmd = cv.command_from_msg(msg, self.p)
+            ns, cmd = cv.command_from_raw(raw, self.p, self.command_joints)
         except ValueError as e:
-            cmd = self.safe_command()
+            ns, cmd = cv.stamp_of_raw(raw), self.safe_command()
             self.diag.bad_input(topics.LEG_COMMAND, e, "safe command applied (tau = 0, "
                                 "dr_act held at its touchdown value)")
+        if not self.active:
+            return
         if not self.lockstep:
-            self.cmd = cmd
+            if self.cfg["command_source"] == "leg_command" and ns >= self.cmd_ns:
+                self.cmd, self.cmd_ns = cmd, ns
             return
         if self.awaiting is None or ns != self.awaiting[0]:
             self.diag.report("stale_command", WARN, f"command stamped {ns} ns does not answer "
                              f"the current sample; ignored", log=False, stamp_ns=ns)
             return
-        self.cmd = cmd
+        self.cmd, self.cmd_ns = cmd, ns
         self.answer["command"] = True
         self._maybe_advance()
 
-    def _on_forward_command(self, msg):
+    def _on_stream(self, topic, msg):
+        """ros2_control mode: the latest value of each forward command stream."""
+        if not self.active:
+            return
         try:
-            self.cmd = cv.forward_command_from_msg(msg, self.p)
+            self.streams[topic] = cv.stream_value_from_msg(msg, topic)
         except ValueError as e:
+            self.streams.clear()
             self.cmd = self.safe_command()
-            self.diag.bad_input(topics.FORWARD_COMMAND, e, "safe command applied")
+            self.diag.bad_input(topic, e, "safe command applied")
+            return
+        s = cv._scales(self.p)
+        st = self.streams
+        self.cmd = Command(st.get(topics.LEG_ACTUATOR_COMMANDS, 0.0) / s["length"],
+                           st.get(topics.HIP_EFFORT_COMMANDS, 0.0) / s["torque"],
+                           st.get(topics.HIP_POSITION_COMMANDS, self.cmd.theta))
+        self.cmd_ns = self.now_ns()
 
     def _on_plan(self, msg):
-        if self.awaiting is not None and cv.from_stamp(msg.header.stamp) == self.awaiting[0]:
+        if (self.active and self.awaiting is not None
+                and cv.from_stamp(msg.header.stamp) == self.awaiting[0]):
             self.answer["plan"] = True
             self._maybe_advance()
 
@@ -192,10 +278,13 @@ class Simulator(Node):
     def _start(self):
         if not self.started:
             self.started = True
+            self.cmd_ns = self.now_ns()
             self.reset()
 
     def _watch(self):
         """Start without terrain after terrain_timeout; advance a timed-out sample."""
+        if not self.active:
+            return
         now = time.monotonic()
         if not self.started:
             late = now - self.created >= self.cfg["terrain_timeout"]
@@ -208,7 +297,7 @@ class Simulator(Node):
             missing = [k for k in ("command", "plan") if k not in self.answer
                        and (k == "command" or self.awaiting[1])]
             self.diag.report("lockstep_timeout", WARN, f"no {' and no '.join(missing)} for the "
-                             f"sample at {self.awaiting[0]} ns; holding the last command",
+                             f"sample at {self.awaiting[0]} ns; advancing without it",
                              stamp_ns=self.awaiting[0])
             self.answer = {"command": True, "plan": True}
             self._maybe_advance()
@@ -219,16 +308,19 @@ class Simulator(Node):
         events, and their plans and commands reach us."""
         listened = (topics.APEX, topics.LEG_STATE, topics.TOUCHDOWN, topics.LIFTOFF)
         answered = (topics.LEG_COMMAND, topics.PLAN)
+        if not self.lockstep:
+            return True
         return (all(self.pubs[t].get_subscription_count() > 0 for t in listened)
                 and all(self.subs[t].get_publisher_count() > 0 for t in answered))
 
     def _await(self, need_plan: bool = False):
-        self.awaiting = (cv.stamp_ns(self.plant.t, self.p), need_plan)
+        self.awaiting = (self.now_ns(), need_plan)
         self.answer = {}
         self.wait_since = time.monotonic()
 
     def _maybe_advance(self):
-        if "command" in self.answer and (not self.awaiting[1] or "plan" in self.answer):
+        if ("command" in self.answer and (not self.awaiting[1] or "plan" in self.answer)
+                and self.active):
             self.awaiting = None
             self.step()
 
@@ -243,13 +335,13 @@ class Simulator(Node):
     def step(self):
         """Advance to the next tick or event, publish it and wait for its answer."""
         if not self.done:
-            self._advance(self._delayed(self.cmd))
+            self._advance(self._applied())
 
     def _real_time_tick(self):
         """Real-time mode: advance ``RT_MAX_TICKS`` tick(s) with the latest command unless sim
         time is ahead of wall time x real_time_factor; a lag of more than 10 ticks is
         reported (once per wall second)."""
-        if not self.started:
+        if not self.started or not self.active:
             return
         now = time.monotonic()
         if self.rt_origin is None:
@@ -261,12 +353,30 @@ class Simulator(Node):
                 break
             t_next = (self.tick + 1) * self.dt
             while not self.done and self.plant.t < t_next:
-                self._advance(self._delayed(self.cmd))
+                self._advance(self._applied())
         if goal - self.plant.t > 10 * self.dt and now - self.rt_reported > 1.0:
             self.rt_reported = now
             lag = cv.si(goal - self.plant.t, "time", self.p)
             self.diag.report("real_time_lag", WARN, f"sim time lags the wall clock by "
                              f"{lag:.3f} s", lag=lag)
+
+    def _applied(self) -> Command:
+        """The command acting from now: the one received ``control_delay`` samples ago, or
+        the safe command (e-stop, or no valid command for ``command_timeout``)."""
+        cmd = self._delayed(self.cmd)
+        now = self.now_ns()
+        if now - self.cmd_ns > self.timeout_ns:
+            if not self.timed_out:
+                self.timed_out = True
+                age = (now - self.cmd_ns) * 1e-9
+                self.diag.report("command_timeout", ERROR, f"no valid command for {age:.4f} s "
+                                 f"(command_timeout {self.cfg['command_timeout']} s); the safe "
+                                 "command acts", stamp_ns=now, last_command_ns=self.cmd_ns)
+            return self.safe_command()
+        if self.timed_out:
+            self.timed_out = False
+            self.diag.report("command_timeout", OK, "valid commands again", stamp_ns=now)
+        return self.safe_command() if self.estop else cmd
 
     def _delayed(self, cmd: Command) -> Command:
         """The command to apply now: the one received ``control_delay`` samples ago."""
@@ -319,48 +429,59 @@ class Simulator(Node):
                           x.rdot + cv.core(sv * e[2], "velocity", self.p),
                           x.thetadot + cv.core(sv * e[3], "angular_velocity", self.p))
 
-    def _leg_msg(self, x: PolarState, ns: int):
-        self._leg_out = cv.leg_state_msg(self._noisy(x), self.plant.leg_force(),
-                                         self.plant.cmd.tau, ns, self.p, self._leg_out)
-        return self._leg_out
+    def _leg_bytes(self, x: PolarState, ns: int) -> bytes:
+        values = cv.leg_state_values(self._noisy(x), self.plant.leg_force(), self.plant.cmd.tau,
+                                     self.p)
+        return self.leg_writer.encode(ns, *values)
+
+    def _publish_sample(self, pub, data: bytes):
+        if self.lockstep:
+            self.last_sample = (pub, data)
+        pub.publish(data)
 
     def _publish_tick(self):
-        ns = cv.stamp_ns(self.plant.t, self.p)
+        ns = self.now_ns()
         if self.plant.t - self.t_state >= self.state_period:
             self.t_state = self.plant.t
-            self.pubs[topics.CLOCK].publish(Clock(clock=cv.to_stamp(ns)))
-            self.pubs[topics.ODOM].publish(cv.odom_msg(self.plant.body_state(), ns, self.p))
-            self.pubs[topics.CONTACT].publish(Bool(data=self.plant.phase == Phase.STANCE))
-        self._publish_markers(ns)
+            self._publish_state(ns)
+        if self.plant.t - self.t_marker >= self.marker_period:
+            self._publish_markers(ns)
         if self.lockstep:
             self._await()
-        self.pubs[topics.LEG_STATE].publish(self._leg_msg(self.plant.leg_state(), ns))
+        self._publish_sample(self.leg_pub, self._leg_bytes(self.plant.leg_state(), ns))
+
+    def _publish_state(self, ns: int):
+        y, z, yd, zd = self.plant.body_state()
+        s = cv._scales(self.p)
+        L, V = s["length"], s["velocity"]
+        self.pubs[topics.CLOCK].publish(self.clock_writer.encode(ns))
+        self.pubs[topics.ODOM].publish(self.odom_writer.encode(ns, x=y * L, z=z * L,
+                                                               xdot=yd * V, zdot=zd * V))
+        self.pubs[topics.CONTACT].publish(cv.BOOL_BYTES[self.plant.phase == Phase.STANCE])
 
     def _publish_event(self, topic: str, contact: bool):
-        ns = cv.stamp_ns(self.plant.t, self.p)
-        self.pubs[topics.CONTACT].publish(Bool(data=contact))
+        ns = self.now_ns()
+        self.pubs[topics.CONTACT].publish(cv.BOOL_BYTES[contact])
         if self.lockstep:
             self._await()
         if contact:
             self.dr_touchdown = None  # set by the first stance command
-        self.pubs[topic].publish(self._leg_msg(self.plant.event_state, ns))
+        self._publish_sample(self.pubs[topic], self._leg_bytes(self.plant.event_state, ns))
 
     def _publish_apex(self):
         apex = self.plant.apex
         self.apexes.append(apex)
-        ns = cv.stamp_ns(self.plant.t, self.p)
+        ns = self.now_ns()
         n = self.cfg["max_strides"]
         if n and len(self.apexes) > n:
             self._finish(f"{n} strides done")
             return
         if self.lockstep:
             self._await(need_plan=True)
+        self.last_sample = None  # the apex is answered by the planner, not re-asked
         self.pubs[topics.APEX].publish(cv.apex_msg(apex, ns, self.p))
 
     def _publish_markers(self, ns: int):
-        rate = self.cfg["marker_rate"]
-        if rate <= 0.0 or self.plant.t - self.t_marker < cv.core(1.0 / rate, "time", self.p):
-            return
         self.t_marker = self.plant.t
         y, z, _, _ = self.plant.body_state()
         x = self.plant.leg_state()

@@ -2,7 +2,15 @@
 
 The README's main job: hop over a paper terrain toward a target apex (lockstep
 sim time), record a bag when the recorder is available, print the apex tracking
-errors P_z, P_ydot, P_a (eqs 44-46) and plot the apex sequence (PNG).
+errors P_z, P_ydot, P_a (eqs 44-46) and plot the apex sequence and the body path over
+the ground (PNG).
+
+``stack [options] [--ros-args ...]``: the ROS arguments apply to every node of the
+stack, as for any ROS executable: ``-r __ns:=/h1`` runs the whole hopper in a
+namespace, ``-r from:=to`` remaps, ``--params-file f.yaml`` and ``-p name:=value`` set
+parameters.  Precedence: an option given on the stack's own command line (``--rate``,
+``--target-z``, ...) > ``--ros-args`` parameters > the job's defaults > the nodes'
+declared defaults.
 
 :class:`Stack` is also the in-process harness of the integration tests.
 """
@@ -15,14 +23,19 @@ import sys
 import time
 
 import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import ParameterException
 from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
+from rclpy.utilities import remove_ros_args
 
 from mdslip_core.analysis.deadbeat import tracking_errors
 from mdslip_core.state import Apex
 
 from . import conversions as cv
+from . import topics
 from .apex_planner_node import ApexPlanner
 from .simulator_node import Simulator
 from .stance_controller_node import StanceController
@@ -37,39 +50,84 @@ def _overrides(values: dict) -> list[Parameter]:
     return [Parameter(k, value=v) for k, v in values.items()]
 
 
+def clock_remap(namespace: str) -> list[str]:
+    """ROS arguments giving a namespaced hopper its own /clock (its own sim time)."""
+    ns = "/" + namespace.strip("/") if namespace and namespace.strip("/") else ""
+    return ["--ros-args", "-r", f"/clock:={ns}/clock"] if ns else []
+
+
+class Trail(Node):
+    """Listens to the body path (``hopper/odom``) and the ground (``terrain/profile``)."""
+
+    def __init__(self, **kwargs):
+        super().__init__("trail", **kwargs)
+        self.path, self.profile = [], None
+        self.create_subscription(topics.TYPES[topics.ODOM], topics.ODOM, self._odom,
+                                 topics.qos(topics.ODOM))
+        self.create_subscription(topics.TYPES[topics.TERRAIN_PROFILE], topics.TERRAIN_PROFILE,
+                                 self._profile, topics.qos(topics.TERRAIN_PROFILE))
+
+    def _odom(self, m):
+        self.path.append((m.pose.pose.position.x, m.pose.pose.position.z))
+
+    def _profile(self, m):
+        self.profile = [(q.pose.position.x, q.pose.position.z) for q in m.poses]
+
+
 class Stack:
-    """All nodes in one context.  ``params`` maps node name -> parameter dict; ``robot``
-    (SI RobotParams fields) and ``model`` go to every node that declares them."""
+    """All nodes in one context.
+
+    ``params`` maps node name -> parameter dict (overrides: win over everything);
+    ``defaults`` node name -> parameter dict (used unless the ROS arguments of the
+    context, e.g. ``--params-file``, set the parameter); ``robot`` (SI RobotParams
+    fields) and ``model`` go to every node that declares them; ``namespace`` puts the
+    whole hopper in a namespace (with its own /clock); ``use_sim_time`` is set on every
+    node (default true: one time base, the simulator's /clock)."""
 
     def __init__(self, params: dict | None = None, robot: dict | None = None,
-                 model: str = "MDSLIP", context=None, bag: str | None = None):
+                 model: str | None = "MDSLIP", context=None, bag: str | None = None,
+                 defaults: dict | None = None, namespace: str | None = None,
+                 use_sim_time: bool | None = True, trail: bool = False):
         self.context = context
         self.nodes = {}
-        params = params or {}
+        params, defaults = params or {}, defaults or {}
+        kw = {"context": context}
+        if namespace:
+            kw.update(namespace=namespace, cli_args=clock_remap(namespace))
+        self.trail = None
         try:
             for name, cls in NODES.items():
                 values = {**(robot or {}), **params.get(name, {})}
-                if name in MODEL_NODES:
+                if name in MODEL_NODES and model is not None:
                     values.setdefault("model", model)
-                self.nodes[name] = cls(name, context=context,
-                                       parameter_overrides=_overrides(values))
-            self.recorder = self._recorder(bag, robot)
+                if use_sim_time is not None:
+                    values.setdefault("use_sim_time", use_sim_time)
+                self.nodes[name] = cls(name, parameter_overrides=_overrides(values),
+                                       defaults=defaults.get(name), **kw)
+            self.recorder = self._recorder(bag, use_sim_time, kw)
+            if trail:
+                self.trail = Trail(**kw)
         except Exception:
             self.close()
             raise
         self.executor = EventsExecutor(context=context)
-        for node in self.nodes.values():
+        for node in self.all_nodes():
             self.executor.add_node(node)
 
-    def _recorder(self, bag, robot):
+    def all_nodes(self):
+        return list(self.nodes.values()) + ([self.trail] if self.trail else [])
+
+    def _recorder(self, bag, use_sim_time, kw):
         if bag is None:
             return None
         try:
             from .recorder_node import RecorderNode
         except ImportError:  # the recorder is optional
             return None
-        node = RecorderNode("recorder", context=self.context,
-                            parameter_overrides=_overrides({"output": bag}))
+        values = {"output": bag}
+        if use_sim_time is not None:
+            values["use_sim_time"] = use_sim_time
+        node = RecorderNode("recorder", parameter_overrides=_overrides(values), **kw)
         self.nodes["recorder"] = node
         return node
 
@@ -78,15 +136,17 @@ class Stack:
         return self.nodes["simulator"]
 
     def spin_until(self, done, timeout: float) -> bool:
-        """Spin until ``done()`` or ``timeout`` wall seconds; returns done()."""
+        """Spin until ``done()`` or ``timeout`` wall seconds; returns done().  The check
+        runs on a steady-clock timer (sim time may stand still, e.g. before /clock)."""
         future = Future()
 
         def check():
             if done() and not future.done():
                 future.set_result(True)
         node = self.nodes["simulator"]
-        timer = node.create_timer(0.02, check)
+        timer = node.create_timer(0.02, check, clock=Clock(clock_type=ClockType.STEADY_TIME))
         try:
+            check()
             self.executor.spin_until_future_complete(future, timeout_sec=timeout)
         finally:
             node.destroy_timer(timer)
@@ -98,48 +158,80 @@ class Stack:
         return list(self.simulator.apexes)
 
     def close(self):
-        if getattr(self, "recorder", None) is not None:
+        if getattr(self, "recorder", None) is not None and hasattr(self, "executor"):
             self.recorder.drain(self.executor)
             self.recorder.close()
         if hasattr(self, "executor"):
             self.executor.shutdown()
-        for node in self.nodes.values():
+        for node in self.all_nodes():
             node.destroy_node()
-        self.nodes = {}
+        self.nodes, self.trail = {}, None
 
 
 # -- the main job -------------------------------------------------------------------------------
+#: the main job: paper terrain 3 (period 8 r0); at this target a stride is about 5.3 r0
+#: long, so successive touchdowns land on different parts of the ground
+JOB = {"terrain": 3, "target_z": 1.5, "target_ydot": 2.2 * math.sqrt(9.81), "strides": 20,
+       "model": "MDSLIP", "planner": "blind", "rate": 1000.0}
+
+
 def parse_args(argv=None):
-    ap = argparse.ArgumentParser(prog="stack", description=__doc__.split("\n\n")[0])
-    ap.add_argument("--terrain", type=int, default=3, help="paper terrain 1-7 (default 3)")
-    ap.add_argument("--target-z", type=float, default=1.5, help="target apex height [m]")
-    ap.add_argument("--target-ydot", type=float, default=3.2 * math.sqrt(9.81),
-                    help="target apex forward speed [m/s] (default: 3.2 sqrt(g r0))")
-    ap.add_argument("--strides", type=int, default=20, help="number of strides")
-    ap.add_argument("--model", choices=("MDSLIP", "TDSLIP", "SLIP"), default="MDSLIP")
-    ap.add_argument("--planner", choices=("blind", "terrain", "fixed"), default="blind")
-    ap.add_argument("--rate", type=float, default=1000.0, help="control rate [Hz]")
+    ap = argparse.ArgumentParser(prog="stack", description=__doc__.split("\n\n")[0],
+                                 epilog="ROS arguments (--ros-args -r __ns:=/h1 --params-file "
+                                 "f.yaml -p name:=value) go to every node.")
+    ap.add_argument("--terrain", type=int, help=f"paper terrain 1-7 (default {JOB['terrain']})")
+    ap.add_argument("--target-z", type=float, help="target apex height [m] "
+                    f"(default {JOB['target_z']})")
+    ap.add_argument("--target-ydot", type=float, help="target apex forward speed [m/s] "
+                    "(default: 2.2 sqrt(g r0))")
+    ap.add_argument("--strides", type=int, help=f"number of strides (default {JOB['strides']})")
+    ap.add_argument("--model", choices=("MDSLIP", "TDSLIP", "SLIP"), help="hopper model "
+                    "(default MDSLIP)")
+    ap.add_argument("--planner", choices=("blind", "terrain", "fixed"), help="planner mode "
+                    "(default blind)")
+    ap.add_argument("--rate", type=float, help="control rate [Hz] (default 1000)")
     ap.add_argument("--out", default="stack_out", help="output directory (bag, PNG, CSV)")
     ap.add_argument("--no-bag", action="store_true", help="do not record a bag")
     ap.add_argument("--timeout", type=float, default=600.0, help="wall-time limit [s]")
     return ap.parse_args(argv)
 
 
+def _given(a) -> dict:
+    """The job options given on the command line (argparse leaves the others None)."""
+    keys = ("terrain", "target_z", "target_ydot", "strides", "model", "planner", "rate")
+    return {k: getattr(a, k) for k in keys if getattr(a, k) is not None}
+
+
+def _per_node(v: dict) -> dict:
+    """Job options -> per-node parameters."""
+    out = {"terrain": {}, "apex_planner": {}, "simulator": {}, "stance_controller": {}}
+    if "terrain" in v:
+        out["terrain"].update(terrain="paper", terrain_number=v["terrain"])
+    if {"strides", "target_z", "target_ydot"} <= set(v):
+        out["terrain"]["profile_length"] = 20.0 + v["strides"] * v["target_ydot"] * (
+            2.0 * math.sqrt(2.0 * v["target_z"] / 9.81) + 0.5)
+    if "planner" in v:
+        out["apex_planner"]["planner_mode"] = v["planner"]
+    if "model" in v:
+        out["apex_planner"]["model"] = out["stance_controller"]["model"] = v["model"]
+    for key, node, name in (("target_z", "apex_planner", "target_z"),
+                            ("target_ydot", "apex_planner", "target_xdot"),
+                            ("target_z", "simulator", "initial_apex_z"),
+                            ("target_ydot", "simulator", "initial_apex_xdot"),
+                            ("rate", "simulator", "control_rate"),
+                            ("strides", "simulator", "max_strides")):
+        if key in v:
+            out[node][name] = v[key]
+    return out
+
+
 def job_params(a) -> dict:
-    """Per-node parameters of the main job from the CLI arguments."""
-    return {
-        "terrain": {"terrain": "paper", "terrain_number": a.terrain,
-                    "profile_length": 20.0 + a.strides * a.target_ydot * (
-                        2.0 * math.sqrt(2.0 * a.target_z / 9.81) + 0.5)},
-        "apex_planner": {"planner_mode": a.planner, "target_z": a.target_z,
-                         "target_xdot": a.target_ydot},
-        "simulator": {"control_rate": a.rate, "max_strides": a.strides,
-                      "initial_apex_z": a.target_z, "initial_apex_xdot": a.target_ydot},
-    }
+    """Per-node parameters of the main job: JOB completed by the options given."""
+    return _per_node({**JOB, **_given(a)})
 
 
-def report(apexes, target: Apex, p, out: str) -> dict:
-    """Print the apex table and the eqs 44-46 errors; write CSV and PNG to ``out``."""
+def report(apexes, target: Apex, p, out: str, trail: Trail | None = None) -> dict:
+    """Print the apex table and the eqs 44-46 errors; write CSV and PNGs to ``out``."""
     err = tracking_errors(apexes[1:], target)
     os.makedirs(out, exist_ok=True)
     with open(os.path.join(out, "apexes.csv"), "w") as f:
@@ -153,6 +245,8 @@ def report(apexes, target: Apex, p, out: str) -> dict:
               f"{cv.si(a.ydot, 'velocity', p):11.5f}")
     print("P_z = {P_z:.4f} %, P_ydot = {P_ydot:.4f} %, P_a = {P_a:.4f} %".format(**err))
     _plot(apexes, target, p, err, os.path.join(out, "apex_tracking.png"))
+    if trail is not None and trail.path and trail.profile:
+        _plot_path(apexes, trail, p, os.path.join(out, "body_path.png"))
     return err
 
 
@@ -178,33 +272,64 @@ def _plot(apexes, target, p, err, path):
     plt.close(fig)
 
 
+def _plot_path(apexes, trail: Trail, p, path):
+    """Fig 14 style: the body path (from hopper/odom) over the ground, apexes marked."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    x = [q[0] for q in trail.path]
+    z = [q[1] for q in trail.path]
+    lo, hi = min(x) - 0.5, max(x) + 0.5
+    gx = [q[0] for q in trail.profile if lo <= q[0] <= hi]
+    gz = [q[1] for q in trail.profile if lo <= q[0] <= hi]
+    fig, ax = plt.subplots(figsize=(11, 3.2))
+    ax.fill_between(gx, gz, min(gz) - 0.2, color="0.8", label="ground (terrain/profile)")
+    ax.plot(gx, gz, color="0.3", lw=1)
+    ax.plot(x, z, color="C0", lw=1.2, label="body (hopper/odom)")
+    ax.plot([cv.si(a.y, "length", p) for a in apexes], [cv.si(a.z, "length", p) for a in apexes],
+            "v", color="C3", label="apexes")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("z [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(loc="upper right", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 def main(argv=None) -> int:
-    a = parse_args(sys.argv[1:] if argv is None else argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    a = parse_args(remove_ros_args(["stack", *argv])[1:])
     os.makedirs(a.out, exist_ok=True)
     bag = None if a.no_bag else os.path.join(a.out, "bag")
     if bag and os.path.exists(bag):
         print(f"stack: {bag} exists; choose another --out or remove it", file=sys.stderr)
         return 2
-    rclpy.init()
+    context = rclpy.Context()
+    rclpy.init(args=["stack", *argv], context=context)
     stack = None
     try:
-        stack = Stack(job_params(a), model=a.model, bag=bag)
+        stack = Stack(_per_node(_given(a)), model=None, bag=bag, context=context,
+                      defaults=_per_node(JOB), trail=True)
         t0 = time.monotonic()
         apexes = stack.run(a.timeout)
         wall = time.monotonic() - t0
         sim = stack.simulator
         target = stack.nodes["apex_planner"].target
-        report(apexes, target, sim.p, a.out)
+        report(apexes, target, sim.p, a.out, stack.trail)
         sim_s = cv.si(sim.plant.t, "time", sim.p)
         print(f"{len(apexes) - 1} strides, {sim.falls} falls, sim time {sim_s:.3f} s in "
               f"{wall:.2f} s wall; output in {a.out}")
         return 0 if sim.done and sim.falls == 0 else 1
+    except (ValueError, ParameterException) as e:
+        print(f"stack: {e}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         return 130
     finally:
         if stack is not None:
             stack.close()
-        rclpy.try_shutdown()
+        rclpy.try_shutdown(context=context)
 
 
 if __name__ == "__main__":

@@ -9,10 +9,16 @@
   with no torque and dr_act = 0.
 
 Each command is published stamped (``LEG_COMMAND``, the stamp of the state it
-answers) and as a ros2_control forward command.  Bad input is never applied:
-the answer is the safe command (tau = 0, dr_act held at its touchdown value,
-leg angle held).  A steady-clock watchdog publishes the safe command when the
-last leg state in stance is older than ``watchdog_timeout``.
+answers) and, while anyone listens, on the ros2_control forward command streams
+(``leg_actuator_controller/commands`` and the hip stream(s) of ``hip_mode``).  Bad
+input is never applied: the answer is the safe command (tau = 0, dr_act held at its
+touchdown value, leg angle held).  The safe command also answers every sample while
+the e-stop (``hopper/estop``, latched Bool) is pressed and is sent once on lifecycle
+deactivation.  A steady-clock watchdog publishes the safe command when the last leg
+state in stance is older than ``watchdog_timeout``.
+
+The leg states are read by joint name (``leg_joint``, ``hip_joint``; other joints are
+ignored) from raw CDR bytes (:func:`mdslip_ros.conversions.leg_state_from_raw`).
 """
 from __future__ import annotations
 
@@ -21,53 +27,90 @@ import time
 from collections import deque
 
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 
 from mdslip_core.state import Command
 
 from . import conversions as cv
 from . import topics
-from .diagnostics import ERROR, WARN, Diagnostics
+from .diagnostics import ERROR, OK, WARN
 from .entry import run
-from .params import MODEL, ROBOT, Spec, declare_model_node
+from .managed import ManagedNode
+from .params import JOINTS, MODEL, ROBOT, Spec, joint_names, make_model, robot_params
 
-SPECS = ROBOT + (
+SPECS = ROBOT + JOINTS + (
     MODEL,
     Spec("theta_td_default", 0.25, "touchdown angle used before the first plan [rad]",
          -1.5, 1.5),
     Spec("watchdog_timeout", 0.25, "stance leg state older than this (steady clock) gives the "
          "safe command [s]", 1e-4, 60.0),
+    Spec("hip_mode", "position_and_effort", "ros2_control hip command stream(s): "
+         "position_and_effort = hip_position_controller (theta_ref) and hip_effort_controller "
+         "(tau) both, the hardware using position in flight and effort in stance; effort = "
+         "torque only; position = angle only (SLIP: no stance torque)",
+         choices=tuple(topics.HIP_MODES), read_only=True),
 )
 
 
-class StanceController(Node):
+class StanceController(ManagedNode):
     """The stance controller node; ``sent`` keeps the last commands sent."""
 
+    SPECS = SPECS
+
     def __init__(self, name: str = "stance_controller", **kwargs):
+        self.law = None
+        self.estop = False
         super().__init__(name, **kwargs)
-        self.cfg, self.p, self.model_name, self.model = declare_model_node(self, SPECS)
-        self.diag = Diagnostics(self)
-        self.theta_td = self.cfg["theta_td_default"]
+
+    # -- lifecycle -----------------------------------------------------------------------------
+    def configure(self):
+        cfg = self.cfg
+        self.p = robot_params(cfg)
+        self.model_name, self.model = cfg["model"], make_model(cfg["model"], self.p)
+        self.state_joints, self.command_joints = joint_names(cfg)
+        if cfg["hip_mode"] == "position" and self.model_name != "SLIP":
+            raise ValueError(f"hip_mode 'position' sends no hip torque; {self.model_name} "
+                             "needs it in stance (use position_and_effort or effort)")
+        self.theta_td = cfg["theta_td_default"]
         self.controls = {n: 0.0 for n in self.model.controls}
         self.law = None           # stance law of the current stance (None in flight)
         self.t0_ns = 0            # touchdown stamp
         self.dr_td = 0.0          # dr_act at touchdown (held by the safe command)
+        self.theta_hold = self.theta_td  # leg angle held by the safe command in flight
         self.last_ns = -1         # newest leg-state stamp answered
         self.watchdog_tripped = False
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.last_rx = time.monotonic()
-        self._out = None  # reused command message
         self.sent = deque(maxlen=100)  # the last commands sent (dimensionless)
-        self.pub = self.create_publisher(topics.TYPES[topics.LEG_COMMAND], topics.LEG_COMMAND,
-                                         topics.QOS[topics.LEG_COMMAND])
-        self.fwd = self.create_publisher(topics.TYPES[topics.FORWARD_COMMAND],
-                                         topics.FORWARD_COMMAND, topics.QOS[topics.FORWARD_COMMAND])
+        self.samples = 0
+        self.writer = cv.JointStateWriter(self.command_joints, topics.BODY_FRAME, (2, 0, 2))
+        self.pub = self.publisher(topics.LEG_COMMAND)
+        self.streams = {t: self.publisher(t) for t in (topics.LEG_ACTUATOR_COMMANDS,
+                                                         *topics.HIP_MODES[cfg["hip_mode"]])}
+        self.streams_listened = []  # streams with subscribers (graph query on the watchdog)
         for name, cb in ((topics.LEG_STATE, self._on_leg_state), (topics.TOUCHDOWN, self._on_td),
-                         (topics.LIFTOFF, self._on_liftoff), (topics.PLAN, self._on_plan)):
-            self.create_subscription(topics.TYPES[name], name, cb, topics.QOS[name])
-        self.fwd_listened = False  # forward commands go out only when someone listens
-        period = min(self.cfg["watchdog_timeout"] / 4.0, 0.05)
-        self.create_timer(period, self._watchdog, clock=self.steady)
+                         (topics.LIFTOFF, self._on_liftoff)):
+            self.subscription(name, lambda raw, n=name, c=cb: c(raw, n), raw=True)
+        self.subscription(topics.PLAN, self._on_plan)
+        self.subscription(topics.ESTOP, self._on_estop)
+        period = min(cfg["watchdog_timeout"] / 4.0, 0.05)
+        self.timer(period, self._watchdog, self.steady)
+
+    def activate(self):
+        self.last_rx, self.watchdog_tripped = time.monotonic(), False
+
+    def deactivate(self):
+        """The safe command once (stamped with the newest answered sample)."""
+        if self.last_ns >= 0:
+            self.send(self.safe_command(), self.last_ns)
+        self.diag.report("safe_command", WARN, "deactivated: safe command sent (tau = 0, "
+                         "dr_act held)", stamp_ns=self.last_ns)
+
+    def health(self) -> dict:
+        if not hasattr(self, "p"):
+            return {}
+        return {"phase": "stance" if self.in_stance else "flight", "estop": self.estop,
+                "samples": self.samples, "last_stamp_ns": self.last_ns,
+                "model": self.model_name}
 
     @property
     def in_stance(self) -> bool:
@@ -81,13 +124,12 @@ class StanceController(Node):
         """No torque, dr_act held at its touchdown value, leg angle held."""
         if self.in_stance:
             return Command(self.dr_td, 0.0, self.law.touchdown.theta)
-        return self.flight_command()
+        return Command(0.0, 0.0, self.theta_hold)
 
     def send(self, cmd: Command, ns: int):
-        self._out = cv.command_msg(cmd, ns, self.p, self._out)
-        self.pub.publish(self._out)
-        if self.fwd_listened:
-            self.fwd.publish(cv.forward_command_msg(cmd, self.p))
+        self.pub.publish(self.writer.encode(ns, *cv.command_values(cmd, self.p)))
+        for topic in self.streams_listened:
+            self.streams[topic].publish(cv.stream_msg(cv.stream_values(cmd, self.p)[topic]))
         self.sent.append(cmd)
 
     def stance_command(self, ns: int, x) -> Command:
@@ -95,41 +137,56 @@ class StanceController(Node):
         t = cv.core((ns - self.t0_ns) * 1e-9, "time", self.p)
         dr, tau = self.law(t, (x.r, x.theta, x.rdot, x.thetadot))
         cmd = Command(float(dr), float(tau), x.theta)
-        if not all(math.isfinite(v) for v in (cmd.dr_act, cmd.tau)):
+        if not (math.isfinite(cmd.dr_act) and math.isfinite(cmd.tau)):
             raise ValueError(f"stance law gave a non-finite command {cmd}")
         return cmd
 
     # -- inputs ----------------------------------------------------------------------------------
-    def _stamp(self, msg, topic: str):
-        """Stamp in ns if newer than the last answered one, else None (reported)."""
-        ns = cv.from_stamp(msg.header.stamp)
+    def _read(self, raw, topic: str):
+        """(ns, leg state) of a sample newer than the last answered one; (ns, None) if the
+        sample is bad (the safe command answers it); None if it is dropped (old stamp or
+        not active)."""
+        if not self.active:
+            return None
+        try:
+            ns, x = cv.leg_state_from_raw(raw, self.p, self.state_joints)
+            error = None
+        except ValueError as e:
+            ns, x, error = cv.stamp_of_raw(raw), None, e
         if ns < self.last_ns:
             self.diag.bad_input(topic, ValueError(f"stamp {ns} ns is older than {self.last_ns} "
                                                   "ns"), "message dropped, no answer")
             return None
         self.last_ns = ns
-        return ns
-
-    def _on_leg_state(self, msg):
-        ns = self._stamp(msg, topics.LEG_STATE)
-        if ns is None:
-            return
         self.last_rx, self.watchdog_tripped = time.monotonic(), False
-        try:
-            x = cv.leg_state_from_msg(msg, self.p)
-            cmd = self.stance_command(ns, x) if self.in_stance else self.flight_command()
-        except ValueError as e:
-            self.diag.bad_input(topics.LEG_STATE, e, "safe command sent")
-            cmd = self.safe_command()
-        self.send(cmd, ns)
+        self.samples += 1
+        if error is not None:
+            self.diag.bad_input(topic, error, "safe command sent")
+        return ns, x
 
-    def _on_td(self, msg):
-        ns = self._stamp(msg, topics.TOUCHDOWN)
-        if ns is None:
+    def _on_leg_state(self, raw, topic):
+        got = self._read(raw, topic)
+        if got is None:
             return
-        self.last_rx, self.watchdog_tripped = time.monotonic(), False
+        ns, x = got
+        cmd = None
+        if x is not None and not self.estop:
+            try:
+                cmd = self.stance_command(ns, x) if self.in_stance else self.flight_command()
+            except ValueError as e:
+                self.diag.bad_input(topic, e, "safe command sent")
+        self.send(cmd or self.safe_command(), ns)
+
+    def _on_td(self, raw, topic):
+        got = self._read(raw, topic)
+        if got is None:
+            return
+        ns, td = got
+        if td is None:
+            self.law, self.dr_td = None, 0.0
+            self.send(Command(0.0, 0.0, self.theta_td), ns)
+            return
         try:
-            td = cv.leg_state_from_msg(msg, self.p)
             law = self.model.stance_law(td, **self.controls)
             self.law, self.t0_ns = law, ns
             cmd = self.stance_command(ns, td)
@@ -137,24 +194,26 @@ class StanceController(Node):
                 self.diag.report("stance_law", WARN, f"the law predicts {law.failure.name} "
                                  "from this touchdown", failure=law.failure.name)
         except ValueError as e:
-            self.diag.bad_input(topics.TOUCHDOWN, e, "no stance law; safe command sent")
+            self.diag.bad_input(topic, e, "no stance law; safe command sent")
             self.law, self.dr_td = None, 0.0
             self.send(Command(0.0, 0.0, self.theta_td), ns)
             return
         self.dr_td = cmd.dr_act
-        self.send(cmd, ns)
+        self.send(self.safe_command() if self.estop else cmd, ns)
 
-    def _on_liftoff(self, msg):
-        ns = self._stamp(msg, topics.LIFTOFF)
-        if ns is None:
+    def _on_liftoff(self, raw, topic):
+        got = self._read(raw, topic)
+        if got is None:
             return
         self.law = None
-        self.send(self.flight_command(), ns)
+        self.send(self.safe_command() if self.estop else self.flight_command(), got[0])
 
     def _on_plan(self, msg):
         """A plan answers an apex: if that apex is newer than the touchdown of the current
         stance (a stance that ended without liftoff, e.g. a fall and reset), the hopper is in
         flight.  A late plan for the apex before this stance only updates the next stride."""
+        if not self.active:
+            return
         ns = cv.from_stamp(msg.header.stamp)
         try:
             self.theta_td, self.controls = cv.plan_from_msg(msg, self.model_name, self.p)
@@ -164,11 +223,25 @@ class StanceController(Node):
             self.law = None
         if not self.in_stance and ns >= self.last_ns:
             self.last_ns = ns
-            self.send(self.flight_command(), ns)
+            self.send(self.safe_command() if self.estop else self.flight_command(), ns)
+
+    def _on_estop(self, msg):
+        if bool(msg.data) == self.estop:
+            return
+        self.estop = bool(msg.data)
+        if self.estop:
+            self.theta_hold = self.law.touchdown.theta if self.in_stance else self.theta_td
+            self.diag.report("estop", ERROR, "e-stop pressed: every answer is the safe command "
+                             "(tau = 0, dr_act held, leg angle held) until released")
+            if self.active and self.last_ns >= 0:
+                self.send(self.safe_command(), self.last_ns)
+        else:
+            self.diag.report("estop", OK, "e-stop released: control resumed")
 
     def _watchdog(self):
-        self.fwd_listened = self.fwd.get_subscription_count() > 0  # graph query, not per sample
-        if not self.in_stance or self.watchdog_tripped:
+        self.streams_listened = [t for t, p in self.streams.items()
+                                 if p.get_subscription_count() > 0]  # not per sample
+        if not self.active or not self.in_stance or self.watchdog_tripped:
             return
         age = time.monotonic() - self.last_rx
         if age > self.cfg["watchdog_timeout"]:

@@ -5,22 +5,23 @@ sizes in leg lengths scaled by ``rest_length``), ``flat`` (``flat_height``) or
 ``csv`` (``csv_path``, columns y, z in metres).  The profile is sampled every
 ``profile_spacing`` over ``[profile_start, profile_start + profile_length]`` and
 published once as a TRANSIENT_LOCAL nav_msgs/Path; consumers hold the end
-heights beyond it.
+heights beyond it.  Managed node: configure builds the terrain and the profile,
+activate publishes it (latched), deactivate leaves it latched.
 """
 from __future__ import annotations
 
 import numpy as np
 from geometry_msgs.msg import Point
-from rclpy.node import Node
 from visualization_msgs.msg import Marker, MarkerArray
 
 from mdslip_core.terrain import CsvTerrain, Flat, paper_terrain
 
 from . import conversions as cv
 from . import topics
-from .diagnostics import OK, Diagnostics
+from .diagnostics import OK
 from .entry import run
-from .params import ROBOT, Spec, declare, robot_params
+from .managed import ManagedNode
+from .params import ROBOT, Spec, robot_params
 
 SPECS = ROBOT + (
     Spec("terrain", "paper", "terrain source", choices=("paper", "flat", "csv"), read_only=True),
@@ -33,22 +34,31 @@ SPECS = ROBOT + (
 )
 
 
-class TerrainNode(Node):
+class TerrainNode(ManagedNode):
     """Publishes ``TERRAIN_PROFILE`` and ``TERRAIN_MARKERS`` once (latched)."""
 
+    SPECS = SPECS
+
     def __init__(self, name: str = "terrain", **kwargs):
+        self.profile = None
         super().__init__(name, **kwargs)
-        self.cfg = declare(self, SPECS)
+
+    def configure(self):
         self.p = robot_params(self.cfg)
-        self.terrain = self.make_terrain()
-        self.diag = Diagnostics(self)
+        self.terrain = self.make_terrain()  # a bad CSV raises TerrainFileError (ValueError)
         y, z = self.samples()
-        self.profile = cv.profile_msg(y, z, 0, self.p)
-        self.create_publisher(topics.TYPES[topics.TERRAIN_PROFILE], topics.TERRAIN_PROFILE,
-                              topics.QOS[topics.TERRAIN_PROFILE]).publish(self.profile)
-        self.create_publisher(topics.TYPES[topics.TERRAIN_MARKERS], topics.TERRAIN_MARKERS,
-                              topics.QOS[topics.TERRAIN_MARKERS]).publish(self.marker())
-        self.diag.report("terrain", OK, f"published {self.terrain!r} ({len(y)} samples)")
+        self.profile = cv.profile_msg(y, z, cv.from_stamp(self.get_clock().now().to_msg()),
+                                      self.p)
+        self.n_samples = len(y)
+        self.pubs = [self.publisher(topics.TERRAIN_PROFILE), self.publisher(topics.TERRAIN_MARKERS)]
+
+    def activate(self):
+        self.pubs[0].publish(self.profile)
+        self.pubs[1].publish(self.marker())
+        self.diag.report("terrain", OK, f"published {self.terrain!r} ({self.n_samples} samples)")
+
+    def health(self) -> dict:
+        return {"samples": len(self.profile.poses)} if self.profile is not None else {}
 
     def make_terrain(self):
         """The core terrain (dimensionless) of the parameters."""

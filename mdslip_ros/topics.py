@@ -39,36 +39,48 @@ STATE_JOINTS = (LEG_JOINT, HIP_JOINT)
 COMMAND_JOINTS = (LEG_ACTUATOR_JOINT, HIP_JOINT)
 
 # topics: name -> message type ------------------------------------------------
-ODOM = "/hopper/odom"                #: Odometry, body pose/twist in odom
-LEG_STATE = "/hopper/joint_states"   #: JointState [leg, hip]: position r, theta;
+# Names are relative (resolved in the node's namespace: ``--ros-args -r __ns:=/h1`` moves a
+# whole hopper to /h1/...), except /diagnostics and /clock, which are global by convention.
+ODOM = "hopper/odom"                 #: Odometry, body pose/twist in odom
+LEG_STATE = "hopper/joint_states"    #: JointState [leg, hip]: position r, theta;
 #                                       velocity rdot, thetadot; effort leg force F, hip tau
-CONTACT = "/hopper/contact"          #: Bool, True in stance
-TOUCHDOWN = "/hopper/touchdown"      #: JointState (as LEG_STATE) at the touchdown instant
-LIFTOFF = "/hopper/liftoff"          #: JointState (as LEG_STATE) at the liftoff instant
-APEX = "/hopper/apex"                #: Odometry at the apex (pose.z = z_a, twist.x = ydot_a)
-LEG_COMMAND = "/hopper/leg_command"  #: JointState [leg_actuator, hip]: position dr_act,
+CONTACT = "hopper/contact"           #: Bool, True in stance
+TOUCHDOWN = "hopper/touchdown"       #: JointState (as LEG_STATE) at the touchdown instant
+LIFTOFF = "hopper/liftoff"           #: JointState (as LEG_STATE) at the liftoff instant
+APEX = "hopper/apex"                 #: Odometry at the apex (pose.z = z_a, twist.x = ydot_a)
+LEG_COMMAND = "hopper/leg_command"   #: JointState [leg_actuator, hip]: position dr_act,
 #                                       theta_ref; effort 0, tau (stamped, lockstep key)
-FORWARD_COMMAND = "/hopper_controller/commands"  #: Float64MultiArray, COMMAND_LAYOUT
-PLAN = "/apex_planner/plan"          #: JointState, name = PLAN_FIELDS[model], position = values
-PREDICTED_APEX = "/apex_planner/predicted_apex"  #: Odometry, the apex the plan aims at
-TARGET_APEX = "/apex_planner/target_apex"        #: Odometry, request a new target apex
-TERRAIN_PROFILE = "/terrain/profile"  #: Path, poses (x = horizontal, z = ground height)
-TERRAIN_MARKERS = "/terrain/markers"  #: MarkerArray, static ground line strip
-HOPPER_MARKERS = "/hopper/markers"    #: MarkerArray, body sphere and leg line
-DIAGNOSTICS = "/diagnostics"          #: DiagnosticArray
-CLOCK = "/clock"                      #: Clock, sim time (published by the simulator)
-RESET_SERVICE = "/simulator/reset"    #: std_srvs/Trigger, reset to the initial apex
+ESTOP = "hopper/estop"               #: Bool, latched: true = emergency stop, false = release
+LEG_ACTUATOR_COMMANDS = "leg_actuator_controller/commands"  #: Float64MultiArray [dr_act m]
+HIP_POSITION_COMMANDS = "hip_position_controller/commands"  #: Float64MultiArray [theta rad]
+HIP_EFFORT_COMMANDS = "hip_effort_controller/commands"      #: Float64MultiArray [tau N m]
+PLAN = "apex_planner/plan"           #: JointState, name = PLAN_FIELDS[model], position = values
+PREDICTED_APEX = "apex_planner/predicted_apex"  #: Odometry, the apex the plan aims at
+TARGET_APEX = "apex_planner/target_apex"        #: Odometry, request a new target apex
+TERRAIN_PROFILE = "terrain/profile"  #: Path, poses (x = horizontal, z = ground height)
+TERRAIN_MARKERS = "terrain/markers"  #: MarkerArray, static ground line strip
+HOPPER_MARKERS = "hopper/markers"    #: MarkerArray, body sphere and leg line
+DIAGNOSTICS = "/diagnostics"         #: DiagnosticArray (global, diagnostic_updater convention)
+CLOCK = "/clock"                     #: Clock, sim time (published by the simulator)
+RESET_SERVICE = "simulator/reset"    #: std_srvs/Trigger, reset to the initial apex
+
+#: ros2_control forward command streams (forward_command_controller/ForwardCommandController,
+#: one joint and one interface each) per controller ``hip_mode``
+HIP_MODES = {
+    "position_and_effort": (HIP_POSITION_COMMANDS, HIP_EFFORT_COMMANDS),
+    "effort": (HIP_EFFORT_COMMANDS,),
+    "position": (HIP_POSITION_COMMANDS,),
+}
+CONTROLLER_COMMANDS = (LEG_ACTUATOR_COMMANDS, HIP_POSITION_COMMANDS, HIP_EFFORT_COMMANDS)
 
 TYPES = {
     ODOM: Odometry, LEG_STATE: JointState, CONTACT: Bool, TOUCHDOWN: JointState,
-    LIFTOFF: JointState, APEX: Odometry, LEG_COMMAND: JointState,
-    FORWARD_COMMAND: Float64MultiArray, PLAN: JointState, PREDICTED_APEX: Odometry,
+    LIFTOFF: JointState, APEX: Odometry, LEG_COMMAND: JointState, ESTOP: Bool,
+    LEG_ACTUATOR_COMMANDS: Float64MultiArray, HIP_POSITION_COMMANDS: Float64MultiArray,
+    HIP_EFFORT_COMMANDS: Float64MultiArray, PLAN: JointState, PREDICTED_APEX: Odometry,
     TARGET_APEX: Odometry, TERRAIN_PROFILE: Path, TERRAIN_MARKERS: MarkerArray,
     HOPPER_MARKERS: MarkerArray, DIAGNOSTICS: DiagnosticArray, CLOCK: Clock,
 }
-
-#: layout of FORWARD_COMMAND.data (ros2_control multi-interface forward command controller)
-COMMAND_LAYOUT = ("leg_actuator/position", "hip/position", "hip/effort")
 
 #: PLAN field names per model; units theta_td [rad], C0 [m/s], C1 [rad], alpha [W]
 PLAN_FIELDS = {
@@ -96,11 +108,21 @@ CLOCK_QOS = _qos(1, reliable=False)  #: what rclpy's TimeSource subscribes with
 
 QOS = {
     ODOM: STATE_QOS, LEG_STATE: STATE_QOS, CONTACT: STATE_QOS, TOUCHDOWN: STATE_QOS,
-    LIFTOFF: STATE_QOS, APEX: STATE_QOS, LEG_COMMAND: COMMAND_QOS,
-    FORWARD_COMMAND: COMMAND_QOS, PLAN: COMMAND_QOS, PREDICTED_APEX: STATE_QOS,
+    LIFTOFF: STATE_QOS, APEX: STATE_QOS, LEG_COMMAND: COMMAND_QOS, ESTOP: LATCHED_QOS,
+    LEG_ACTUATOR_COMMANDS: COMMAND_QOS, HIP_POSITION_COMMANDS: COMMAND_QOS,
+    HIP_EFFORT_COMMANDS: COMMAND_QOS, PLAN: COMMAND_QOS, PREDICTED_APEX: STATE_QOS,
     TARGET_APEX: COMMAND_QOS, TERRAIN_PROFILE: LATCHED_QOS, TERRAIN_MARKERS: LATCHED_QOS,
     HOPPER_MARKERS: MARKER_QOS, DIAGNOSTICS: DIAGNOSTICS_QOS, CLOCK: CLOCK_QOS,
 }
+
+
+
+def qos(name: str) -> QoSProfile:
+    """A fresh copy of the contract QoS of topic ``name`` (QoS overrides may change it)."""
+    q = QOS[name]
+    return QoSProfile(history=q.history, depth=q.depth, reliability=q.reliability,
+                      durability=q.durability)
+
 
 #: topics the recorder writes by default (everything published on a stack run)
 RECORDED = tuple(t for t in TYPES if t != CLOCK) + (CLOCK,)

@@ -62,7 +62,7 @@ LIVE = {
     "/hopper/joint_states": (JointState, RELIABLE, joint_state, 400),
     "/hopper/odom": (Odometry, RELIABLE, odometry, 250),
     "/hopper/contact": (Bool, RELIABLE, lambda i: Bool(data=i % 3 == 0), 137),
-    "/diagnostics": (DiagnosticArray, RELIABLE, diagnostics, 20),
+    "/test/diagnostics": (DiagnosticArray, RELIABLE, diagnostics, 20),  # not the recorder's own
 }
 LATE = {"/late/commands": (Float64MultiArray, RELIABLE,
                            lambda i: Float64MultiArray(data=[float(i), -float(i), 1e-9 * i]), 60)}
@@ -149,7 +149,7 @@ def test_types_and_payloads_round_trip(recording):
     assert joints[-1].name == ["leg", "hip"] and joints[-1].header.stamp.nanosec == 7 * 399
     odom = [m.msg for m in msgs if m.topic == "/hopper/odom"]
     assert [o.pose.covariance[35] for o in odom] == [float(i) for i in range(250)]
-    diag = [m.msg for m in msgs if m.topic == "/diagnostics"]
+    diag = [m.msg for m in msgs if m.topic == "/test/diagnostics"]
     assert [d.status[0].values[0].value for d in diag] == [str(i) for i in range(20)]
 
 
@@ -316,15 +316,15 @@ def test_records_the_real_stack(tmp_path):
             ticks, apexes, p = sim.tick, list(sim.apexes), sim.p
         finally:
             stack.close()
-    counts = bag.topic_counts(out)
+    counts = {t.lstrip("/"): n for t, n in bag.topic_counts(out).items()}  # root namespace
     assert counts[topics.LEG_STATE] == ticks > 0  # every lockstep sample
-    msgs = bag.read_bag(out, [topics.APEX, topics.DIAGNOSTICS])
+    msgs = bag.read_bag(out, ["/" + topics.APEX, topics.DIAGNOSTICS])
     watchdog = sum(s.name == "stance_controller/watchdog" for m in msgs
                    if m.topic == topics.DIAGNOSTICS for s in m.msg.status)
     assert counts[topics.LEG_COMMAND] == watchdog + sum(
         counts[t] for t in (topics.LEG_STATE, topics.TOUCHDOWN, topics.LIFTOFF, topics.PLAN))
     assert counts[topics.PLAN] == counts[topics.APEX] == len(apexes) - 1  # last one ends the run
-    got = [v for m in msgs if m.topic == topics.APEX
+    got = [v for m in msgs if m.topic == "/" + topics.APEX
            for v in (m.msg.pose.pose.position.z, m.msg.twist.twist.linear.x)]
     want = [float(v) for a in apexes[:-1]
             for v in (cv.si(a.z, "length", p), cv.si(a.ydot, "velocity", p))]
@@ -347,4 +347,8 @@ def test_all_topics_mode_skips_infrastructure(tmp_path):
         sent = _send(pubs, LATE)
         assert procs[0].stop() == 0
         node.destroy_node()
-    assert bag.topic_counts(out) == {LATE_TOPIC: len(sent[LATE_TOPIC])}
+    counts = bag.topic_counts(out)
+    counts.pop("/diagnostics", None)  # the recorder's own heartbeat may be in it
+    assert counts == {LATE_TOPIC: len(sent[LATE_TOPIC])}
+    names = {s.name for m in bag.read_bag(out, ["/diagnostics"]) for s in m.msg.status}
+    assert names <= {"recorder: status"}

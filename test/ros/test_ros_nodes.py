@@ -12,6 +12,7 @@ from rclpy.exceptions import InvalidParameterValueException  # noqa: E402
 from rclpy.experimental import EventsExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.serialization import serialize_message as raw  # noqa: E402
 from ros_procs import spin_until  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
@@ -408,7 +409,7 @@ def drive_to_stance(sim, ticks=5):
                 law, t0 = m.stance_law(sim.plant.event_state), sim.plant.t
             dr, tau = law(sim.plant.t - t0, sim.plant.x)
             cmd, n = Command(float(dr), float(tau), theta), n + 1
-        sim._on_command(cv.command_msg(cmd, sim.awaiting[0], sim.p))
+        sim._on_command(raw(cv.command_msg(cmd, sim.awaiting[0], sim.p)))
 
 
 @pytest.mark.parametrize("case", ["nan", "wrong_length", "unknown_joint"])
@@ -426,7 +427,7 @@ def test_simulator_bad_command_holds_actuators_safe(ctx, case):
         else:
             bad.name = ["leg_actuator", "elbow"]
         tick = sim.tick
-        sim._on_command(bad)
+        sim._on_command(raw(bad))
         assert sim.tick == tick + 1  # the sample was answered (safely) and the plant advanced
         assert sim.plant.cmd.tau == 0.0 and sim.plant.cmd.dr_act == dr_td
         assert sim.diag.counts["bad_input"] == 1
@@ -439,7 +440,8 @@ def test_simulator_ignores_commands_for_other_samples(ctx):
     try:
         drive_to_stance(sim)
         tick = sim.tick
-        sim._on_command(cv.command_msg(Command(0.0, 0.3, 0.2), sim.awaiting[0] - 1, sim.p))
+        sim._on_command(raw(cv.command_msg(Command(0.0, 0.3, 0.2), sim.awaiting[0] - 1,
+                                             sim.p)))
         assert sim.tick == tick and sim.diag.counts["stale_command"] == 1
     finally:
         sim.destroy_node()
@@ -540,7 +542,8 @@ def test_config_yaml_matches_declared_parameters(ctx):
         node = cls(name, context=ctx, parameter_overrides=[
             Parameter(k, value=v) for k, v in {**common, **own}.items()])
         try:
-            declared = set(node._parameters) - {"use_sim_time", "start_type_description_service"}
+            declared = {n for n in node._parameters if not n.startswith("qos_overrides.")} - {
+                "use_sim_time", "start_type_description_service"}
             assert declared == set(common) | set(own)
         finally:
             node.destroy_node()
@@ -555,7 +558,7 @@ def test_simulator_control_delay_applies_old_commands(ctx):
         sent = [Command(0.001 * i, 0.01 * i, 0.25) for i in range(1, 5)]
         applied = []
         for cmd in sent:
-            sim._on_command(cv.command_msg(cmd, sim.awaiting[0], sim.p))
+            sim._on_command(raw(cv.command_msg(cmd, sim.awaiting[0], sim.p)))
             applied.append(sim.plant.cmd)
         assert applied[2].tau == pytest.approx(sent[0].tau, abs=1e-12)
         assert applied[3].dr_act == pytest.approx(sent[1].dr_act, abs=1e-12)
