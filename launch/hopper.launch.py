@@ -1,17 +1,32 @@
 """Launch the mdslip hopper graph (one process per node) with config/hopper.yaml.
 
-    ros2 launch mdslip_ros hopper.launch.py [params_file:=...] [record:=true] [bag:=<dir>]
+    ros2 launch mdslip_ros hopper.launch.py [use_sim_time:=true] [namespace:=h1]
+        [params_file:=...] [record:=true] [bag:=<dir>]
 
 Starts terrain, simulator, stance_controller and apex_planner (the same graph the
-``stack`` executable runs in one process) and, with ``record:=true``, the recorder.
-Every node reads its ``ros__parameters`` from ``params_file``.
+``stack`` executable runs in one process) as managed (lifecycle) nodes with
+``autostart: false``, and drives each through configure and activate with
+launch_ros's lifecycle support (ChangeState events, OnStateTransition handlers).
+With ``record:=true`` the recorder runs too.  Every node reads its ``ros__parameters``
+from ``params_file`` and gets ``use_sim_time`` from the launch argument (default true:
+the simulator's /clock is the one time base; the simulator itself paces on the steady
+clock either way).  ``namespace`` puts the whole hopper in a namespace (topic names
+are relative) with its own /clock.
+
+Path arguments (``params_file``, ``bag``) are passed as strings, never re-typed by
+YAML (``bag:=2024`` is the directory "2024", not the integer 2024).
 Needs the ROS ``launch`` / ``launch_ros`` packages (a ROS install; they are not on PyPI).
 """
-from launch.actions import DeclareLaunchArgument
+from launch.actions import DeclareLaunchArgument, EmitEvent, RegisterEventHandler
 from launch.conditions import IfCondition
+from launch.events import matches_action
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
-from launch_ros.actions import Node
+from launch_ros.actions import LifecycleNode, Node
+from launch_ros.event_handlers import OnStateTransition
+from launch_ros.events.lifecycle import ChangeState
+from launch_ros.parameter_descriptions import ParameterValue
 from launch_ros.substitutions import FindPackageShare
+from lifecycle_msgs.msg import Transition
 
 from launch import LaunchDescription
 
@@ -20,9 +35,30 @@ GRAPH = ("terrain", "simulator", "stance_controller", "apex_planner")
 """Executables of the hopper graph; each node is named after its executable."""
 
 
-def _node(executable, params, **kwargs):
-    return Node(package=PACKAGE, executable=executable, name=executable,
-                parameters=[params], output="screen", emulate_tty=True, **kwargs)
+def _common():
+    """Parameters every node gets besides the params file."""
+    return {"use_sim_time": ParameterValue(LaunchConfiguration("use_sim_time"), value_type=bool)}
+
+
+def _managed(executable, params):
+    """A lifecycle node started unconfigured, then configured and activated by events."""
+    node = LifecycleNode(package=PACKAGE, executable=executable, name=executable,
+                         namespace=LaunchConfiguration("namespace"),
+                         parameters=[params, {**_common(), "autostart": False}],
+                         ros_arguments=["-r", ["/clock:=", _clock()]],
+                         output="screen", emulate_tty=True)
+    configure = EmitEvent(event=ChangeState(lifecycle_node_matcher=matches_action(node),
+                                            transition_id=Transition.TRANSITION_CONFIGURE))
+    activate = RegisterEventHandler(OnStateTransition(
+        target_lifecycle_node=node, goal_state="inactive",
+        entities=[EmitEvent(event=ChangeState(lifecycle_node_matcher=matches_action(node),
+                                              transition_id=Transition.TRANSITION_ACTIVATE))]))
+    return [node, activate, configure]
+
+
+def _clock():
+    """/clock of the hopper: ``<namespace>/clock`` (``/clock`` in the root namespace)."""
+    return PathJoinSubstitution(["/", LaunchConfiguration("namespace"), "clock"])
 
 
 def generate_launch_description():
@@ -33,14 +69,23 @@ def generate_launch_description():
             default_value=PathJoinSubstitution([FindPackageShare(PACKAGE), "config",
                                                 "hopper.yaml"]),
             description="YAML file with the nodes' ros__parameters"),
+        DeclareLaunchArgument("use_sim_time", default_value="true",
+                              description="every node uses the simulator's /clock (the "
+                              "simulator itself paces on the steady clock either way)"),
+        DeclareLaunchArgument("namespace", default_value="",
+                              description="namespace of the whole hopper (relative topics)"),
         DeclareLaunchArgument("record", default_value="false",
                               description="also run the recorder (rosbag2, MCAP)"),
         DeclareLaunchArgument("bag", default_value="",
                               description="bag directory for the recorder (empty: mdslip_<time>)"),
     ]
-    nodes = [_node(exe, params) for exe in GRAPH]
+    actions = [a for exe in GRAPH for a in _managed(exe, params)]
     recorder = Node(package=PACKAGE, executable="recorder", name="recorder",
-                    parameters=[params, {"output": LaunchConfiguration("bag")}],
+                    namespace=LaunchConfiguration("namespace"),
+                    parameters=[{**_common(),
+                                 "output": ParameterValue(LaunchConfiguration("bag"),
+                                                          value_type=str)}],
+                    ros_arguments=["-r", ["/clock:=", _clock()]],
                     output="screen", emulate_tty=True, sigterm_timeout="10",
                     condition=IfCondition(LaunchConfiguration("record")))
-    return LaunchDescription(args + nodes + [recorder])
+    return LaunchDescription(args + actions + [recorder])
