@@ -2,7 +2,8 @@
 # Robot: 10 kg, 1 m leg, k = 36 and c = 0.96 dimensionless (paper Table 1).  Every node that
 # models the robot must get the same robot block.  Float parameters accept integers (1 = 1.0).
 # use_sim_time comes from the launch argument (default true: the simulator's /clock is the
-# one time base of every stamp); QoS can be overridden per topic with
+# one time base of every stamp).  Node keys /**/<name> match the node in any namespace
+# (namespace:=h1).  QoS can be overridden per topic with
 # qos_overrides./<topic>.<publisher|subscription>.<history|depth|reliability>.
 /**:
   ros__parameters:
@@ -12,7 +13,7 @@
     damping: 30.068082745662384  # N s/m -> c = damping * sqrt(rest_length / gravity) / mass = 0.96
     gravity: 9.81
 
-simulator:
+/**/simulator:
   ros__parameters:
     autostart: true              # false: wait for the lifecycle transitions (the launch file)
     diagnostic_period: 1.0       # s, heartbeat on /diagnostics (steady clock)
@@ -38,7 +39,7 @@ simulator:
     state_rate: 200.0
     marker_rate: 30.0
 
-stance_controller:
+/**/stance_controller:
   ros__parameters:
     autostart: true
     diagnostic_period: 1.0
@@ -50,7 +51,7 @@ stance_controller:
     watchdog_timeout: 0.25
     hip_mode: position_and_effort  # position_and_effort | effort | position (SLIP only)
 
-apex_planner:
+/**/apex_planner:
   ros__parameters:
     autostart: true
     diagnostic_period: 1.0
@@ -64,7 +65,7 @@ apex_planner:
     fixed_C1: 0.0
     fixed_alpha: 0.0
 
-terrain:
+/**/terrain:
   ros__parameters:
     autostart: true
     diagnostic_period: 1.0

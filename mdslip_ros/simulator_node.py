@@ -125,7 +125,7 @@ class Simulator(ManagedNode):
         self.streams = {}        # ros2_control mode: latest value per stream
         self.state_period = cv.core(1.0 / cfg["state_rate"], "time", self.p)
         self.marker_period = (cv.core(1.0 / cfg["marker_rate"], "time", self.p)
-                              if cfg["marker_rate"] > 0.0 else math.inf)
+                              if cfg["marker_rate"] > 0.0 else None)
         self.leg_writer = cv.JointStateWriter(self.state_joints, topics.BODY_FRAME)
         self.odom_writer = cv.odom_template()
         self.clock_writer = cv.clock_template()
@@ -444,7 +444,7 @@ class Simulator(ManagedNode):
         if self.plant.t - self.t_state >= self.state_period:
             self.t_state = self.plant.t
             self._publish_state(ns)
-        if self.plant.t - self.t_marker >= self.marker_period:
+        if self.marker_period is not None and self.plant.t - self.t_marker >= self.marker_period:
             self._publish_markers(ns)
         if self.lockstep:
             self._await()

@@ -297,6 +297,20 @@ def _plot_path(apexes, trail: Trail, p, path):
     plt.close(fig)
 
 
+def ros_namespace(argv) -> str | None:
+    """The ``-r __ns:=<ns>`` of the ROS arguments in ``argv``, if any."""
+    ros, ns = False, None
+    for i, tok in enumerate(argv):
+        if tok == "--ros-args":
+            ros = True
+        elif tok == "--":
+            ros = False
+        elif ros and tok in ("-r", "--remap") and i + 1 < len(argv):
+            if argv[i + 1].startswith("__ns:="):
+                ns = argv[i + 1].split(":=", 1)[1]
+    return ns
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     a = parse_args(remove_ros_args(["stack", *argv])[1:])
@@ -310,7 +324,7 @@ def main(argv=None) -> int:
     stack = None
     try:
         stack = Stack(_per_node(_given(a)), model=None, bag=bag, context=context,
-                      defaults=_per_node(JOB), trail=True)
+                      defaults=_per_node(JOB), trail=True, namespace=ros_namespace(argv))
         t0 = time.monotonic()
         apexes = stack.run(a.timeout)
         wall = time.monotonic() - t0

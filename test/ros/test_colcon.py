@@ -197,5 +197,5 @@ def test_installed_launch_file_references_exist(workspace):
     assert yamls == ["hopper.yaml"]
     config = YAML(typ="safe").load((share / "config" / "hopper.yaml").read_text())
     for exe in exes - {"recorder"}:  # every graph node finds its ros__parameters
-        keys = [k for k in (exe, f"/{exe}", "/**") if k in config]
+        keys = [k for k in (exe, f"/{exe}", f"/**/{exe}", "/**") if k in config]
         assert keys and "ros__parameters" in config[keys[0]], exe

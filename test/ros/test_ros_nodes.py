@@ -538,7 +538,7 @@ def test_config_yaml_matches_declared_parameters(ctx):
     common = cfg["/**"]["ros__parameters"]
     assert set(common) == {s.name for s in ROBOT}
     for name, cls in NODES.items():
-        own = cfg[name]["ros__parameters"]
+        own = cfg[f"/**/{name}"]["ros__parameters"]  # any namespace
         node = cls(name, context=ctx, parameter_overrides=[
             Parameter(k, value=v) for k, v in {**common, **own}.items()])
         try:
