@@ -1,0 +1,159 @@
+"""Managed nodes: configure builds the model and the law, activate starts answering,
+deactivate sends the safe command; ``autostart`` (default true) keeps ``ros2 run`` one
+command.  Transitions go through the standard lifecycle services, as launch_ros and
+``ros2 lifecycle`` drive them."""
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+pytestmark = pytest.mark.ros
+
+from lifecycle_msgs.msg import Transition  # noqa: E402
+from lifecycle_msgs.srv import ChangeState, GetState  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from ros_procs import Proc, executable, ros_context, spin_until  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from test_ros_nodes import P, leg  # noqa: E402
+
+from mdslip_core.state import PolarState  # noqa: E402
+from mdslip_ros import conversions as cv  # noqa: E402
+from mdslip_ros import topics  # noqa: E402
+from mdslip_ros.apex_planner_node import ApexPlanner  # noqa: E402
+from mdslip_ros.simulator_node import Simulator  # noqa: E402
+from mdslip_ros.stance_controller_node import StanceController  # noqa: E402
+
+NO_AUTOSTART = [Parameter("autostart", value=False)]
+
+
+@pytest.fixture
+def graph():
+    with ros_context() as (ctx, executor):
+        probe = Node("lifecycle_probe", context=ctx)
+        executor.add_node(probe)
+        nodes = []
+
+        def add(node):
+            nodes.append(node)
+            executor.add_node(node)
+            return node
+        yield ctx, executor, probe, add
+        for n in nodes:
+            n.destroy_node()
+        probe.destroy_node()
+
+
+def call(executor, probe, service, srv_type, request):
+    cli = probe.create_client(srv_type, service)
+    assert spin_until(executor, cli.service_is_ready, 60), f"{service} never appeared"
+    future = cli.call_async(request)
+    assert spin_until(executor, future.done, 60), f"{service} never answered"
+    probe.destroy_client(cli)
+    return future.result()
+
+
+def transition(executor, probe, node_name, transition_id) -> bool:
+    req = ChangeState.Request()
+    req.transition.id = transition_id
+    return call(executor, probe, f"/{node_name}/change_state", ChangeState, req).success
+
+
+def state(executor, probe, node_name) -> str:
+    return call(executor, probe, f"/{node_name}/get_state", GetState,
+                GetState.Request()).current_state.label
+
+
+def test_managed_controller(graph):
+    ctx, ex, probe, add = graph
+    ctrl = add(StanceController(context=ctx, parameter_overrides=NO_AUTOSTART))
+    got = []
+    probe.create_subscription(JointState, topics.LEG_COMMAND, got.append,
+                              topics.qos(topics.LEG_COMMAND))
+    pub = probe.create_publisher(JointState, topics.LEG_STATE, topics.qos(topics.LEG_STATE))
+    td = probe.create_publisher(JointState, topics.TOUCHDOWN, topics.qos(topics.TOUCHDOWN))
+    assert state(ex, probe, "stance_controller") == "unconfigured"
+    assert not hasattr(ctrl, "model")  # nothing built before configure
+    assert pub.get_subscription_count() == 0
+
+    assert transition(ex, probe, "stance_controller", Transition.TRANSITION_CONFIGURE)
+    assert state(ex, probe, "stance_controller") == "inactive"
+    assert ctrl.model is not None and ctrl.model_name == "MDSLIP"
+    assert spin_until(ex, lambda: pub.get_subscription_count() and td.get_subscription_count()
+                      and ctrl.pub.get_subscription_count(), 60)
+    pub.publish(leg(PolarState(1.0, 0.2, 0.0, 0.0), 1_000))  # inactive: no answer
+    ex.spin_once(timeout_sec=0.2)
+    assert ctrl.samples == 0
+
+    assert transition(ex, probe, "stance_controller", Transition.TRANSITION_ACTIVATE)
+    td.publish(leg(PolarState(1.0, 0.25, -0.6, -1.1), 2_000))
+    assert spin_until(ex, lambda: len(got) >= 1, 60), "active controller never answered"
+    assert ctrl.in_stance and cv.command_from_msg(got[-1], P).dr_act == ctrl.dr_td
+    pub.publish(leg(PolarState(0.99, 0.2, -0.5, -1.1), 3_000))
+    assert spin_until(ex, lambda: len(got) >= 2, 60)
+    assert cv.command_from_msg(got[-1], P).tau != 0.0
+
+    assert transition(ex, probe, "stance_controller", Transition.TRANSITION_DEACTIVATE)
+    assert spin_until(ex, lambda: len(got) >= 3, 60), "no safe command on deactivate"
+    safe = cv.command_from_msg(got[-1], P)
+    assert cv.from_stamp(got[-1].header.stamp) == 3_000
+    assert (safe.tau, safe.dr_act) == (0.0, pytest.approx(ctrl.dr_td, abs=1e-12))
+    pub.publish(leg(PolarState(0.98, 0.15, -0.4, -1.1), 4_000))
+    ex.spin_once(timeout_sec=0.2)
+    assert len(got) == 3  # inactive again: no answers
+
+    assert transition(ex, probe, "stance_controller", Transition.TRANSITION_CLEANUP)
+    assert state(ex, probe, "stance_controller") == "unconfigured"
+    assert pub.get_subscription_count() == 0 or spin_until(
+        ex, lambda: pub.get_subscription_count() == 0, 60)
+
+
+def test_managed_planner_refuses_a_bad_configuration(graph):
+    ctx, ex, probe, add = graph
+    planner = add(ApexPlanner(context=ctx, parameter_overrides=[
+        *NO_AUTOSTART, Parameter("target_z", value=0.3)]))  # no gait below the leg length
+    assert not transition(ex, probe, "apex_planner", Transition.TRANSITION_CONFIGURE)
+    assert state(ex, probe, "apex_planner") == "unconfigured"
+    assert "no periodic gait" in planner.config_error
+    assert planner.diag.counts["lifecycle"] == 1
+    # with autostart the same refusal is an exception (exit status 1 from the executable)
+    with pytest.raises(ValueError, match="no periodic gait"):
+        ApexPlanner("apex_planner_2", context=ctx, parameter_overrides=[
+            Parameter("target_z", value=0.3)])
+
+
+def test_managed_simulator_waits_until_active(graph):
+    ctx, ex, probe, add = graph
+    sim = add(Simulator(context=ctx, parameter_overrides=[
+        *NO_AUTOSTART, Parameter("terrain_timeout", value=0.0),
+        Parameter("lockstep_timeout", value=0.01)]))
+    assert transition(ex, probe, "simulator", Transition.TRANSITION_CONFIGURE)
+    ex.spin_once(timeout_sec=0.2)
+    assert not sim.started and sim.tick == 0  # inactive: the plant stands still
+    assert transition(ex, probe, "simulator", Transition.TRANSITION_ACTIVATE)
+    assert spin_until(ex, lambda: sim.tick >= 3, 60), "active simulator never stepped"
+    assert transition(ex, probe, "simulator", Transition.TRANSITION_DEACTIVATE)
+    tick = sim.tick
+    for _ in range(10):
+        ex.spin_once(timeout_sec=0.02)
+    assert sim.tick == tick  # deactivated: no steps, the safe command held
+    assert sim.cmd.tau == 0.0 and sim.diag.counts["safe_command"] == 1
+
+
+def test_autostart_false_executable_waits_unconfigured(tmp_path):
+    """``stance_controller --ros-args -p autostart:=false`` starts, stays unconfigured and
+    can be configured from outside (as launch_ros does)."""
+    with ros_context() as (ctx, executor):
+        probe = Node("autostart_probe", context=ctx)
+        executor.add_node(probe)
+        proc = Proc([executable("stance_controller"), "--ros-args", "-p", "autostart:=false"],
+                    tmp_path / "log")
+        try:
+            assert state(executor, probe, "stance_controller") == "unconfigured", proc.output()
+            assert transition(executor, probe, "stance_controller",
+                              Transition.TRANSITION_CONFIGURE)
+            assert transition(executor, probe, "stance_controller",
+                              Transition.TRANSITION_ACTIVATE)
+            assert state(executor, probe, "stance_controller") == "active"
+            assert proc.alive()
+        finally:
+            assert proc.stop() == 0, proc.output()
+            probe.destroy_node()
