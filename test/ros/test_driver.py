@@ -16,7 +16,7 @@ from rclpy.serialization import serialize_message as raw  # noqa: E402
 from ros_procs import spin_until  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
-from test_ros_nodes import P, TINY, bits, robot, stack_params  # noqa: E402
+from test_ros_nodes import TINY, P, bits, robot, stack_params  # noqa: E402
 
 from mdslip_core import MDSLIP  # noqa: E402
 from mdslip_core.state import Command, PolarState  # noqa: E402
@@ -145,7 +145,7 @@ def test_raw_codec_matches_rclpy():
             cv.decode_joint_state(bad)
 
 
-# -- namespaces -------------------------------------------------------------------------------------
+# -- namespaces --------------------------------------------------------------------------------
 def _two_way(stacks, timeout=900.0):
     import time
     end = time.monotonic() + timeout
@@ -236,7 +236,7 @@ def test_qos_overrides_and_incompatible_qos_reports(ctx):
             n.destroy_node()
 
 
-# -- ros2_control streams ----------------------------------------------------------------------------
+# -- ros2_control streams ----------------------------------------------------------------------
 @pytest.mark.parametrize("hip_mode, streams", [
     ("position_and_effort", {topics.LEG_ACTUATOR_COMMANDS, topics.HIP_POSITION_COMMANDS,
                              topics.HIP_EFFORT_COMMANDS}),
@@ -275,8 +275,9 @@ def test_hip_mode_position_is_refused_for_models_with_hip_torque(ctx):
 def test_real_time_simulator_hops_on_the_ros2_control_streams(ctx):
     """The simulator as a ros2_control driver: it consumes only the forward command
     streams (effort in stance, position in flight) and hops at the target."""
-    from mdslip_core.analysis.deadbeat import tracking_errors
     from test_ros_nodes import SMALL, TARGET
+
+    from mdslip_core.analysis.deadbeat import tracking_errors
     params = stack_params(SMALL, 500.0, 3, real_time_factor=2.0, command_source="ros2_control",
                           terrain_timeout=120.0)
     st = Stack(params, robot=robot(SMALL), context=ctx)
@@ -291,7 +292,7 @@ def test_real_time_simulator_hops_on_the_ros2_control_streams(ctx):
     assert tracking_errors(apexes[1:], TARGET)["P_a"] < 5.0
 
 
-# -- description files -----------------------------------------------------------------------------
+# -- description files -------------------------------------------------------------------------
 def test_urdf_and_controllers_match_the_command_streams():
     import yaml
     robot_xml = ET.parse(REPO / "urdf" / "hopper.urdf").getroot()

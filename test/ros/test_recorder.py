@@ -352,3 +352,60 @@ def test_all_topics_mode_skips_infrastructure(tmp_path):
     assert counts == {LATE_TOPIC: len(sent[LATE_TOPIC])}
     names = {s.name for m in bag.read_bag(out, ["/diagnostics"]) for s in m.msg.status}
     assert names <= {"recorder: status"}
+
+
+@pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
+def test_reindex_a_bag_whose_recorder_was_killed(tmp_path, storage):
+    """SIGKILL the recorder (no drain, no close, no metadata.yaml): what it had flushed is
+    rebuilt into a complete, readable bag by ``recorder --reindex`` (mdslip_ros.bag)."""
+    out = tmp_path / "bag"
+    specs = {"/hopper/joint_states": LIVE["/hopper/joint_states"],
+             "/hopper/odom": LIVE["/hopper/odom"]}
+    with ros_context() as (ctx, executor), processes() as procs:
+        node = rclpy.create_node("reindex_publisher", context=ctx)
+        executor.add_node(node)
+        matched = {}
+        pubs = _publish_all(node, specs, matched)
+        rec = Proc([executable("recorder"), "--ros-args", "-p", f"output:={out}",
+                    "-p", f"storage:={storage}", "-p", "flush_period:=0.05",
+                    "-p", "topics:=[/hopper/joint_states, /hopper/odom]"], tmp_path / "rec.log")
+        procs.append(rec)
+        assert spin_until(executor, lambda: all(matched.get(t) for t in specs), 60), rec.output()
+        sent = _send(pubs, specs)
+
+        def flushed():  # everything sent is on disk (the recorder flushes periodically)
+            try:
+                if storage == "mcap":
+                    _, msgs = bag.scan_mcap(next(out.glob("*.mcap")))
+                else:
+                    import sqlite3
+                    c = sqlite3.connect(f"file:{next(out.glob('*.db3'))}?mode=ro", uri=True)
+                    msgs = list(c.execute("SELECT id FROM messages"))
+                    c.close()
+            except Exception:  # not there yet, half written, locked: not flushed
+                return False
+            return len(msgs) == sum(len(v) for v in sent.values())
+        assert spin_until(executor, flushed, 60), rec.output()
+        rec.kill()  # SIGKILL: a crash
+        node.destroy_node()
+    assert not (out / "metadata.yaml").exists()
+    with pytest.raises(Exception):  # noqa: B017  (not readable as it is: any reader error)
+        bag.read_bag(out)
+    fix = Proc([executable("recorder"), "--reindex", str(out)], tmp_path / "reindex.log")
+    assert fix.popen.wait(120) == 0, fix.output()
+    assert "reindexed" in fix.output()
+    counts = bag.topic_counts(out)
+    assert counts == {t: len(v) for t, v in sent.items()}
+    msgs = bag.read_bag(out)
+    for topic, (typ, _, _, _) in specs.items():
+        assert [deserialize_message(m.raw, typ) for m in msgs if m.topic == topic] == sent[topic]
+    info = bag.read_metadata(out)
+    assert info["storage_identifier"] == storage and info["version"] == 9
+    offers = {t["topic_metadata"]["name"]: t["topic_metadata"]["offered_qos_profiles"]
+              for t in info["topics_with_message_count"]}
+    assert all(o and o[0]["reliability"] == "reliable" for o in offers.values())
+
+
+def test_reindex_refuses_what_is_not_a_bag(tmp_path):
+    assert bag.main(["reindex", str(tmp_path)]) == 1
+    assert bag.main([]) == 2

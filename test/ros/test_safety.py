@@ -163,7 +163,7 @@ def test_estop_mid_stance_holds_the_safe_state_until_released(ctx):
     press = Press()
     st, watch = stack_with_watch(ctx, press)
     try:
-        sim, ctrl = st.simulator, st.nodes["stance_controller"]
+        sim = st.simulator
         assert st.spin_until(lambda: len(watch.reports("simulator/estop")) >= 2, 300), \
             f"e-stop never pressed and released ({press.state})"
         apexes = len(sim.apexes)

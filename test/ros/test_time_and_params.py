@@ -16,7 +16,7 @@ from rclpy.clock import ClockType  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from ros_procs import Proc, executable, ros_context, spin_until  # noqa: E402
-from test_ros_nodes import P, TINY, robot, stack_params  # noqa: E402
+from test_ros_nodes import TINY, robot, stack_params  # noqa: E402
 
 from mdslip_ros import bag, topics  # noqa: E402
 from mdslip_ros import conversions as cv  # noqa: E402
@@ -48,17 +48,24 @@ class Stamps(Node):
         self.names = []
         for t in self.STAMPED:
             if t == topics.HOPPER_MARKERS:
-                cb = (lambda m, t=t: self.stamps[t].extend(
-                    cv.from_stamp(k.header.stamp) for k in m.markers))
+                cb = self._markers
             elif t == topics.DIAGNOSTICS:
                 cb = self._diag
             else:
-                cb = (lambda raw, t=t: self.stamps[t].append(cv.stamp_of_raw(raw)))
+                cb = self._stamped(t)
             raw = t not in (topics.HOPPER_MARKERS, topics.DIAGNOSTICS)
             self.create_subscription(topics.TYPES[t], t, cb, topics.qos(t), raw=raw)
         self.create_subscription(topics.TYPES[topics.CLOCK], topics.CLOCK,
                                  lambda m: self.stamps[topics.CLOCK].append(
                                      cv.from_stamp(m.clock)), topics.qos(topics.CLOCK))
+
+    def _stamped(self, topic):
+        def cb(raw):
+            self.stamps[topic].append(cv.stamp_of_raw(raw))
+        return cb
+
+    def _markers(self, m):
+        self.stamps[topics.HOPPER_MARKERS].extend(cv.from_stamp(k.header.stamp) for k in m.markers)
 
     def _diag(self, m):
         self.stamps[topics.DIAGNOSTICS].append(cv.from_stamp(m.header.stamp))
@@ -177,7 +184,7 @@ def test_stack_takes_ros_args(tmp_path):
     assert dts == {0}
 
 
-# -- the launch file ---------------------------------------------------------------------------------
+# -- the launch file ---------------------------------------------------------------------------
 class Rec:
     def __init__(self, *args, **kwargs):
         self.args, self.kwargs = args, kwargs
