@@ -142,6 +142,7 @@ class Probe:
     def __init__(self, node):
         from mdslip_ros import topics
 
+        self.node = node
         self.apexes, self.plans, self.diagnostics, self.clock_ns = [], set(), [], 0
         self.falls_at = []
         sub = node.create_subscription

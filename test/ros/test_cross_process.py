@@ -28,11 +28,16 @@ TOL = 0.02                         # relative apex tolerance once hopping has re
 WAIT = 45.0                        # wall-time limit of any one wait (a failure if reached)
 
 
-def graph_params(timeout: float) -> dict:
-    return {"terrain": {"terrain": "flat"},
-            "simulator": {"lockstep_timeout": timeout, "initial_apex_z": TARGET_Z,
-                          "initial_apex_xdot": TARGET_XDOT},
-            "apex_planner": {"target_z": TARGET_Z, "target_xdot": TARGET_XDOT}}
+def graph_params(timeout: float, every=None, **sim) -> dict:
+    """Per-node parameters; ``every`` goes to all four nodes, ``sim`` to the simulator."""
+    params = {"terrain": {"terrain": "flat"},
+              "simulator": {"lockstep_timeout": timeout, "initial_apex_z": TARGET_Z,
+                            "initial_apex_xdot": TARGET_XDOT, **sim},
+              "apex_planner": {"target_z": TARGET_Z, "target_xdot": TARGET_XDOT},
+              "stance_controller": {}}
+    for values in params.values():
+        values.update(every or {})
+    return params
 
 
 def on_target(apex) -> bool:
@@ -65,8 +70,8 @@ def held(probe, missing: str) -> list:
 @pytest.fixture
 def hopping(tmp_path):
     """Probe + process list; yields (executor, probe, procs, start(lockstep_timeout), log dir)."""
-    def start(timeout):
-        nodes = start_graph(procs, tmp_path, graph_params(timeout))
+    def start(timeout, **kw):
+        nodes = start_graph(procs, tmp_path, graph_params(timeout, **kw))
         assert spin_until(executor, lambda: len(probe.apexes) >= 4, 2 * WAIT), logs(nodes)
         return nodes
 
@@ -111,8 +116,117 @@ def test_controller_killed_and_restarted(hopping):
     tenth = held(probe, "no command")[9]
     assert spin_until(executor, lambda: probe.clock_ns > tenth, WAIT)  # sim time moved on
     assert nodes["simulator"].alive() and nodes["apex_planner"].alive()
+    # the dead controller's heartbeat stopped while the simulator's goes on: it is stale
+    beats = [d[0] for d in probe.diagnostics if d[0].endswith(": status")]
+    last = max(i for i, n in enumerate(beats) if n == "stance_controller: status")
+    assert spin_until(executor, lambda: [d[0] for d in probe.diagnostics if d[0].endswith(
+        ": status")][last + 1:].count("simulator: status") >= 4, WAIT)
+    beats = [d[0] for d in probe.diagnostics if d[0].endswith(": status")]
+    assert "stance_controller: status" not in beats[last + 2:]  # one may have been in flight
 
     nodes["stance_controller"] = start_node(procs, "stance_controller", logdir)
     back = len(probe.apexes)
     assert spin_until(executor, lambda: strides_clean(probe, back), WAIT), (
         probe.apexes[back:], logs(nodes))
+
+
+def test_graph_with_use_sim_time_on_every_node(hopping):
+    """``-p use_sim_time:=true`` on every executable, the simulator (which publishes /clock)
+    included, as a launch argument sets it: the graph hops as without it."""
+    executor, probe, procs, start, logdir = hopping
+    nodes = start(1.0, every={"use_sim_time": "true"})
+    assert spin_until(executor, lambda: strides_clean(probe, 0), WAIT), (probe.apexes, logs(nodes))
+    assert not probe.reports("simulator/lockstep_timeout")
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "real_time"])
+def test_controller_sigkilled_mid_stance_gives_the_safe_command(hopping, mode):
+    """SIGKILL the controller in the middle of a stance: within one command_timeout (sim
+    time) after its last command the simulator applies the safe command (tau = 0, dr_act
+    held), in lockstep and in real-time mode."""
+    from mdslip_core.units import RobotParams
+    from mdslip_ros import conversions as cv
+    from mdslip_ros import topics
+
+    executor, probe, procs, start, logdir = hopping
+    timeout, rate = 0.05, 500.0
+    sim = {"command_timeout": timeout, "control_rate": rate}
+    if mode == "real_time":
+        sim["real_time_factor"] = 1.0
+    node = probe.node
+    states = []
+    node.create_subscription(topics.TYPES[topics.LEG_STATE], topics.LEG_STATE,
+                             lambda raw: states.append(cv.decode_joint_state(raw)),
+                             topics.qos(topics.LEG_STATE), raw=True)
+    nodes = start(0.02, **sim)
+    n = len(states)
+
+    def mid_stance():  # 20 stance samples (leg force > 0) in a row since we started looking
+        run = 0
+        for s in states[n:]:
+            run = run + 1 if s[4][0] > 0.0 else 0
+        return run >= 20
+    assert spin_until(executor, mid_stance, WAIT), logs(nodes)
+    nodes["stance_controller"].kill()
+    killed_at = states[-1][0]
+
+    def safe_reports():
+        return [d for d in probe.reports("simulator/command_timeout")
+                if int(d[2]["stamp_ns"]) >= killed_at - 1_000_000_000 and "no valid" in d[1]]
+    assert spin_until(executor, safe_reports, WAIT), logs(nodes)
+    report = safe_reports()[-1][2]
+    safe_from, last_cmd = int(report["stamp_ns"]), int(report["last_command_ns"])
+    count = len(states)
+    assert spin_until(executor, lambda: len(states) >= count + 20, WAIT), logs(nodes)
+    dt_ns = int(1e9 / rate)
+    assert timeout * 1e9 < safe_from - last_cmd <= timeout * 1e9 + dt_ns
+    after = [s for s in states if s[0] > safe_from]
+    assert after and all(s[4][1] == 0.0 for s in after)  # no hip torque
+    p = RobotParams()
+    stance = [s for s in after[:5] if s[4][0] > 0.0]
+    if stance:  # still in the same stance: dr_act held at one value
+        dr = [(s[4][0] + p.damping * s[3][0]) / p.stiffness + s[2][0] - p.rest_length
+              for s in stance]
+        assert max(dr) - min(dr) < 1e-9
+    torques = [s[4][1] for s in states if last_cmd - 10 * dt_ns <= s[0] <= last_cmd]
+    assert any(t != 0.0 for t in torques)  # the law was acting: it was mid-stance
+    assert nodes["simulator"].alive()
+
+
+def test_two_stacks_in_two_namespaces(tmp_path):
+    """Two ``stack`` processes, ``--ros-args -r __ns:=/h1`` and ``/h2``, different targets,
+    started together on one graph (one domain): each writes the apexes it writes when it
+    runs alone in the root namespace (no cross-talk), and each bag holds its own hopper's
+    topics under its namespace (plus the shared /diagnostics)."""
+    from ros_procs import VENV_BIN, Proc
+
+    from mdslip_ros import bag
+
+    runs = {"h1": ["--target-z", "1.2", "--target-ydot", "3.13"],
+            "h2": ["--target-z", "1.3", "--target-ydot", "3.5"]}
+
+    def cmd(ns, out, namespaced):
+        base = [VENV_BIN / "stack", "--terrain", "2", "--strides", "6", "--rate", "500",
+                "--out", out, "--timeout", "300", *runs[ns]]
+        return base + (["--ros-args", "-r", f"__ns:=/{ns}"] if namespaced else ["--no-bag"])
+
+    for ns in runs:  # alone, one after the other
+        p = Proc(cmd(ns, tmp_path / f"alone_{ns}", False), tmp_path / f"alone_{ns}.log")
+        assert p.popen.wait(600) == 0, p.output()
+    with processes() as procs:
+        for ns in runs:
+            procs.append(Proc(cmd(ns, tmp_path / f"ns_{ns}", True), tmp_path / f"ns_{ns}.log"))
+        codes = [p.popen.wait(600) for p in procs]
+        assert codes == [0, 0], [p.output()[-2000:] for p in procs]
+    for ns in runs:
+        alone = (tmp_path / f"alone_{ns}" / "apexes.csv").read_text()
+        assert (tmp_path / f"ns_{ns}" / "apexes.csv").read_text() == alone
+        out = tmp_path / f"ns_{ns}" / "bag"
+        names = set(bag.topic_counts(out))
+        assert {f"/{ns}/hopper/joint_states", f"/{ns}/clock", "/diagnostics"} <= names
+        assert all(n.startswith(f"/{ns}/") for n in names - {"/diagnostics"}), names
+        statuses = {s.name.split("/")[0] for m in bag.read_bag(out, ["/diagnostics"])
+                    for s in m.msg.status}
+        assert ns in statuses
+    assert (tmp_path / "alone_h1" / "apexes.csv").read_text() != (
+        tmp_path / "alone_h2" / "apexes.csv").read_text()
