@@ -57,21 +57,41 @@ def clock_remap(namespace: str) -> list[str]:
 
 
 class Trail(Node):
-    """Listens to the body path (``hopper/odom``) and the ground (``terrain/profile``)."""
+    """Listens to the body path (``hopper/odom``), the touchdowns (``hopper/touchdown``) and
+    the ground (``terrain/profile``), for the plots."""
 
     def __init__(self, **kwargs):
         super().__init__("trail", **kwargs)
-        self.path, self.profile = [], None
+        self.path, self.touchdowns, self.profile = [], [], None
         self.create_subscription(topics.TYPES[topics.ODOM], topics.ODOM, self._odom,
                                  topics.qos(topics.ODOM))
+        self.create_subscription(topics.TYPES[topics.TOUCHDOWN], topics.TOUCHDOWN,
+                                 self._touchdown, topics.qos(topics.TOUCHDOWN), raw=True)
         self.create_subscription(topics.TYPES[topics.TERRAIN_PROFILE], topics.TERRAIN_PROFILE,
                                  self._profile, topics.qos(topics.TERRAIN_PROFILE))
 
     def _odom(self, m):
-        self.path.append((m.pose.pose.position.x, m.pose.pose.position.z))
+        t, tw = m.pose.pose.position, m.twist.twist.linear
+        self.path.append((cv.from_stamp(m.header.stamp), t.x, t.z, tw.x, tw.z))
+
+    def _touchdown(self, raw):
+        ns, names, position, _, _ = cv.decode_joint_state(raw)
+        by = dict(zip(names, position, strict=False))
+        if self.path and topics.LEG_JOINT in by and topics.HIP_JOINT in by:
+            self.touchdowns.append((ns, self.path[-1], by[topics.LEG_JOINT], by[topics.HIP_JOINT]))
 
     def _profile(self, m):
         self.profile = [(q.pose.position.x, q.pose.position.z) for q in m.poses]
+
+    def toes(self, gravity: float) -> list[tuple[float, float]]:
+        """(x, z) of the toe at each touchdown [m]: the last body state before it carried
+        ballistically to the touchdown stamp (flight is exact ballistics), plus the leg."""
+        out = []
+        for ns, (t0, x, z, xd, zd), r, th in self.touchdowns:
+            dt = (ns - t0) * 1e-9
+            out.append((x + xd * dt + r * math.sin(th),
+                        z + zd * dt - 0.5 * gravity * dt * dt - r * math.cos(th)))
+        return out
 
 
 class Stack:
@@ -172,7 +192,7 @@ class Stack:
 #: the main job: paper terrain 3 (period 8 r0); at this target a stride is about 5.3 r0
 #: long, so successive touchdowns land on different parts of the ground
 JOB = {"terrain": 3, "target_z": 1.5, "target_ydot": 2.2 * math.sqrt(9.81), "strides": 20,
-       "model": "MDSLIP", "planner": "blind", "rate": 1000.0}
+       "model": "MDSLIP", "planner": "blind", "rate": 1000.0, "wait": 60.0}
 
 
 def parse_args(argv=None):
@@ -205,6 +225,8 @@ def _given(a) -> dict:
 def _per_node(v: dict) -> dict:
     """Job options -> per-node parameters."""
     out = {"terrain": {}, "apex_planner": {}, "simulator": {}, "stance_controller": {}}
+    if "wait" in v:  # in one process the peers come for sure: wait for them, however slow
+        out["simulator"]["terrain_timeout"] = v["wait"]
     if "terrain" in v:
         out["terrain"].update(terrain="paper", terrain_number=v["terrain"])
     if {"strides", "target_z", "target_ydot"} <= set(v):
@@ -244,18 +266,20 @@ def report(apexes, target: Apex, p, out: str, trail: Trail | None = None) -> dic
         print(f"{i:6d} {cv.si(a.y, 'length', p):10.4f} {cv.si(a.z, 'length', p):9.5f} "
               f"{cv.si(a.ydot, 'velocity', p):11.5f}")
     print("P_z = {P_z:.4f} %, P_ydot = {P_ydot:.4f} %, P_a = {P_a:.4f} %".format(**err))
-    _plot(apexes, target, p, err, os.path.join(out, "apex_tracking.png"))
+    toes = trail.toes(p.gravity) if trail is not None else []
+    _plot(apexes, target, p, err, os.path.join(out, "apex_tracking.png"), toes)
     if trail is not None and trail.path and trail.profile:
-        _plot_path(apexes, trail, p, os.path.join(out, "body_path.png"))
+        _plot_path(apexes, trail, toes, p, os.path.join(out, "body_path.png"))
     return err
 
 
-def _plot(apexes, target, p, err, path):
+def _plot(apexes, target, p, err, path, toes=()):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     n = range(len(apexes))
-    fig, ax = plt.subplots(2, 1, sharex=True, figsize=(7, 5))
+    rows = 3 if toes else 2
+    fig, ax = plt.subplots(rows, 1, sharex=True, figsize=(7, 2.4 * rows + 0.4))
     for axis, vals, ref, label in (
             (ax[0], [cv.si(a.z, "length", p) for a in apexes], cv.si(target.z, "length", p),
              "apex height z [m]"),
@@ -265,33 +289,45 @@ def _plot(apexes, target, p, err, path):
         axis.axhline(ref, ls="--", color="k", label="target")
         axis.set_ylabel(label)
         axis.legend()
-    ax[1].set_xlabel("stride")
+    if toes:  # the ground each stride met: touchdown k comes before apex k + 1
+        k = [i + 1 for i in range(len(toes)) if i + 1 < len(apexes)]
+        ax[2].bar(k, [toes[i - 1][1] for i in k], color="0.6")
+        ax[2].axhline(0.0, color="k", lw=0.8)
+        ax[2].set_ylabel("ground at touchdown [m]")
+    ax[-1].set_xlabel("stride")
     ax[0].set_title("P_z = {P_z:.3g} %, P_ydot = {P_ydot:.3g} %, P_a = {P_a:.3g} %".format(**err))
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
 
-def _plot_path(apexes, trail: Trail, p, path):
-    """Fig 14 style: the body path (from hopper/odom) over the ground, apexes marked."""
+def _plot_path(apexes, trail: Trail, toes, p, path):
+    """Fig 14 style: the body path (from hopper/odom) over the ground (terrain/profile),
+    apexes and touchdown points marked; vertical scale exaggerated."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    x = [q[0] for q in trail.path]
-    z = [q[1] for q in trail.path]
+    x = [q[1] for q in trail.path]
+    z = [q[2] for q in trail.path]
     lo, hi = min(x) - 0.5, max(x) + 0.5
     gx = [q[0] for q in trail.profile if lo <= q[0] <= hi]
     gz = [q[1] for q in trail.profile if lo <= q[0] <= hi]
-    fig, ax = plt.subplots(figsize=(11, 3.2))
-    ax.fill_between(gx, gz, min(gz) - 0.2, color="0.8", label="ground (terrain/profile)")
+    base = min(gz) - 0.1 * p.rest_length
+    fig, ax = plt.subplots(figsize=(12, 3.6))
+    ax.fill_between(gx, gz, base, color="0.85", label="ground (terrain/profile)")
     ax.plot(gx, gz, color="0.3", lw=1)
     ax.plot(x, z, color="C0", lw=1.2, label="body (hopper/odom)")
     ax.plot([cv.si(a.y, "length", p) for a in apexes], [cv.si(a.z, "length", p) for a in apexes],
-            "v", color="C3", label="apexes")
+            "v", color="C3", ms=5, label="apexes (hopper/apex)")
+    if toes:
+        ax.plot([t[0] for t in toes], [t[1] for t in toes], "^", color="C2", ms=5,
+                label="touchdowns (toe)")
+    ax.set_ylim(base, max(z) + 0.15 * p.rest_length)
+    ax.set_xlim(lo, hi)
     ax.set_xlabel("x [m]")
-    ax.set_ylabel("z [m]")
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.legend(loc="upper right", fontsize=8)
+    ax.set_ylabel("z [m] (exaggerated)")
+    ax.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), fontsize=8, ncol=4,
+              frameon=False, title=f"body path over the ground, {len(apexes) - 1} strides")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
