@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from enum import IntEnum
 
 import numpy as np
+from numba import njit
 from scipy.optimize import brentq
 
 from mdslip_core.models.hopper import STANCE_HORIZON, check_finite
@@ -50,6 +51,10 @@ class Phase(IntEnum):
     DESCENT = 1   #: flight from apex to touchdown, leg at the commanded angle
     STANCE = 2
     FALLEN = 3
+
+
+_STANCE, _ASCENT, _FALLEN = Phase.STANCE, Phase.ASCENT, Phase.FALLEN
+_isfinite = math.isfinite
 
 
 class Event(IntEnum):
@@ -76,6 +81,8 @@ class Limits:
 
     def apply(self, cmd: Command) -> tuple[Command, bool, bool]:
         """Saturated command and flags (dr_act saturated, tau saturated)."""
+        if (self.dr_min <= cmd.dr_act <= self.dr_max) and -self.tau_max <= cmd.tau <= self.tau_max:
+            return cmd, False, False
         dr = min(max(cmd.dr_act, self.dr_min), self.dr_max)
         tau = min(max(cmd.tau, -self.tau_max), self.tau_max)
         return Command(dr, tau, cmd.theta), dr != cmd.dr_act, tau != cmd.tau
@@ -89,13 +96,88 @@ def stance_rhs(x, k, c, dr_act, tau):
 
 
 def rk4_step(x, h, k, c, dr_act, tau):
-    """One classical Runge-Kutta step of :func:`stance_rhs` of length ``h``."""
-    k1 = stance_rhs(x, k, c, dr_act, tau)
-    k2 = stance_rhs([a + 0.5 * h * b for a, b in zip(x, k1, strict=True)], k, c, dr_act, tau)
-    k3 = stance_rhs([a + 0.5 * h * b for a, b in zip(x, k2, strict=True)], k, c, dr_act, tau)
-    k4 = stance_rhs([a + h * b for a, b in zip(x, k3, strict=True)], k, c, dr_act, tau)
-    return tuple(a + h / 6.0 * (p + 2.0 * q + 2.0 * s + u)
-                 for a, p, q, s, u in zip(x, k1, k2, k3, k4, strict=True))
+    """One classical Runge-Kutta step of :func:`stance_rhs` of length ``h``.
+
+    Written out for speed (the ROS simulator takes several per control sample); the
+    arithmetic is exactly that of four :func:`stance_rhs` calls combined the usual way."""
+    cos, sin = math.cos, math.sin
+    r, th, rd, thd = x
+    hh, h6 = 0.5 * h, h / 6.0
+    # k1
+    a1, b1 = rd, thd
+    c1 = r * thd * thd + k * (1.0 - r + dr_act) - cos(th) - c * rd
+    d1 = (sin(th) - 2.0 * rd * thd) / r + tau / (r * r)
+    # k2
+    r2, th2, rd2, thd2 = r + hh * a1, th + hh * b1, rd + hh * c1, thd + hh * d1
+    a2, b2 = rd2, thd2
+    c2 = r2 * thd2 * thd2 + k * (1.0 - r2 + dr_act) - cos(th2) - c * rd2
+    d2 = (sin(th2) - 2.0 * rd2 * thd2) / r2 + tau / (r2 * r2)
+    # k3
+    r3, th3, rd3, thd3 = r + hh * a2, th + hh * b2, rd + hh * c2, thd + hh * d2
+    a3, b3 = rd3, thd3
+    c3 = r3 * thd3 * thd3 + k * (1.0 - r3 + dr_act) - cos(th3) - c * rd3
+    d3 = (sin(th3) - 2.0 * rd3 * thd3) / r3 + tau / (r3 * r3)
+    # k4
+    r4, th4, rd4, thd4 = r + h * a3, th + h * b3, rd + h * c3, thd + h * d3
+    a4, b4 = rd4, thd4
+    c4 = r4 * thd4 * thd4 + k * (1.0 - r4 + dr_act) - cos(th4) - c * rd4
+    d4 = (sin(th4) - 2.0 * rd4 * thd4) / r4 + tau / (r4 * r4)
+    return (r + h6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4), th + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4),
+            rd + h6 * (c1 + 2.0 * c2 + 2.0 * c3 + c4), thd + h6 * (d1 + 2.0 * d2 + 2.0 * d3 + d4))
+
+
+@njit(cache=True, error_model="numpy")
+def _rk4(r, th, rd, thd, h, k, c, dr_act, tau):
+    """:func:`rk4_step`, compiled (same arithmetic)."""
+    hh, h6 = 0.5 * h, h / 6.0
+    a1, b1 = rd, thd
+    c1 = r * thd * thd + k * (1.0 - r + dr_act) - math.cos(th) - c * rd
+    d1 = (math.sin(th) - 2.0 * rd * thd) / r + tau / (r * r)
+    r2, th2, rd2, thd2 = r + hh * a1, th + hh * b1, rd + hh * c1, thd + hh * d1
+    a2, b2 = rd2, thd2
+    c2 = r2 * thd2 * thd2 + k * (1.0 - r2 + dr_act) - math.cos(th2) - c * rd2
+    d2 = (math.sin(th2) - 2.0 * rd2 * thd2) / r2 + tau / (r2 * r2)
+    r3, th3, rd3, thd3 = r + hh * a2, th + hh * b2, rd + hh * c2, thd + hh * d2
+    a3, b3 = rd3, thd3
+    c3 = r3 * thd3 * thd3 + k * (1.0 - r3 + dr_act) - math.cos(th3) - c * rd3
+    d3 = (math.sin(th3) - 2.0 * rd3 * thd3) / r3 + tau / (r3 * r3)
+    r4, th4, rd4, thd4 = r + h * a3, th + h * b3, rd + h * c3, thd + h * d3
+    a4, b4 = rd4, thd4
+    c4 = r4 * thd4 * thd4 + k * (1.0 - r4 + dr_act) - math.cos(th4) - c * rd4
+    d4 = (math.sin(th4) - 2.0 * rd4 * thd4) / r4 + tau / (r4 * r4)
+    return (r + h6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4), th + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4),
+            rd + h6 * (c1 + 2.0 * c2 + 2.0 * c3 + c4), thd + h6 * (d1 + 2.0 * d2 + 2.0 * d3 + d4))
+
+
+@njit(cache=True, error_model="numpy")
+def _stance_steps(r, th, rd, thd, t, t_end, t_td, max_step, horizon, k, c, dr_act, tau,
+                  toe_z, zmax, flat):
+    """RK4 sub-steps of a stance from t towards t_end, compiled, while no event can be near.
+
+    Returns (status, r, th, rd, thd, t): 0 reached t_end; 1 an event function (liftoff,
+    collapse, horizontal leg) changes sign in the next sub-step, or 3 the body comes
+    below the highest ground there (both: the caller takes that sub-step itself, with
+    the exact event functions and root finding); 2 past the stance horizon."""
+    half_pi = math.pi / 2
+    g0 = k * (1.0 + dr_act - r) - c * rd
+    g1 = r
+    g2 = half_pi - abs(th)
+    while t < t_end:
+        h = min(max_step, t_end - t)
+        r1, th1, rd1, thd1 = _rk4(r, th, rd, thd, h, k, c, dr_act, tau)
+        n0 = k * (1.0 + dr_act - r1) - c * rd1
+        n1 = r1
+        n2 = half_pi - abs(th1)
+        if (g0 > 0.0 >= n0) or (g1 > 0.0 >= n1) or (g2 > 0.0 >= n2):
+            return 1, r, th, rd, thd, t
+        if not flat and not toe_z + r1 * math.cos(th1) > zmax:
+            return 3, r, th, rd, thd, t
+        r, th, rd, thd = r1, th1, rd1, thd1
+        g0, g1, g2 = n0, n1, n2
+        t = t_end if h == t_end - t else t + h
+        if t - t_td > horizon:
+            return 2, r, th, rd, thd, t
+    return 0, r, th, rd, thd, t
 
 
 class Plant:
@@ -140,7 +222,7 @@ class Plant:
 
     def body_state(self):
         """(y, z, ydot, zdot) of the body."""
-        if self.phase != Phase.STANCE:
+        if self.phase is not _STANCE:
             return self.body
         dy, dz, yd, zd = polar_to_cartesian(*self.x)
         return (self.toe[0] + dy, self.toe[1] + dz, yd, zd)
@@ -148,13 +230,13 @@ class Plant:
     def leg_state(self) -> PolarState:
         """Leg (r, theta, rdot, thetadot); in flight the massless leg is at rest length
         at the held angle, with zero rates."""
-        if self.phase == Phase.STANCE:
+        if self.phase is _STANCE:
             return PolarState(*self.x)
         return PolarState(1.0, self.cmd.theta, 0.0, 0.0)
 
     def leg_force(self) -> float:
         """Spring/damper force along the leg (eq 33), zero in flight."""
-        if self.phase != Phase.STANCE:
+        if self.phase is not _STANCE:
             return 0.0
         return self.k * (1.0 + self.cmd.dr_act - self.x[0]) - self.c * self.x[2]
 
@@ -167,15 +249,17 @@ class Plant:
     # -- stepping ---------------------------------------------------------------------
     def advance(self, t_end: float, cmd: Command) -> Event:
         """Integrate with ``cmd`` held from ``t`` to ``t_end`` or to the first event."""
-        if self.phase == Phase.FALLEN:
+        phase = self.phase
+        if phase is _FALLEN:
             return Event.FALL
-        for name in ("dr_act", "tau", "theta"):
-            check_finite(f"cmd.{name}", getattr(cmd, name))
+        if not (_isfinite(cmd.dr_act) and _isfinite(cmd.tau) and _isfinite(cmd.theta)):
+            for name in ("dr_act", "tau", "theta"):
+                check_finite(f"cmd.{name}", getattr(cmd, name))  # raises, naming the field
         self.cmd, *flags = self.limits.apply(cmd)
         self.saturated = tuple(flags)
-        if self.phase == Phase.STANCE:
+        if phase is _STANCE:
             return self._stance(t_end)
-        if self.phase == Phase.ASCENT:
+        if phase is _ASCENT:
             return self._ascent(t_end)
         return self._descent(t_end)
 
@@ -215,6 +299,8 @@ class Plant:
         """First time in [0, span] at which the toe meets the ground, or None."""
         y, z, yd, zd = self.body
         s, c = math.sin(self.cmd.theta), math.cos(self.cmd.theta)
+        if z + zd * span - 0.5 * span * span - c > self.terrain.zmax and zd <= 0.0:
+            return None  # falling, and the toe stays above the highest ground all the span
         if isinstance(self.terrain, Flat):
             gap = z - c - self.terrain.h  # gap(t) = gap - zd t... solve 0.5 t^2 - zd t - gap = 0
             t = zd + math.sqrt(zd * zd + 2.0 * gap)
@@ -251,8 +337,12 @@ class Plant:
         ev = [self.k * (1.0 + self.cmd.dr_act - r) - self.c * rd,  # liftoff
               r, math.pi / 2 - abs(th)]                              # collapse, horizontal
         if not isinstance(self.terrain, Flat):
-            y, z = self.toe[0] - r * math.sin(th), self.toe[1] + r * math.cos(th)
-            ev.append(z - float(self.terrain.height(y)))
+            z = self.toe[1] + r * math.cos(th)
+            if z > self.terrain.zmax:  # above the highest ground: the sign is what counts
+                ev.append(z - self.terrain.zmax)
+            else:
+                y = self.toe[0] - r * math.sin(th)
+                ev.append(z - float(self.terrain.height(y)))
         return ev
 
     def _stance(self, t_end: float) -> Event:
@@ -260,14 +350,26 @@ class Plant:
         g = self._stance_events(self.x)
         if self.t > self.t_touchdown and g[0] <= 0.0:  # the new command unloads the leg
             return self._lift_off()
+        flat = isinstance(self.terrain, Flat)
+        zmax = float(self.terrain.zmax)
         while self.t < t_end:
+            # the compiled sub-steps as far as they go; one exact sub-step where they stop
+            status, *x, t = _stance_steps(*self.x, self.t, t_end, self.t_touchdown,
+                                          self.max_step, self.stance_horizon, *kc,
+                                          self.toe[1], zmax, flat)
+            self.x, self.t = tuple(x), t
+            if status == 0:
+                return Event.NONE
+            if status == 2:
+                return self._fall(Failure.NO_LIFTOFF)
+            g = self._stance_events(self.x)
             h = min(self.max_step, t_end - self.t)
             x1 = rk4_step(self.x, h, *kc)
             g1 = self._stance_events(x1)
             crossed = [i for i, (a, b) in enumerate(zip(g, g1, strict=True)) if a > 0.0 >= b]
             if crossed:
                 return self._stance_event(h, crossed, kc)
-            self.x, g = x1, g1
+            self.x = x1
             self.t = t_end if h == t_end - self.t else self.t + h
             if self.t - self.t_touchdown > self.stance_horizon:
                 return self._fall(Failure.NO_LIFTOFF)

@@ -150,10 +150,60 @@ _STRUCTS = {o: (struct.Struct(o + "I").unpack_from, struct.Struct(o + "iI").unpa
             for o in _ORDER.values()}
 
 
+_LAYOUTS: dict = {}  # frame_id length -> [(name block, its end, arrays struct, counts, size)]
+_LE_U32 = struct.Struct("<I").unpack_from
+_LE_STAMP = struct.Struct("<iI").unpack_from
+
+
 def decode_joint_state(data: bytes):
     """(stamp ns, names tuple, position, velocity, effort) of a serialized JointState.
 
-    Raises ValueError for bytes that are not a well-formed CDR JointState."""
+    Raises ValueError for bytes that are not a well-formed CDR JointState.  A message laid
+    out like an earlier one (same names and array lengths: every sample of a stream) is
+    read with one precompiled struct."""
+    if data[:2] == b"\x00\x01" and len(data) >= 16:
+        start = 16 + _LE_U32(data, 12)[0]
+        start += -(start - 4) % 4
+        for block, end, arrays, counts, size, names in _LAYOUTS.get(start, ()):
+            if len(data) >= size and data[start:end] == block:
+                v = arrays(data, end)
+                if (v[0], v[1 + counts[0]], v[2 + counts[0] + counts[1]]) == counts:
+                    sec, nsec = _LE_STAMP(data, 4)
+                    a, b = 1 + counts[0], 2 + counts[0] + counts[1]
+                    return (sec * 1_000_000_000 + nsec, names, v[1:a], v[a + 1:b], v[b + 1:])
+    out = _decode_joint_state(data)
+    if data[:2] == b"\x00\x01":
+        _remember_layout(data, out)
+    return out
+
+
+def _remember_layout(data: bytes, decoded):
+    """Cache the layout of a little-endian message for :func:`decode_joint_state`."""
+    _, names, *arrays = decoded
+    start = 16 + _LE_U32(data, 12)[0]
+    start += -(start - 4) % 4
+    pos = start + 4
+    for _ in names:
+        pos += -(pos - 4) % 4
+        pos += 4 + _LE_U32(data, pos)[0]
+    end = pos
+    fmt, counts = "<", []
+    for values in arrays:
+        pad = -(pos - 4) % 4
+        fmt += "x" * pad + "I"
+        pos += pad + 4
+        if values:
+            pad = -(pos - 4) % 8
+            fmt += "x" * pad + f"{len(values)}d"
+            pos += pad + 8 * len(values)
+        counts.append(len(values))
+    entries = _LAYOUTS.setdefault(start, [])
+    if len(entries) < 8:
+        entries.append((bytes(data[start:end]), end, struct.Struct(fmt).unpack_from,
+                        tuple(counts), pos, names))
+
+
+def _decode_joint_state(data: bytes):
     try:
         order = _ORDER[data[1]] if data[0] == 0 else None
     except IndexError:
@@ -240,25 +290,34 @@ class JointStateWriter:
         return bytes(buf)
 
 
-class _Template:
-    """A serialized prototype message with doubles (and a stamp) rewritten in place."""
+def _find_once(data: bytes, pattern: bytes, what: str) -> int:
+    i = data.find(pattern)
+    if i < 0 or data.find(pattern, i + 1) >= 0:
+        raise RuntimeError(f"sentinel for {what} not unique in the serialized prototype")
+    return i
 
-    def __init__(self, proto, sentinels: dict, stamp_at: int | None = 4):
+
+class _Template:
+    """A serialized prototype message with doubles and stamps rewritten in place.
+
+    ``sentinels``: field name -> the unique double the prototype holds there;
+    ``stamps``: (sec, nanosec) sentinels of the prototype's stamps (default: the header
+    stamp at byte 4)."""
+
+    def __init__(self, proto, sentinels: dict, stamps=None):
         data = serialize_message(proto)
         self.buf = bytearray(data)
-        self.at = {}
-        for name, value in sentinels.items():
-            i = data.find(struct.pack("<d", value))
-            if i < 0 or data.find(struct.pack("<d", value), i + 1) >= 0:
-                raise RuntimeError(f"sentinel for {name} not unique in {type(proto).__name__}")
-            self.at[name] = i
-        self.stamp_at = stamp_at
+        self.at = {n: _find_once(data, struct.pack("<d", v), n) for n, v in sentinels.items()}
+        self.stamps_at = [4] if stamps is None else [
+            _find_once(data, struct.pack("<iI", *st), "stamp") for st in stamps]
         self._d = struct.Struct("<d").pack_into
         self._stamp = struct.Struct("<iI").pack_into
 
     def encode(self, ns: int | None = None, **values) -> bytes:
         if ns is not None:
-            self._stamp(self.buf, self.stamp_at, *divmod(ns, 1_000_000_000))
+            sec_nsec = divmod(ns, 1_000_000_000)
+            for at in self.stamps_at:
+                self._stamp(self.buf, at, *sec_nsec)
         for name, v in values.items():
             self._d(self.buf, self.at[name], v)
         return bytes(self.buf)
@@ -280,15 +339,49 @@ def clock_template() -> _Template:
     return _Template(Clock(), {})
 
 
+def hopper_marker_template(p: RobotParams) -> _Template:
+    """Serialized MarkerArray: body SPHERE (id 0, fields x, z) and leg LINE_STRIP (id 1,
+    hip (hx, hz) to toe (tx, tz)) in odom; sizes scale with the leg length."""
+    from geometry_msgs.msg import Point
+    from visualization_msgs.msg import Marker, MarkerArray
+    sent = {n: (i + 1) * 1.0000000000000321e-300 for i, n in enumerate(
+        ("x", "z", "hx", "hz", "tx", "tz"))}
+    stamps = [(0x5EC00001, 0x5EC00002), (0x5EC00003, 0x5EC00004)]
+    body = Marker(ns="hopper", id=0, type=Marker.SPHERE, action=Marker.ADD)
+    body.header.frame_id = topics.WORLD_FRAME
+    body.header.stamp = Time(sec=stamps[0][0], nanosec=stamps[0][1])
+    body.pose.position.x, body.pose.position.z = sent["x"], sent["z"]
+    body.pose.orientation.w = 1.0
+    body.scale.x = body.scale.y = body.scale.z = 0.15 * p.rest_length
+    body.color.r, body.color.a = 0.9, 1.0
+    leg = Marker(ns="hopper", id=1, type=Marker.LINE_STRIP, action=Marker.ADD)
+    leg.header.frame_id = topics.WORLD_FRAME
+    leg.header.stamp = Time(sec=stamps[1][0], nanosec=stamps[1][1])
+    leg.pose.orientation.w = 1.0
+    leg.scale.x = 0.02 * p.rest_length
+    leg.color.b, leg.color.a = 0.9, 1.0
+    leg.points = [Point(x=sent["hx"], z=sent["hz"]), Point(x=sent["tx"], z=sent["tz"])]
+    return _Template(MarkerArray(markers=[body, leg]), sent, stamps)
+
+
 BOOL_BYTES = {v: bytes(serialize_message(Bool(data=v))) for v in (False, True)}
+
+
+_isfinite = math.isfinite
 
 
 def leg_state_from_raw(data: bytes, p: RobotParams, names=topics.STATE_JOINTS):
     """(stamp ns, dimensionless PolarState) of a serialized LEG_STATE / event message."""
     ns, got, position, velocity, _ = decode_joint_state(data)
-    index = _indexes(got, names, "leg state")
-    r, th = _pick(position, len(got), index, "position", "leg state")
-    rd, thd = _pick(velocity, len(got), index, "velocity", "leg state")
+    if got == names and len(position) == len(velocity) == 2:  # the usual sample
+        (r, th), (rd, thd) = position, velocity
+        if not (_isfinite(r) and _isfinite(th) and _isfinite(rd) and _isfinite(thd)):
+            _pick(position, 2, (0, 1), "position", "leg state")  # raises, naming the field
+            _pick(velocity, 2, (0, 1), "velocity", "leg state")
+    else:
+        index = _indexes(got, names, "leg state")
+        r, th = _pick(position, len(got), index, "position", "leg state")
+        rd, thd = _pick(velocity, len(got), index, "velocity", "leg state")
     s = _scales(p)
     if r <= 0.0:
         raise ValueError(f"leg state: leg length must be in (0, inf) m, got {r!r}")
@@ -298,9 +391,15 @@ def leg_state_from_raw(data: bytes, p: RobotParams, names=topics.STATE_JOINTS):
 def command_from_raw(data: bytes, p: RobotParams, names=topics.COMMAND_JOINTS):
     """(stamp ns, dimensionless Command) of a serialized LEG_COMMAND message."""
     ns, got, position, _, effort = decode_joint_state(data)
-    index = _indexes(got, names, "leg command")
-    dr, th = _pick(position, len(got), index, "position", "leg command")
-    _, tau = _pick(effort, len(got), index, "effort", "leg command")
+    if got == names and len(position) == len(effort) == 2:  # the usual command
+        (dr, th), (_, tau) = position, effort
+        if not (_isfinite(dr) and _isfinite(th) and _isfinite(tau)):
+            _pick(position, 2, (0, 1), "position", "leg command")  # raises, naming the field
+            _pick(effort, 2, (0, 1), "effort", "leg command")
+    else:
+        index = _indexes(got, names, "leg command")
+        dr, th = _pick(position, len(got), index, "position", "leg command")
+        _, tau = _pick(effort, len(got), index, "effort", "leg command")
     s = _scales(p)
     return ns, Command(dr / s["length"], tau / s["torque"], th)
 

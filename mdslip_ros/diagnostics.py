@@ -57,6 +57,7 @@ class Diagnostics:
         self.worst = OK            # worst level reported since the last heartbeat
         self.last_message = ""
         self.beats = 0
+        self.closed = False
         self.stamp = stamp or (lambda: node.get_clock().now().to_msg())
         self.health = health or dict
         self.state = state or (lambda: "active")
@@ -64,6 +65,8 @@ class Diagnostics:
         self.timer = node.create_timer(period, self.heartbeat, clock=self.steady)
 
     def _publish(self, status: DiagnosticStatus):
+        if self.closed:  # a timer event queued before the node was destroyed
+            return
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.stamp()
         self.pub.publish(msg)
@@ -92,6 +95,8 @@ class Diagnostics:
 
     def heartbeat(self):
         """The periodic ``<node>: status`` (steady clock)."""
+        if self.closed:
+            return
         state = self.state()
         level, message = self.worst, self.last_message or "ok"
         if state != "active":
@@ -117,6 +122,7 @@ class Diagnostics:
         return callback
 
     def destroy(self):
+        self.closed = True
         self.node.destroy_timer(self.timer)
 
 

@@ -136,6 +136,13 @@ class ManagedNode(LifecycleNode):
         self._entities.append(pub)
         return pub
 
+    @staticmethod
+    def raw_publish(pub):
+        """A function publishing serialized bytes on ``pub`` without rclpy's per-call checks
+        (the per-sample path); falls back to ``pub.publish`` on an rclpy without it."""
+        impl = getattr(pub, "_Publisher__publisher", None)
+        return getattr(impl, "publish_raw", None) or pub.publish
+
     def subscription(self, topic: str, callback, raw: bool = False, msg_type=None):
         sub = self.create_subscription(
             msg_type or topics.TYPES[topic], topic, callback, topics.qos(topic), raw=raw,
@@ -172,5 +179,6 @@ class ManagedNode(LifecycleNode):
         self._entities = []
 
     def destroy_node(self):
+        self.active = False  # callbacks already queued in the executor do nothing now
         self.diag.destroy()
         return super().destroy_node()

@@ -34,7 +34,6 @@ import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.task import Future
 from std_srvs.srv import Trigger
-from visualization_msgs.msg import Marker, MarkerArray
 
 from mdslip_core.plant import Event, Limits, Phase, Plant
 from mdslip_core.state import Apex, Command, PolarState
@@ -126,9 +125,11 @@ class Simulator(ManagedNode):
         self.state_period = cv.core(1.0 / cfg["state_rate"], "time", self.p)
         self.marker_period = (cv.core(1.0 / cfg["marker_rate"], "time", self.p)
                               if cfg["marker_rate"] > 0.0 else None)
+        self._now = (math.nan, 0)
         self.leg_writer = cv.JointStateWriter(self.state_joints, topics.BODY_FRAME)
         self.odom_writer = cv.odom_template()
         self.clock_writer = cv.clock_template()
+        self.marker_writer = cv.hopper_marker_template(self.p)
         self._make_publishers()
         self._make_subscriptions()
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -142,8 +143,8 @@ class Simulator(ManagedNode):
     def activate(self):
         if self.started and self.awaiting is not None and self.last_sample is not None:
             self.wait_since = time.monotonic()  # ask again for the sample we stopped at
-            pub, data = self.last_sample
-            pub.publish(data)
+            publish, data = self.last_sample
+            publish(data)
 
     def deactivate(self):
         if self.plant is not None:
@@ -163,7 +164,11 @@ class Simulator(ManagedNode):
         return cv.to_stamp(self.now_ns() if self.plant is not None else 0)
 
     def now_ns(self) -> int:
-        return cv.stamp_ns(self.plant.t, self.p)
+        """The plant's time as a stamp [ns] (the lockstep key), computed once per time."""
+        t = self.plant.t
+        if t != self._now[0]:
+            self._now = (t, cv.stamp_ns(t, self.p))
+        return self._now[1]
 
     # -- set-up -----------------------------------------------------------------------------
     def _limits(self) -> Limits:
@@ -176,7 +181,7 @@ class Simulator(ManagedNode):
         self.pubs = {n: self.publisher(n) for n in (
             topics.ODOM, topics.LEG_STATE, topics.CONTACT, topics.TOUCHDOWN, topics.LIFTOFF,
             topics.APEX, topics.CLOCK, topics.HOPPER_MARKERS)}
-        self.leg_pub = self.pubs[topics.LEG_STATE]
+        self.leg_pub = self.raw_publish(self.pubs[topics.LEG_STATE])
 
     def _make_subscriptions(self):
         self.subs = {topics.LEG_COMMAND: self.subscription(topics.LEG_COMMAND, self._on_command,
@@ -380,8 +385,10 @@ class Simulator(ManagedNode):
 
     def _delayed(self, cmd: Command) -> Command:
         """The command to apply now: the one received ``control_delay`` samples ago."""
-        self.pending.append(cmd)
         delay = self.cfg["control_delay"]
+        if delay == 0:
+            return cmd
+        self.pending.append(cmd)
         while len(self.pending) > delay + 1:
             self.pending.popleft()
         return self.pending[0] if len(self.pending) > delay else Command(0.0, 0.0, cmd.theta)
@@ -434,10 +441,10 @@ class Simulator(ManagedNode):
                                      self.p)
         return self.leg_writer.encode(ns, *values)
 
-    def _publish_sample(self, pub, data: bytes):
+    def _publish_sample(self, publish, data: bytes):
         if self.lockstep:
-            self.last_sample = (pub, data)
-        pub.publish(data)
+            self.last_sample = (publish, data)
+        publish(data)
 
     def _publish_tick(self):
         ns = self.now_ns()
@@ -466,7 +473,8 @@ class Simulator(ManagedNode):
             self._await()
         if contact:
             self.dr_touchdown = None  # set by the first stance command
-        self._publish_sample(self.pubs[topic], self._leg_bytes(self.plant.event_state, ns))
+        self._publish_sample(self.pubs[topic].publish, self._leg_bytes(self.plant.event_state,
+                                                                         ns))
 
     def _publish_apex(self):
         apex = self.plant.apex
@@ -485,23 +493,10 @@ class Simulator(ManagedNode):
         self.t_marker = self.plant.t
         y, z, _, _ = self.plant.body_state()
         x = self.plant.leg_state()
-        body = Marker(ns="hopper", id=0, type=Marker.SPHERE, action=Marker.ADD)
-        body.header.frame_id, body.header.stamp = topics.WORLD_FRAME, cv.to_stamp(ns)
-        body.pose.position.x, body.pose.position.z = cv.si(y, "length", self.p), cv.si(
-            z, "length", self.p)
-        body.pose.orientation.w = 1.0
-        body.scale.x = body.scale.y = body.scale.z = cv.si(0.15, "length", self.p)
-        body.color.r, body.color.a = 0.9, 1.0
-        leg = Marker(ns="hopper", id=1, type=Marker.LINE_STRIP, action=Marker.ADD)
-        leg.header = body.header
-        leg.scale.x = cv.si(0.02, "length", self.p)
-        leg.color.b, leg.color.a = 0.9, 1.0
-        toe = (y + x.r * math.sin(x.theta), z - x.r * math.cos(x.theta))
-        for py, pz in ((y, z), toe):
-            pt = type(body.pose.position)()
-            pt.x, pt.z = cv.si(py, "length", self.p), cv.si(pz, "length", self.p)
-            leg.points.append(pt)
-        self.pubs[topics.HOPPER_MARKERS].publish(MarkerArray(markers=[body, leg]))
+        L = cv._scales(self.p)["length"]
+        toe_y, toe_z = y + x.r * math.sin(x.theta), z - x.r * math.cos(x.theta)
+        self.pubs[topics.HOPPER_MARKERS].publish(self.marker_writer.encode(
+            ns, x=y * L, z=z * L, hx=y * L, hz=z * L, tx=toe_y * L, tz=toe_z * L))
 
     def _count_saturation(self):
         if self.plant.phase == Phase.STANCE and self.dr_touchdown is None:

@@ -84,6 +84,7 @@ class StanceController(ManagedNode):
         self.samples = 0
         self.writer = cv.JointStateWriter(self.command_joints, topics.BODY_FRAME, (2, 0, 2))
         self.pub = self.publisher(topics.LEG_COMMAND)
+        self._publish = self.raw_publish(self.pub)
         self.streams = {t: self.publisher(t) for t in (topics.LEG_ACTUATOR_COMMANDS,
                                                          *topics.HIP_MODES[cfg["hip_mode"]])}
         self.streams_listened = []  # streams with subscribers (graph query on the watchdog)
@@ -127,7 +128,7 @@ class StanceController(ManagedNode):
         return Command(0.0, 0.0, self.theta_hold)
 
     def send(self, cmd: Command, ns: int):
-        self.pub.publish(self.writer.encode(ns, *cv.command_values(cmd, self.p)))
+        self._publish(self.writer.encode(ns, *cv.command_values(cmd, self.p)))
         for topic in self.streams_listened:
             self.streams[topic].publish(cv.stream_msg(cv.stream_values(cmd, self.p)[topic]))
         self.sent.append(cmd)
@@ -239,9 +240,11 @@ class StanceController(ManagedNode):
             self.diag.report("estop", OK, "e-stop released: control resumed")
 
     def _watchdog(self):
+        if not self.active:
+            return
         self.streams_listened = [t for t, p in self.streams.items()
                                  if p.get_subscription_count() > 0]  # not per sample
-        if not self.active or not self.in_stance or self.watchdog_tripped:
+        if not self.in_stance or self.watchdog_tripped:
             return
         age = time.monotonic() - self.last_rx
         if age > self.cfg["watchdog_timeout"]:

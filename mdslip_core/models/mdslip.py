@@ -110,7 +110,19 @@ class StanceLaw:
         self.failure, self.t_liftoff = _find_liftoff(self, horizon)
 
     def __call__(self, t, x):
-        """(dr_act, tau) for measured leg state x = (r, theta, rdot, thetadot) at time t."""
+        """(dr_act, tau) for measured leg state x = (r, theta, rdot, thetadot) at time t.
+
+        Floats in, floats out through ``math`` (the ROS controller's per-sample path, no
+        numpy for four numbers); arrays broadcast through :func:`control`."""
+        if type(t) is float and type(x) is tuple and len(x) == 4:
+            r, th, rd, thd = x
+            if type(r) is float and type(th) is float and type(rd) is float and type(
+                    thd) is float:
+                dr_act = (math.cos(th) - r * thd**2 + self.c * rd) / self.k - self.A0 + \
+                    self.C0 * t
+                tau = 2.0 * r * rd * thd - r * math.sin(th) - self.B0 * r**2 * math.sin(
+                    th + self.C1) * thd
+                return dr_act, tau
         return control(t, x, self.coef, self.k, self.c, self.C0, self.C1)
 
     def predict(self, t):

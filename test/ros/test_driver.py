@@ -184,7 +184,7 @@ def test_two_hoppers_in_two_namespaces_on_one_graph():
             stacks.append(Stack(params(ns), robot=robot(TINY), context=c, namespace=ns))
         sims = [s.simulator for s in stacks]
         assert [s.get_fully_qualified_name() for s in sims] == ["/h1/simulator", "/h2/simulator"]
-        assert sims[0].leg_pub.topic_name == "/h1/hopper/joint_states"
+        assert sims[0].pubs[topics.LEG_STATE].topic_name == "/h1/hopper/joint_states"
         runs = _two_way(stacks)
         for s in sims:
             assert s.done and "lockstep_timeout" not in s.diag.counts, dict(s.diag.counts)
