@@ -8,6 +8,12 @@ subprocesses, watched by a probe node) and ``cross_process_bag`` (plus the recor
 executable). The factor is measured in steady hopping, between the first and the last
 apex: (sim time between them) / (wall time between them). Goals: >= 10x in one process,
 >= 2x across processes. DDS stays on loopback in a private domain (test/ros/conftest.py).
+
+The CPU column is sim time over the CPU time the stack's processes used in the same
+interval (this process in one-process modes; the four, or five, node processes across
+processes): what the factor would be with a core to itself, independent of the load that
+other jobs put on a shared machine.  The topics and the lockstep protocol are the
+production ones (no in-process shortcut): every sample is a DDS publish and take.
 """
 from __future__ import annotations
 
@@ -39,6 +45,21 @@ from mdslip_ros.stack import Stack, job_params, parse_args  # noqa: E402
 NS = 1e9
 
 
+def cpu_seconds(pids=None) -> float:
+    """CPU time [s] (user + system) of this process, or of the processes ``pids``."""
+    if pids is None:
+        return time.process_time()
+    tick = os.sysconf("SC_CLK_TCK")
+    total = 0.0
+    for pid in pids:
+        try:
+            fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        total += (int(fields[11]) + int(fields[12])) / tick  # utime, stime
+    return total
+
+
 def _job(strides: int, rate: float):
     return job_params(parse_args(["--strides", str(strides), "--rate", str(rate)]))
 
@@ -53,7 +74,8 @@ def in_process(strides: int, rate: float, bag: str | None = None) -> dict:
             while not sim.done and time.monotonic() < end:
                 stack.executor.spin_once(timeout_sec=0.05)
                 if len(sim.apexes) > len(marks):
-                    marks.append((time.monotonic(), cv.si(sim.plant.t, "time", sim.p)))
+                    marks.append((time.monotonic(), cv.si(sim.plant.t, "time", sim.p),
+                                  cpu_seconds()))
         finally:
             stack.close()
     return _factor(marks, sim.falls)
@@ -71,9 +93,10 @@ def cross_process(strides: int, rate: float, bag: str | None = None) -> dict:
             procs.append(Proc([executable("recorder"), "--ros-args", "-p", f"output:={bag}"],
                               Path(tmp) / "recorder.log"))
         nodes = start_graph(procs, tmp, job)
+        pids = [p.popen.pid for p in procs]
         while len(marks) <= strides and spin_until(
                 executor, lambda: len(probe.apexes) > len(marks), 120.0):
-            marks.append((time.monotonic(), probe.apexes[len(marks)][0] / NS))
+            marks.append((time.monotonic(), probe.apexes[len(marks)][0] / NS, cpu_seconds(pids)))
         node.destroy_node()
         falls = len(probe.reports("simulator/fall"))
         if len(marks) <= strides:
@@ -82,9 +105,10 @@ def cross_process(strides: int, rate: float, bag: str | None = None) -> dict:
 
 
 def _factor(marks, falls) -> dict:
-    (w0, s0), (w1, s1) = marks[0], marks[-1]
+    (w0, s0, c0), (w1, s1, c1) = marks[0], marks[-1]
     return {"strides": len(marks) - 1, "sim_s": s1 - s0, "wall_s": w1 - w0,
-            "factor": (s1 - s0) / (w1 - w0), "falls": falls}
+            "factor": (s1 - s0) / (w1 - w0), "cpu_s": c1 - c0,
+            "cpu_factor": (s1 - s0) / max(c1 - c0, 1e-9), "falls": falls}
 
 
 def machine() -> str:
@@ -112,13 +136,15 @@ def main(argv=None) -> int:
     print(f"machine: {machine()}\ndate: {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
     print("load average before (1, 5, 15 min): " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
     print(f"lockstep, control {a.rate:g} Hz, README main job (paper terrain 3, deadbeat)\n")
-    print("| mode | strides | sim time [s] | wall time [s] | sim/wall | falls |")
-    print("|---|---|---|---|---|---|")
+    print("| mode | strides | sim time [s] | wall time [s] | sim/wall | CPU time [s] | sim/CPU "
+          "| falls |")
+    print("|---|---|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
         for mode in a.modes:
             r = MODES[mode](a.strides, a.rate, os.path.join(tmp, f"{mode}_bag"))
             print(f"| {mode} | {r['strides']} | {r['sim_s']:.3f} | {r['wall_s']:.2f} | "
-                  f"{r['factor']:.3f}x | {r['falls']} |", flush=True)
+                  f"{r['factor']:.3f}x | {r['cpu_s']:.2f} | {r['cpu_factor']:.2f}x | "
+                  f"{r['falls']} |", flush=True)
     print("load average after: " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
     return 0
 

@@ -180,6 +180,12 @@ def _stance_steps(r, th, rd, thd, t, t_end, t_td, max_step, horizon, k, c, dr_ac
     return 0, r, th, rd, thd, t
 
 
+def warm_up():
+    """Load (or compile) the compiled stance kernel now rather than in the first stance."""
+    _stance_steps(1.0, 0.1, -0.5, -1.0, 0.0, 1e-3, 0.0, 1e-3, 10.0, 36.0, 0.96, 0.0, 0.0,
+                  0.0, 0.0, True)
+
+
 class Plant:
     """Sampled hybrid plant of one hopper on ``terrain``; see the module docstring.
 

@@ -35,7 +35,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.task import Future
 from std_srvs.srv import Trigger
 
-from mdslip_core.plant import Event, Limits, Phase, Plant
+from mdslip_core.plant import Event, Limits, Phase, Plant, warm_up
 from mdslip_core.state import Apex, Command, PolarState
 
 from . import conversions as cv
@@ -103,6 +103,7 @@ class Simulator(ManagedNode):
         self.state_joints, self.command_joints = joint_names(cfg)
         self.dt = cv.core(1.0 / cfg["control_rate"], "time", self.p)
         self.plant = Plant(self.p.k, self.p.c, limits=self._limits())
+        warm_up()  # the compiled stance kernel loads here, not in the first stance
         self.rng = np.random.default_rng(cfg["noise_seed"])
         self.timeout_ns = int(round(cfg["command_timeout"] * 1e9))
         self.apexes, self.falls, self.done = [], 0, False
