@@ -28,6 +28,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test" / "ros"))
 import conftest  # noqa: E402,F401  (ROS env: loopback discovery, private domain, log dir)
 import rclpy  # noqa: E402
+from domains import private_domain  # noqa: E402
 from ros_procs import (  # noqa: E402
     Probe,
     Proc,
@@ -83,7 +84,9 @@ def in_process(strides: int, rate: float, bag: str | None = None) -> dict:
 
 def cross_process(strides: int, rate: float, bag: str | None = None) -> dict:
     """The installed executables as subprocesses; apex stamps (sim time) seen by a probe."""
-    job = _job(strides + 2, rate)  # the probe needs strides + 1 apex events
+    # the probe needs strides + 1 apex events; the run is longer because the simulator does
+    # not wait for the probe (it may match after the first apexes)
+    job = _job(strides + 6, rate)
     with tempfile.TemporaryDirectory() as tmp, ros_context() as (ctx, executor), \
             processes() as procs:
         node = rclpy.create_node("bench_probe", context=ctx)
@@ -141,7 +144,8 @@ def main(argv=None) -> int:
     print("|---|---|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
         for mode in a.modes:
-            r = MODES[mode](a.strides, a.rate, os.path.join(tmp, f"{mode}_bag"))
+            with private_domain():  # a fresh graph per mode: no endpoint of the last one left
+                r = MODES[mode](a.strides, a.rate, os.path.join(tmp, f"{mode}_bag"))
             print(f"| {mode} | {r['strides']} | {r['sim_s']:.3f} | {r['wall_s']:.2f} | "
                   f"{r['factor']:.3f}x | {r['cpu_s']:.2f} | {r['cpu_factor']:.2f}x | "
                   f"{r['falls']} |", flush=True)

@@ -124,5 +124,7 @@ def qos(name: str) -> QoSProfile:
                       durability=q.durability)
 
 
-#: topics the recorder writes by default (everything published on a stack run)
-RECORDED = tuple(t for t in TYPES if t != CLOCK) + (CLOCK,)
+#: topics the recorder writes by default: everything published on a stack run except the
+#: ros2_control forward command streams, which repeat hopper/leg_command (and which the
+#: controller only sends while someone subscribes to them)
+RECORDED = tuple(t for t in TYPES if t not in (CLOCK, *CONTROLLER_COMMANDS)) + (CLOCK,)
