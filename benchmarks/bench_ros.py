@@ -133,6 +133,8 @@ def main(argv=None) -> int:
     ap.add_argument("--strides", type=int, default=10, help="strides measured per mode")
     ap.add_argument("--rate", type=float, default=1000.0, help="control rate [Hz]")
     ap.add_argument("--modes", nargs="+", choices=sorted(MODES), default=list(MODES))
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="runs per mode, interleaved (rows per run, then median and best)")
     a = ap.parse_args(argv)
     if a.strides < 2:
         ap.error("--strides must be >= 2")
@@ -142,13 +144,24 @@ def main(argv=None) -> int:
     print("| mode | strides | sim time [s] | wall time [s] | sim/wall | CPU time [s] | sim/CPU "
           "| falls |")
     print("|---|---|---|---|---|---|---|---|")
+    results = {m: [] for m in a.modes}
     with tempfile.TemporaryDirectory() as tmp:
-        for mode in a.modes:
-            with private_domain():  # a fresh graph per mode: no endpoint of the last one left
-                r = MODES[mode](a.strides, a.rate, os.path.join(tmp, f"{mode}_bag"))
-            print(f"| {mode} | {r['strides']} | {r['sim_s']:.3f} | {r['wall_s']:.2f} | "
-                  f"{r['factor']:.3f}x | {r['cpu_s']:.2f} | {r['cpu_factor']:.2f}x | "
-                  f"{r['falls']} |", flush=True)
+        for rep in range(a.repeat):
+            for mode in a.modes:
+                with private_domain():  # a fresh graph per mode: no endpoint of the last left
+                    r = MODES[mode](a.strides, a.rate, os.path.join(tmp, f"{mode}_{rep}_bag"))
+                results[mode].append(r)
+                print(f"| {mode} | {r['strides']} | {r['sim_s']:.3f} | {r['wall_s']:.2f} | "
+                      f"{r['factor']:.3f}x | {r['cpu_s']:.2f} | {r['cpu_factor']:.2f}x | "
+                      f"{r['falls']} |", flush=True)
+    if a.repeat > 1:
+        print("\n| mode | runs | sim/wall median | sim/wall best | sim/CPU median | sim/CPU best |")
+        print("|---|---|---|---|---|---|")
+        for mode, rs in results.items():
+            f = sorted(r["factor"] for r in rs)
+            c = sorted(r["cpu_factor"] for r in rs)
+            print(f"| {mode} | {len(rs)} | {f[len(f) // 2]:.2f}x | {f[-1]:.2f}x | "
+                  f"{c[len(c) // 2]:.2f}x | {c[-1]:.2f}x |")
     print("load average after: " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
     return 0
 
