@@ -5,8 +5,9 @@
 Modes: ``in_process`` (mdslip_ros.stack.Stack on one EventsExecutor), ``in_process_bag``
 (the same plus the recorder), ``cross_process`` (the four installed executables as
 subprocesses, watched by a probe node) and ``cross_process_bag`` (plus the recorder
-executable). The factor is measured in steady hopping, between the first and the last
-apex: (sim time between them) / (wall time between them). Goals: >= 10x in one process,
+executable). The factor is measured in steady hopping over ``--strides`` strides after the
+first one (start-up is not counted): (sim time between the apexes) / (wall time between
+them). Goals: >= 10x in one process,
 >= 2x across processes. DDS stays on loopback in a private domain (test/ros/conftest.py).
 
 The CPU column is sim time over the CPU time the stack's processes used in the same
@@ -66,20 +67,23 @@ def _job(strides: int, rate: float):
 
 
 def in_process(strides: int, rate: float, bag: str | None = None) -> dict:
-    """Stack in this process; apex times read from the simulator node after each event."""
+    """Stack in this process, spun as the main job spins it (``Stack.run``); each apex
+    event is marked as the simulator publishes it (a wrapper around its apex method)."""
     with ros_context() as (ctx, _):
-        stack = Stack(_job(strides, rate), context=ctx, bag=bag)
+        stack = Stack(_job(strides + 1, rate), context=ctx, bag=bag)
         try:
             sim, marks = stack.simulator, []
-            end = time.monotonic() + 600.0
-            while not sim.done and time.monotonic() < end:
-                stack.executor.spin_once(timeout_sec=0.05)
-                if len(sim.apexes) > len(marks):
-                    marks.append((time.monotonic(), cv.si(sim.plant.t, "time", sim.p),
-                                  cpu_seconds()))
+            publish_apex = sim._publish_apex
+
+            def marked():
+                marks.append((time.monotonic(), cv.si(sim.plant.t, "time", sim.p),
+                              cpu_seconds()))
+                publish_apex()
+            sim._publish_apex = marked
+            stack.run(600.0)
         finally:
             stack.close()
-    return _factor(marks, sim.falls)
+    return _factor(marks[1:strides + 2], sim.falls)  # from the end of the first stride
 
 
 def cross_process(strides: int, rate: float, bag: str | None = None) -> dict:
