@@ -86,11 +86,29 @@ def in_process(strides: int, rate: float, bag: str | None = None) -> dict:
     return _factor(marks[1:strides + 2], sim.falls)  # from the end of the first stride
 
 
+def _transition(executor, node, target: str, transition_id: int) -> None:
+    """Drive lifecycle node ``target`` through ``transition_id`` (its change_state service)."""
+    from lifecycle_msgs.srv import ChangeState
+    cli = node.create_client(ChangeState, f"/{target}/change_state")
+    if not spin_until(executor, cli.service_is_ready, 120.0):
+        raise RuntimeError(f"/{target}/change_state never appeared")
+    req = ChangeState.Request()
+    req.transition.id = transition_id
+    future = cli.call_async(req)
+    if not spin_until(executor, future.done, 120.0) or not future.result().success:
+        raise RuntimeError(f"{target}: transition {transition_id} failed")
+    node.destroy_client(cli)
+
+
 def cross_process(strides: int, rate: float, bag: str | None = None) -> dict:
-    """The installed executables as subprocesses; apex stamps (sim time) seen by a probe."""
-    # the probe needs strides + 1 apex events; the run is longer because the simulator does
-    # not wait for the probe (it may match after the first apexes)
-    job = _job(strides + 6, rate)
+    """The installed executables as subprocesses; apex stamps (sim time) seen by a probe.
+    The simulator starts unconfigured (``autostart:=false``) and is activated once the
+    probe (and the recorder) listen to it, so no apex is missed."""
+    from lifecycle_msgs.msg import Transition
+
+    from mdslip_ros import topics
+    job = _job(strides + 2, rate)  # apexes 0 .. strides + 1 are published
+    job["simulator"]["autostart"] = "false"
     with tempfile.TemporaryDirectory() as tmp, ros_context() as (ctx, executor), \
             processes() as procs:
         node = rclpy.create_node("bench_probe", context=ctx)
@@ -101,14 +119,23 @@ def cross_process(strides: int, rate: float, bag: str | None = None) -> dict:
                               Path(tmp) / "recorder.log"))
         nodes = start_graph(procs, tmp, job)
         pids = [p.popen.pid for p in procs]
-        while len(marks) <= strides and spin_until(
+        _transition(executor, node, "simulator", Transition.TRANSITION_CONFIGURE)
+        listeners = 2 + bool(bag)  # the planner, the probe (and the recorder)
+        if not spin_until(executor, lambda: node.count_subscribers("/" + topics.APEX)
+                          >= listeners and node.count_publishers("/" + topics.APEX) >= 1, 120.0):
+            raise RuntimeError(f"the apex topic never matched\n{logs(nodes)}")
+        if bag and not spin_until(executor, lambda: node.count_subscribers(
+                "/" + topics.LEG_STATE) >= 2, 120.0):
+            raise RuntimeError(f"the recorder never subscribed\n{logs(nodes)}")
+        _transition(executor, node, "simulator", Transition.TRANSITION_ACTIVATE)
+        while len(marks) <= strides + 1 and spin_until(
                 executor, lambda: len(probe.apexes) > len(marks), 120.0):
             marks.append((time.monotonic(), probe.apexes[len(marks)][0] / NS, cpu_seconds(pids)))
         node.destroy_node()
         falls = len(probe.reports("simulator/fall"))
-        if len(marks) <= strides:
+        if len(marks) <= strides + 1:
             raise RuntimeError(f"only {len(marks)} apex events in 120 s\n{logs(nodes)}")
-    return _factor(marks, falls)
+    return _factor(marks[1:], falls)  # from the end of the first stride
 
 
 def _factor(marks, falls) -> dict:
