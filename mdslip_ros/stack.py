@@ -267,6 +267,10 @@ def report(apexes, target: Apex, p, out: str, trail: Trail | None = None) -> dic
               f"{cv.si(a.ydot, 'velocity', p):11.5f}")
     print("P_z = {P_z:.4f} %, P_ydot = {P_ydot:.4f} %, P_a = {P_a:.4f} %".format(**err))
     toes = trail.toes(p.gravity) if trail is not None else []
+    if toes:
+        zs = [cv.si(a.z, "length", p) for a in apexes]
+        print(f"touchdowns on ground from {min(t[1] for t in toes):.3f} to "
+              f"{max(t[1] for t in toes):.3f} m; apex heights {min(zs):.4f} to {max(zs):.4f} m")
     _plot(apexes, target, p, err, os.path.join(out, "apex_tracking.png"), toes)
     if trail is not None and trail.path and trail.profile:
         _plot_path(apexes, trail, toes, p, os.path.join(out, "body_path.png"))
