@@ -139,7 +139,22 @@ class StanceLaw:
     def __call__(self, t, x):
         """(dr_act, tau) for measured leg state x = (r, theta, rdot, thetadot) at time t:
         t in [0, 1e6], r in (0, 10], |theta| <= pi, rates in [-1e3, 1e3] (ValueError
-        outside); the commands are finite."""
+        outside); the commands are finite.
+
+        Floats in range take a ``math`` path (the ROS controller's per-sample path, no numpy
+        for four numbers, same bits); anything else is validated and broadcast through
+        :func:`control`."""
+        if type(t) is float and type(x) is tuple and len(x) == 4:
+            r, th, rd, thd = x
+            if (type(r) is float and type(th) is float and type(rd) is float
+                    and type(thd) is float and 0.0 <= t <= 1e6 and 0.0 < r <= 10.0
+                    and -math.pi <= th <= math.pi and -1e3 <= rd <= 1e3
+                    and -1e3 <= thd <= 1e3):
+                dr_act = (math.cos(th) - r * thd**2 + self.c * rd) / self.k - self.A0 + \
+                    self.C0 * t
+                tau = 2.0 * r * rd * thd - r * math.sin(th) - self.B0 * r**2 * math.sin(
+                    th + self.C1) * thd
+                return dr_act, tau
         t = check_law_time(t)
         x = check_state(x)
         with quiet():
