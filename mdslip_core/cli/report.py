@@ -11,22 +11,13 @@ import math
 from pathlib import Path
 
 from mdslip_core.campaigns.closed_loop import PLAN_TOL
+from mdslip_core.campaigns.family import PAPER_456
 from mdslip_core.campaigns.tasks import DEADBEAT_TERRAINS, MODELS, NO_FIXED_POINT, TERRAINS
 from mdslip_core.cli.figures import doa_figure, fig13, fig14
 from mdslip_core.state import Failure
 
 #: Tables 4-6 of the paper [%]: {table: {model: (terrain 1, ..., terrain 7)}}
-PAPER_OPEN_LOOP = {
-    "4": {"SLIP": (77.67, 83.35, 90.58, 90.99, 95.81, 65.44, 77.24),
-          "TD-SLIP": (35.29, 64.40, 71.20, 56.67, 68.37, 40.15, 48.19),
-          "MD-SLIP": (2.74, 21.20, 37.50, 20.50, 36.21, 10.95, 20.03)},
-    "5": {"SLIP": (78.38, 85.96, 91.70, 90.99, 95.81, 70.78, 82.69),
-          "TD-SLIP": (35.37, 64.54, 71.28, 56.67, 68.41, 41.76, 50.11),
-          "MD-SLIP": (2.79, 21.26, 37.58, 20.50, 36.21, 15.84, 26.00)},
-    "6": {"SLIP": (22.08, 14.52, 8.86, 9.07, 4.20, 15.85, 10.21),
-          "TD-SLIP": (17.80, 16.69, 15.16, 17.16, 16.21, 17.09, 16.16),
-          "MD-SLIP": (95.18, 78.74, 62.42, 79.50, 63.79, 84.16, 74.00)},
-}
+PAPER_OPEN_LOOP = PAPER_456
 OPEN_LOOP_TITLES = {
     "4": "Table 4: % of ICs that fail within the strides on the terrain",
     "5": "Table 5: % of ICs that fail on the terrain or in the following flat-ground strides",

@@ -20,3 +20,13 @@ def ros_domain():
     """A private domain id for every test here (each module is marked ``ros``)."""
     with private_domain() as domain:
         yield domain
+
+
+@pytest.fixture
+def ctx():
+    """A private, initialised rclpy context for one test (shut down afterwards)."""
+    rclpy = pytest.importorskip("rclpy")
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    yield context
+    rclpy.shutdown(context=context)

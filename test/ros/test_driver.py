@@ -29,14 +29,6 @@ from mdslip_ros.stance_controller_node import StanceController  # noqa: E402
 REPO = Path(__file__).resolve().parents[2]
 
 
-@pytest.fixture
-def ctx():
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    yield context
-    rclpy.shutdown(context=context)
-
-
 def _executor(ctx, *nodes):
     from rclpy.experimental import EventsExecutor
     ex = EventsExecutor(context=ctx)

@@ -36,14 +36,6 @@ TINY = RobotParams.from_dimensionless(36.0, 0.96, mass=2.0, rest_length=0.25)
 TARGET, APEX0 = Apex(1.1, 1.0), Apex(1.15, 0.9)      # dimensionless
 
 
-@pytest.fixture
-def ctx():
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    yield context
-    rclpy.shutdown(context=context)
-
-
 def robot(p: RobotParams) -> dict:
     return {"mass": p.mass, "rest_length": p.rest_length, "stiffness": p.stiffness,
             "damping": p.damping, "gravity": p.gravity}

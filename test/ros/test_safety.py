@@ -25,14 +25,6 @@ from mdslip_ros.diagnostics import stale  # noqa: E402
 from mdslip_ros.stack import Stack  # noqa: E402
 
 
-@pytest.fixture
-def ctx():
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    yield context
-    rclpy.shutdown(context=context)
-
-
 class Watch(Node):
     """Records every leg state (stamp, names, position, velocity, effort), every leg command,
     and /diagnostics; ``on_state(watch, sample)`` is called for each leg state."""

@@ -26,14 +26,6 @@ from mdslip_ros.stack import Stack  # noqa: E402
 REPO = Path(__file__).resolve().parents[2]
 
 
-@pytest.fixture
-def ctx():
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    yield context
-    rclpy.shutdown(context=context)
-
-
 # -- sim time ------------------------------------------------------------------------------------
 class Stamps(Node):
     """Header stamps [ns] of every stamped topic of the stack, per topic."""
