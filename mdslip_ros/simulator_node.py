@@ -87,6 +87,7 @@ class Simulator(ManagedNode):
     def __init__(self, name: str = "simulator", **kwargs):
         self.plant = None
         self.apexes: list[Apex] = []
+        self.apex_ns = -1  # stamp of the last apex published
         self.falls = 0
         self.done = False
         self.finished = Future()  # completed when max_strides apexes are done
@@ -331,8 +332,15 @@ class Simulator(ManagedNode):
             self.step()
 
     def reset(self):
-        """Back to the initial apex (time keeps running); publishes the apex event."""
-        self.plant.reset(self.initial_apex(), self.plant.t)
+        """Back to the initial apex (time keeps running); publishes the apex event.  A fall
+        found at an apex itself (the toe below the ground there) takes one control period,
+        so the reset apex is stamped after the apex that failed (the planner answers only
+        newer apexes)."""
+        t = self.plant.t
+        if self.apexes and cv.stamp_ns(t, self.p) <= self.apex_ns:
+            self.tick += 1
+            t = self.tick * self.dt
+        self.plant.reset(self.initial_apex(), t)
         self.cmd = Command(0.0, 0.0, self.cmd.theta)
         self.pending.clear()
         self.dr_touchdown = 0.0
@@ -488,6 +496,7 @@ class Simulator(ManagedNode):
         if self.lockstep:
             self._await(need_plan=True)
         self.last_sample = None  # the apex is answered by the planner, not re-asked
+        self.apex_ns = ns
         self.pubs[topics.APEX].publish(cv.apex_msg(apex, ns, self.p))
 
     def _publish_markers(self, ns: int):

@@ -233,6 +233,16 @@ def test_fall_is_detected_and_reset(ctx):
     assert "lockstep_timeout" not in counts
 
 
+def test_fall_at_an_apex_resets_with_a_newer_stamp(ctx):
+    """An apex whose toe is already below the ground (APEX_BELOW_TOUCHDOWN) falls at the apex
+    itself; the reset apex is stamped one control period later, so the planner answers it
+    and sim time moves on (it used to be dropped as 'not newer': a lockstep timeout per
+    fall, sim time stuck).  run_stack fails on any lockstep timeout."""
+    apexes, falls, counts = run_stack(ctx, P, 1000.0, 3, apex0=Apex(0.9, 0.5),
+                                      planner={"planner_mode": "fixed", "fixed_theta_td": 0.0})
+    assert falls == 3 and counts["fall"] == 3 and len(apexes) == 4
+
+
 def test_torque_saturation_is_reported(ctx):
     apexes, _, counts = run_stack(ctx, P, 1000.0, 2, apex0=Apex(1.2, 0.6), tau_max=0.5)
     assert counts.get("saturation", 0) >= 1
