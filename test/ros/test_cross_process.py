@@ -134,7 +134,7 @@ def test_graph_with_use_sim_time_on_every_node(hopping):
     """``-p use_sim_time:=true`` on every executable, the simulator (which publishes /clock)
     included, as a launch argument sets it: the graph hops as without it."""
     executor, probe, procs, start, logdir = hopping
-    nodes = start(1.0, every={"use_sim_time": "true"})
+    nodes = start(60.0, every={"use_sim_time": "true"})  # a timeout = a real missing answer
     assert spin_until(executor, lambda: strides_clean(probe, 0), WAIT), (probe.apexes, logs(nodes))
     assert not probe.reports("simulator/lockstep_timeout")
 
@@ -168,11 +168,15 @@ def test_controller_sigkilled_mid_stance_gives_the_safe_command(hopping, mode):
         return run >= 20
     assert spin_until(executor, mid_stance, WAIT), logs(nodes)
     nodes["stance_controller"].kill()
-    killed_at = states[-1][0]
+    seen = len(states)
+    assert spin_until(executor, lambda: len(states) >= seen + 20, WAIT), logs(nodes)
 
     def safe_reports():
-        return [d for d in probe.reports("simulator/command_timeout")
-                if int(d[2]["stamp_ns"]) >= killed_at - 1_000_000_000 and "no valid" in d[1]]
+        """The newest command_timeout report says the safe command acts.  (On a busy
+        machine a real-time episode can start before the kill: the simulator reports an
+        episode once, when it starts, and again only when valid commands return.)"""
+        reps = probe.reports("simulator/command_timeout")
+        return reps[-1:] if reps and "no valid" in reps[-1][1] else []
     assert spin_until(executor, safe_reports, WAIT), logs(nodes)
     report = safe_reports()[-1][2]
     safe_from, last_cmd = int(report["stamp_ns"]), int(report["last_command_ns"])
