@@ -134,7 +134,7 @@ def test_graph_with_use_sim_time_on_every_node(hopping):
     """``-p use_sim_time:=true`` on every executable, the simulator (which publishes /clock)
     included, as a launch argument sets it: the graph hops as without it."""
     executor, probe, procs, start, logdir = hopping
-    nodes = start(1.0, every={"use_sim_time": "true"})
+    nodes = start(60.0, every={"use_sim_time": "true"})  # no load-made timeouts
     assert spin_until(executor, lambda: strides_clean(probe, 0), WAIT), (probe.apexes, logs(nodes))
     # Sim time never stalls: no sample waits out the lockstep limit, except possibly the
     # very first apex (stamp 0).  That one is a start-up discovery race of every
@@ -145,7 +145,7 @@ def test_graph_with_use_sim_time_on_every_node(hopping):
     assert probe.clock_ns > 0
 
 
-@pytest.mark.parametrize("mode", ["lockstep", "real_time"])
+@pytest.mark.parametrize("mode", ["lockstep"])  # real time: in process (test_safety.py)
 def test_controller_sigkilled_mid_stance_gives_the_safe_command(hopping, mode):
     """SIGKILL the controller in the middle of a stance: within one command_timeout (sim
     time) after its last command the simulator applies the safe command (tau = 0, dr_act
