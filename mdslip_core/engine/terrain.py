@@ -77,7 +77,7 @@ def encode(terrain) -> tuple[int, np.ndarray]:
         else:
             kind, payload = PL_HOLD, [t.y.size, *t.y, *t.z]
             slope = _pl_slope(t.y, t.z)
-    elif cls is RandomTerrain:
+    elif cls is RandomTerrain or cls is _windowed():  # the same uniform-grid height
         n = t._kz.size - 1
         kind, payload = RANDOM, [t.period, n, *t._kz]
         slope = float(np.max(np.abs(np.diff(t._kz)))) * n / t.period
@@ -85,8 +85,8 @@ def encode(terrain) -> tuple[int, np.ndarray]:
         name = type(terrain).__name__ if t is terrain else \
             f"{type(t).__name__} (inside ScaledTerrain)"
         raise ValueError(f"mdslip_core.engine cannot encode terrain class {name}; supported: "
-                         "Flat, MultiSine, Mounds, PiecewiseLinear, CsvTerrain, RandomTerrain "
-                         "and ScaledTerrain of those")
+                         "Flat, MultiSine, Mounds, PiecewiseLinear, CsvTerrain, RandomTerrain, "
+                         "WindowedTerrain and ScaledTerrain of those")
     for f in factors:
         slope *= abs(f)
     slope = slope * (1.0 + 1e-6) + 1e-12  # rounding of the heights and of this bound
@@ -110,6 +110,12 @@ def _classes():
     return (core.Flat, type(core.paper_terrain(2)), type(core.paper_terrain(4)),
             type(core.paper_terrain(6)), core.CsvTerrain, core.RandomTerrain,
             type(core.paper_terrain(3)))
+
+
+def _windowed():
+    from mdslip_core.terrain.family import WindowedTerrain
+
+    return WindowedTerrain
 
 
 def is_flat(kind: int, params: np.ndarray) -> bool:

@@ -41,3 +41,18 @@ def test_terrains_family_prints_stats_beside_paper_and_plots(tmp_path, capsys):
     assert "-0.07099  0.00112  0.00616" in out and "-0.14199  0.00449  0.02465" in out
     assert (tmp_path / "family_terrains.png").stat().st_size > 0
     assert (tmp_path / "family_psd.png").stat().st_size > 0
+
+
+def test_friction_reports_the_tensile_eq43_liftoffs_and_plots(tmp_path, capsys):
+    """``mdslip friction``: per gait kind the share of tensile liftoffs; the symmetric gaits
+    (tau_lo = 0) never pull the toe, and the JSON grid agrees with the printed summary."""
+    import json
+    assert main(["friction", "--n", "3", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    data = json.loads((tmp_path / "friction.json").read_text())
+    assert data["summary"]["symmetric"]["tensile_share"] == 0.0
+    n_min = [v for row in data["eq43"]["n_min"] for v in row if v == v]
+    share = sum(v < 0 for v in n_min) / len(n_min)
+    assert data["summary"]["eq43"]["tensile_share"] == share
+    assert f"{100 * share:5.1f} %" in out
+    assert (tmp_path / "friction.png").stat().st_size > 1000

@@ -9,6 +9,7 @@ import pytest
 
 from mdslip_core import MDSLIP, Apex, CsvTerrain, Failure, Flat, RandomTerrain, paper_terrain
 from mdslip_core.engine import batch_mdslip, encode, height, heights, mdslip_stride, run_strides
+from mdslip_core.terrain.family import family_realization
 
 
 def bits(a):
@@ -31,7 +32,10 @@ TERRAINS.update({"csv-hold": lambda: _csv_terrains()[0], "csv-periodic": lambda:
                  "csv-closed": lambda: _csv_terrains()[2], "flat-0.3": lambda: Flat(0.3),
                  "random": lambda: RandomTerrain(variance=0.004, seed=5, period=16.0),
                  "scaled-csv": lambda: SCALED(_csv_terrains()[2], -1.7),
-                 "scaled-scaled": lambda: SCALED(paper_terrain(5), 0.3)})
+                 "scaled-scaled": lambda: SCALED(paper_terrain(5), 0.3),
+                 "windowed": lambda: family_realization(2, 3),      # slot "windowed P=16"
+                 "windowed-long": lambda: family_realization(4, 5),
+                 "scaled-windowed": lambda: family_realization(5, 4)})
 
 
 # --------------------------------------------------------------------------- terrains

@@ -1,0 +1,108 @@
+"""``mdslip friction``: the friction and normal force the MD-SLIP gaits need (beyond the paper).
+
+For every apex of the paper's IC box the eq 43 gait (``campaigns.gaits.gait_controls``) and
+the symmetric gait are evaluated with :func:`mdslip_core.analysis.contact.gait_friction`.
+"""
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+
+from mdslip_core.analysis.contact import gait_friction
+from mdslip_core.campaigns.common import YDOT_RANGE, Z_RANGE
+from mdslip_core.campaigns.gaits import gait_controls
+from mdslip_core.cli.args import Formatter, bounded
+from mdslip_core.cli.commands.stability import _heat, _save
+from mdslip_core.cli.plotting import pyplot
+from mdslip_core.cli.progress import bar
+from mdslip_core.models import PAPER_C, PAPER_K, paper_model
+from mdslip_core.state import Apex
+
+FIELDS = ("mu_liftoff", "n_liftoff", "tau_liftoff", "n_min", "tensile_fraction", "mu_max")
+
+
+def add_commands(sub) -> None:
+    p = sub.add_parser("friction", formatter_class=Formatter,
+                       help="friction and normal force needed by the eq 43 gaits",
+                       description="Ground reaction (N, T) along the stance of the MD-SLIP "
+                                   "eq 43 gait and of the symmetric gait through each apex of "
+                                   "the IC box: |T/N| at liftoff, where the leg force is zero "
+                                   "but the hip torque is not, and whether N turns negative "
+                                   "(a contact that would have to pull the toe).")
+    p.add_argument("--n", type=bounded(int, 2, 100), default=20, help="grid points per axis")
+    p.add_argument("--k", type=bounded(float, 1.0, 1e4), default=PAPER_K)
+    p.add_argument("--c", type=bounded(float, 0.0, 100.0), default=PAPER_C)
+    p.add_argument("--out", metavar="DIR", default=os.path.join("docs", "figures"))
+    p.add_argument("--progress", action="store_true", help="tqdm progress bar")
+    p.set_defaults(func=run_friction)
+
+
+def friction_grid(z, yd, k: float = PAPER_K, c: float = PAPER_C, progress: bool = False):
+    """{'eq43' | 'symmetric': {field: (len(z), len(yd)) array}} (nan where no gait)."""
+    model = paper_model("MD-SLIP", k, c)
+    zz, yy = (a.ravel() for a in np.meshgrid(z, yd, indexing="ij"))
+    gait = gait_controls("MD-SLIP", zz, yy, k, c)
+    out = {g: {f: np.full(zz.size, np.nan) for f in FIELDS} for g in ("eq43", "symmetric")}
+    with bar(zz.size, desc="friction", enabled=progress) as pbar:
+        for i in range(zz.size):
+            apex = Apex(float(zz[i]), float(yy[i]))
+            cases = {"symmetric": (model.symmetric_theta_td(apex), 0.0, 0.0),
+                     "eq43": (gait["theta_td"][i], gait["C0"][i], gait["C1"][i])}
+            for name, (th, c0, c1) in cases.items():
+                d = gait_friction(model, apex, th, c0, c1) if np.isfinite(th) else None
+                for f in FIELDS if d is not None else ():
+                    out[name][f][i] = getattr(d, f)
+            pbar.update(1)
+    return {g: {f: v.reshape(len(z), len(yd)) for f, v in d.items()} for g, d in out.items()}
+
+
+def summary(grid: dict) -> dict:
+    """Per gait kind: gaits, tensile share, quantiles of mu_liftoff and n_liftoff."""
+    out = {}
+    for name, d in grid.items():
+        ok = np.isfinite(d["mu_liftoff"])
+        mu, n = d["mu_liftoff"][ok], d["n_liftoff"][ok]
+        out[name] = {"gaits": int(ok.sum()), "tensile_share": float(np.mean(d["n_min"][ok] < 0)),
+                     "mu_liftoff_p10_50_90": [float(x) for x in np.percentile(mu, [10, 50, 90])],
+                     "mu_liftoff_max": float(mu.max()),
+                     "n_liftoff_min": float(n.min()),
+                     "tensile_fraction_max": float(d["tensile_fraction"][ok].max()),
+                     "mu_max_p50_finite": float(np.median(d["mu_max"][ok][
+                         np.isfinite(d["mu_max"][ok])])) if np.isfinite(d["mu_max"][ok]).any()
+                     else float("nan")}
+    return out
+
+
+def run_friction(args) -> int:
+    z = np.linspace(*Z_RANGE, args.n)
+    yd = np.linspace(*YDOT_RANGE, args.n)
+    grid = friction_grid(z, yd, args.k, args.c, args.progress)
+    s = summary(grid)
+    for name, row in s.items():
+        p10, p50, p90 = row["mu_liftoff_p10_50_90"]
+        print(f"{name:9s} gaits {row['gaits']:5d}  tensile (N < 0 before liftoff) "
+              f"{100 * row['tensile_share']:5.1f} %  |T/N| at liftoff p10/50/90 "
+              f"{p10:.3g}/{p50:.3g}/{p90:.3g} (max {row['mu_liftoff_max']:.3g})  "
+              f"min N_lo {row['n_liftoff_min']:.3g} m g")
+    os.makedirs(args.out, exist_ok=True)
+    with open(os.path.join(args.out, "friction.json"), "w") as fh:
+        json.dump({"k": args.k, "c": args.c, "z": z.tolist(), "ydot": yd.tolist(),
+                   "summary": s, **{g: {f: v.tolist() for f, v in d.items()}
+                                    for g, d in grid.items()}}, fh, allow_nan=True)
+    _figure(z, yd, grid, args.out)
+    return 0
+
+
+def _figure(z, yd, grid, out):
+    plt = pyplot()
+    fig, ax = plt.subplots(1, 3, figsize=(15, 4.2))
+    _heat(ax[0], z, yd, np.log10(grid["eq43"]["mu_liftoff"]),
+          r"$\log_{10}|T/N|$ at liftoff, eq 43 gait", cmap="viridis")
+    lim = np.nanmax(np.abs(grid["eq43"]["n_liftoff"]))
+    _heat(ax[1], z, yd, grid["eq43"]["n_liftoff"], r"$N$ at liftoff [m g], eq 43 gait "
+          "(< 0: tensile)", cmap="RdBu", vmin=-lim, vmax=lim)
+    _heat(ax[2], z, yd, np.log10(grid["symmetric"]["mu_max"]),
+          r"$\log_{10}\max|T/N|$ over the stance, symmetric gait", cmap="viridis")
+    return _save(fig, out, "friction.png")
