@@ -70,11 +70,12 @@ def family_gait(model, apex: Apex, theta_td: float, guess: dict | None = None,
     return FamilyGait(st, lo.theta)
 
 
-def mdslip_family(model, apex: Apex, thetas, method: str = "central") -> list:
-    """Family members at the angles ``thetas`` by continuation from the symmetric gait;
-    entries are None where the family is lost (continuation stops there)."""
+def mdslip_family(model, apex: Apex, thetas, method: str = "central", seed=None) -> list:
+    """Family members at the angles ``thetas`` by continuation from ``seed`` (a
+    :class:`FixedPoint` through ``apex``; default the symmetric gait); entries are None
+    where the family is lost (continuation stops there)."""
     thetas = np.asarray(thetas, float)
-    sym = mdslip_symmetric_fixed_point(model, apex)
+    sym = mdslip_symmetric_fixed_point(model, apex) if seed is None else seed
     out = [None] * thetas.size
     if not sym.ok:
         return out

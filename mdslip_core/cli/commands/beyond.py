@@ -1,16 +1,22 @@
-"""``mdslip friction``: the friction and normal force the MD-SLIP gaits need (beyond the paper).
+"""Beyond the paper, on MD-SLIP gaits:
 
-For every apex of the paper's IC box the eq 43 gait (``campaigns.gaits.gait_controls``) and
-the symmetric gait are evaluated with :func:`mdslip_core.analysis.contact.gait_friction`.
+* ``mdslip friction``: the friction and normal force the gaits need.  For every apex of the
+  paper's IC box the eq 43 gait (``campaigns.gaits.gait_controls``) and the symmetric gait
+  are evaluated with :func:`mdslip_core.analysis.contact.gait_friction`;
+* ``mdslip torque-off``: Sect. 3.4's "turn the torque off to avoid negative work" against the
+  paper's law, stability and cost of transport
+  (:func:`mdslip_core.analysis.torque_off.compare_torque_off`).
 """
 from __future__ import annotations
 
 import json
 import os
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
 from mdslip_core.analysis.contact import gait_friction
+from mdslip_core.analysis.torque_off import compare_torque_off
 from mdslip_core.campaigns.common import YDOT_RANGE, Z_RANGE
 from mdslip_core.campaigns.gaits import gait_controls
 from mdslip_core.cli.args import Formatter, bounded
@@ -37,6 +43,20 @@ def add_commands(sub) -> None:
     p.add_argument("--out", metavar="DIR", default=os.path.join("docs", "figures"))
     p.add_argument("--progress", action="store_true", help="tqdm progress bar")
     p.set_defaults(func=run_friction)
+
+    p = sub.add_parser("torque-off", formatter_class=Formatter,
+                       help="Sect. 3.4 option: hip torque off when it would do negative work",
+                       description="For apexes on an n x n grid of the IC box: the paper's "
+                                   "eq 43 gait against the torque-off model's gait at the same "
+                                   "theta_td and its most stable gait, with max|lambda|, hip "
+                                   "work and cost of transport.  About 15-30 s per apex.")
+    p.add_argument("--n", type=bounded(int, 1, 20), default=3, help="grid points per axis")
+    p.add_argument("--k", type=bounded(float, 1.0, 1e4), default=PAPER_K)
+    p.add_argument("--c", type=bounded(float, 0.0, 100.0), default=PAPER_C)
+    p.add_argument("--workers", type=bounded(int, 1, 256), default=os.cpu_count() or 1)
+    p.add_argument("--out", metavar="DIR", default=os.path.join("docs", "figures"))
+    p.add_argument("--progress", action="store_true", help="tqdm progress bar")
+    p.set_defaults(func=run_torque_off)
 
 
 def friction_grid(z, yd, k: float = PAPER_K, c: float = PAPER_C, progress: bool = False):
@@ -106,3 +126,59 @@ def _figure(z, yd, grid, out):
     _heat(ax[2], z, yd, np.log10(grid["symmetric"]["mu_max"]),
           r"$\log_{10}\max|T/N|$ over the stance, symmetric gait", cmap="viridis")
     return _save(fig, out, "friction.png")
+
+
+# -- torque-off -----------------------------------------------------------------------------
+TORQUE_OFF_BOX = ((1.2, 1.8), (1.0, 3.0))  #: apex grid (z, ydot) of ``mdslip torque-off``
+
+
+def _compare(job):
+    z, yd, k, c = job
+    return compare_torque_off(Apex(z, yd), k, c)
+
+
+def run_torque_off(args) -> int:
+    (z0, z1), (y0, y1) = TORQUE_OFF_BOX
+    jobs = [(float(z), float(yd), args.k, args.c) for z in np.linspace(z0, z1, args.n)
+            for yd in np.linspace(y0, y1, args.n)]
+    with bar(len(jobs), desc="torque-off", enabled=args.progress) as pbar:
+        with ProcessPoolExecutor(min(args.workers, len(jobs))) as pool:
+            rows = []
+            for r in pool.map(_compare, jobs):
+                rows.append(r)
+                pbar.update(1)
+    print(f"{'z':>5s} {'ydot':>5s} | {'gait':14s} {'theta_td':>8s} {'C0':>8s} {'C1':>8s} "
+          f"{'max|lam|':>8s} {'hip W':>7s} {'neg hip':>7s} {'CoT':>7s}")
+    for (z, yd, _, _), r in zip(jobs, rows, strict=True):
+        for name, g in (r or {}).items():
+            if g is None:
+                print(f"{z:5.2f} {yd:5.2f} | {name:14s} not found")
+                continue
+            print(f"{z:5.2f} {yd:5.2f} | {name:14s} {g['theta_td']:8.4f} {g['C0']:8.4f} "
+                  f"{g['C1']:8.4f} {g['rho']:8.4f} {g['hip']:7.4f} {g['hip_negative']:7.4f} "
+                  f"{g['cot']:7.4f}")
+    os.makedirs(args.out, exist_ok=True)
+    with open(os.path.join(args.out, "torque_off.json"), "w") as fh:
+        json.dump({"k": args.k, "c": args.c, "apexes": [j[:2] for j in jobs], "gaits": rows},
+                  fh, allow_nan=True)
+    _torque_off_figure(jobs, rows, args.out)
+    return 0
+
+
+def _torque_off_figure(jobs, rows, out):
+    plt = pyplot()
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
+    kinds = (("paper", "eq 43 (paper law)", "o"), ("off_same_theta", "torque off, same "
+             r"$\theta_{td}$", "s"), ("off_best", "torque off, most stable", "^"))
+    x = np.arange(len(jobs))
+    for key, label, marker in kinds:
+        for a, field in zip(ax, ("rho", "cot"), strict=True):
+            v = [r[key][field] if r and r.get(key) else np.nan for r in rows]
+            a.plot(x, v, marker, label=label)
+    for a, label in zip(ax, (r"max$|\lambda|$", "cost of transport"), strict=True):
+        a.set_xticks(x, [f"{j[0]:.2g},{j[1]:.2g}" for j in jobs], rotation=60, fontsize=7)
+        a.set_xlabel(r"apex ($z_a$, $\dot y_a$)")
+        a.set_ylabel(label)
+    ax[0].axhline(1.0, color="k", lw=0.6)
+    ax[0].legend(fontsize=8)
+    return _save(fig, out, "torque_off.png")
