@@ -4,8 +4,8 @@ For an apex w* the paper's eq 43 gait (:func:`mdslip_core.analysis.optimize.opti
 is compared with the gaits of :class:`mdslip_core.models.torque_off.MDSLIPTorqueOff`
 through the same apex: the member at the same theta_td ((C0, C1) re-solved so that w* stays
 a fixed point) and the most stable member on the grid theta_sym + span * j / n, j = 0..n
-(continuation from the first).  Cost of transport = positive actuator work per stride /
-stride length (m g r0 per r0).
+(continuation from the first) or the first.  Cost of transport = positive actuator work
+per stride / stride length (m g r0 per r0).
 """
 from __future__ import annotations
 
@@ -49,8 +49,8 @@ def _hip_negative(model, apex, gait, n: int = 4000) -> float:
 def compare_torque_off(apex: Apex, k: float, c: float, span: float = SPAN,
                        n: int = N_THETA) -> dict | None:
     """{'paper': eq 43 gait, 'off_same_theta': torque-off gait at its theta_td,
-    'off_best': most stable torque-off gait on the grid} as :func:`gait_row` dicts
-    (None where that gait is not found)."""
+    'off_best': most stable torque-off gait on the grid or at that theta_td} as
+    :func:`gait_row` dicts (None where that gait is not found)."""
     paper, off = MDSLIP(k, c), MDSLIPTorqueOff(k, c)
     on = optimise_gait(paper, apex, span)
     if on is None:
@@ -63,6 +63,7 @@ def compare_torque_off(apex: Apex, k: float, c: float, span: float = SPAN,
     out["off_same_theta"] = gait_row(off, apex, same) if same is not None else None
     thetas = paper.symmetric_theta_td(apex) + span * np.arange(n + 1) / n
     fam = [g for g in mdslip_family(off, apex, thetas, seed=seed) if g is not None]
+    fam += [same] if same is not None else []
     if fam:
         out["off_best"] = gait_row(off, apex, min(fam, key=lambda g: g.rho))
     return out

@@ -73,5 +73,4 @@ def test_comparison_rows_are_consistent():
         g = out[key]
         assert g["hip_negative"] == 0.0 and g["cot"] == g["positive"] / g["stride"]
     assert out["off_same_theta"]["theta_td"] == out["paper"]["theta_td"]
-    sym = PAPER.symmetric_theta_td(Apex(1.2, 1.0))  # the grid: sym + SPAN * j / 2
-    assert min(abs(out["off_best"]["theta_td"] - sym - 0.35 * j / 2) for j in range(3)) < 1e-12
+    assert out["off_best"]["rho"] <= out["off_same_theta"]["rho"]
