@@ -252,11 +252,11 @@ def deadbeat_table(z0, ydot0, terrains=DEADBEAT_TERRAINS, target=None) -> dict:
 
 
 def deadbeat_summary(table: dict, res: dict) -> dict:
-    """Table 7: {model: {terrain: {P_z: (mean, std), ..., "failed": pct, "unconverged":
-    pct}}}.  The means are over the *clean* runs: every stride completed and every plan
-    converged (|e| <= PLAN_TOL).  Runs that completed with at least one unconverged plan
-    are counted in ``unconverged`` [%] and summarised apart (``<key>_unconverged``), never
-    averaged into the table (issue 8 D3)."""
+    """Table 7: {model: {terrain: {P_z: (mean, std), P_z_median, ..., "failed": pct,
+    "unconverged": pct}}}.  The statistics are over the *clean* runs: every stride
+    completed and every plan converged (|e| <= PLAN_TOL).  Runs that completed with at
+    least one unconverged plan are counted in ``unconverged`` [%] and summarised apart
+    (``<key>_unconverged``), never averaged into the table (issue 8 D3)."""
     unconv = np.asarray(res.get("unconverged", np.zeros(len(table["model"]))), int)
     out = {}
     for m, name in enumerate(MODELS):
@@ -275,5 +275,7 @@ def deadbeat_summary(table: dict, res: dict) -> dict:
                     v = res[key][rows]
                     cell[key + suffix] = (float(np.mean(v)), float(np.std(v))) if v.size \
                         else (np.nan, np.nan)
+                cell[key + "_median"] = float(np.median(res[key][clean])) if clean.any() \
+                    else np.nan
             out[name][int(t)] = cell
     return out

@@ -116,8 +116,9 @@ def _returns_most(tabs, t):
     return bool(g["MD-SLIP"][t] > max(g["SLIP"][t], g["TD-SLIP"][t]))
 
 
-def _tracks_best(cells, t):
-    v = {m: cells[m][t]["P_a"][0] for m in MODELS}
+def _tracks_best(cells, t, stat=lambda cell: cell["P_a"][0]):
+    """MD-SLIP has the lowest P_a statistic (default the mean of the clean runs)."""
+    v = {m: stat(cells[m][t]) for m in MODELS}
     v = {m: x if np.isfinite(x) else np.inf for m, x in v.items()}
     return bool(v["MD-SLIP"] < min(v["SLIP"], v["TD-SLIP"]))
 
@@ -135,7 +136,9 @@ def _shares(claims):
 
 def family_deadbeat_summary(table: dict, res: dict, K: int) -> dict:
     """Table 7 (P_a etc.) over the family: entries per model/terrain/metric (mean of the
-    clean runs), and per realization whether MD-SLIP tracks best (lowest mean P_a)."""
+    clean runs), and per realization whether MD-SLIP tracks best: lowest mean P_a (the
+    paper's statistic) and lowest median P_a (robust to the few slow targets where eq 45
+    divides by ydot_d ~ 0.03)."""
     per = _per_realization(table, res, deadbeat_summary)
     reals = [r for r in per if r != FIXED]
     entries = {}
@@ -155,12 +158,15 @@ def family_deadbeat_summary(table: dict, res: dict, K: int) -> dict:
             cell["P_a"]["paper"] = paper
             cell["P_a"]["inside"] = bool(cell["P_a"]["p10"] <= paper <= cell["P_a"]["p90"])
             entries[name][t] = cell
-    claims = {"tracks_best": {}}
+    stats = {"tracks_best": lambda cell: cell["P_a"][0],
+             "tracks_best_median": lambda cell: cell["P_a_median"]}
+    claims = {key: {} for key in stats}
     for t in DEADBEAT_TERRAINS:
         if t not in per[reals[0]]["MD-SLIP"]:
             continue
-        claims["tracks_best"][t] = {"fixed": _tracks_best(per[FIXED], t),
-                                    "per_realization": [_tracks_best(per[r], t) for r in reals]}
+        for key, stat in stats.items():
+            claims[key][t] = {"fixed": _tracks_best(per[FIXED], t, stat),
+                              "per_realization": [_tracks_best(per[r], t, stat) for r in reals]}
     return {"K": int(K), "entries": entries, "claims": _shares(claims)}
 
 

@@ -489,8 +489,10 @@ def family_section(ol: dict, db: dict | None = None, figure: str | None = None) 
                              f"{'**in**' if a['inside'] else 'out'}")
             lines.append(f"| {name} | " + " | ".join(cells) + " |")
         lines.append("")
-        lines += _claim_lines(db["claims"], {"tracks_best": "MD-SLIP tracks best (lowest "
-                                             "mean P_a, Table 7)"})
+        labels = {"tracks_best": "MD-SLIP tracks best (lowest mean P_a, Table 7)",
+                  "tracks_best_median": "MD-SLIP tracks best (lowest median P_a)"}
+        lines += _claim_lines(db["claims"], {k: v for k, v in labels.items()
+                                             if k in db["claims"]})
     if figure:
         lines += [f"![failure rate against the terrain's shape]({figure})", ""]
     return lines

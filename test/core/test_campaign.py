@@ -375,6 +375,26 @@ def test_family_summary_bands_and_claims_by_hand():
     assert s["claims"]["returns_most"]["share"] == 1.0
 
 
+def test_family_tracking_claim_by_mean_and_by_median():
+    """One MD-SLIP run with a huge P_a (a slow target: eq 45 divides by ydot_d) makes its
+    mean the worst in realization 1, while its median stays the best: the mean claim fails
+    there, the median claim holds in every realization."""
+    from mdslip_core.campaigns.family import family_deadbeat_summary
+    rows = [(m, r) for m in range(3) for r in (-1, 0, 1)]
+    n = 5
+    table = {"model": np.repeat([m for m, _ in rows], n), "terrain": np.full(n * len(rows), 3),
+             "realization": np.repeat([r for _, r in rows], n)}
+    pa = {0: [2.0] * n, 1: [4.0] * n, 2: [0.5] * n}
+    p_a = np.concatenate([pa[m] if (m, r) != (2, 1) else [0.5] * (n - 1) + [2400.0]
+                          for m, r in rows])
+    res = {"P_z": p_a / 2, "P_ydot": p_a / 2, "P_a": p_a, "failure": np.zeros(p_a.size, int),
+           "unconverged": np.zeros(p_a.size, int)}
+    s = family_deadbeat_summary(table, res, 2)
+    assert s["claims"]["tracks_best"]["terrains"][3]["per_realization"] == [True, False]
+    assert s["claims"]["tracks_best_median"]["terrains"][3]["per_realization"] == [True, True]
+    assert s["entries"]["MD-SLIP"][3]["P_a"]["fixed"] == 0.5
+
+
 @pytest.mark.slow  # a (tiny) reduced campaign: gaits, 36 runs, figure; ~8-16 s here
 def test_cli_family_campaign_is_resumable(tmp_path, capsys):
     args = ["campaign", "--table", "4", "--grid", "1", "1", "--strides", "2",
