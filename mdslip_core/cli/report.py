@@ -423,12 +423,25 @@ def _deviations(ol, db) -> list[str]:
              "drift along their energy level. With fewer strides than the paper's 2000, "
              "terrain-1 failures are under-counted and Table 6 over-counts weakly unstable "
              "gaits; the exact numbers also depend on the integrator's rounding.",
-             "* **TD-SLIP in Table 6.** The paper's TD-SLIP accepts 16-18 % on every terrain, "
-             "flat ground included, i.e. roughly the share of its TD-SLIP gaits that are "
-             "asymptotically stable. The TD-SLIP gait we solve per IC (theta_td, alpha from a "
-             "scan plus Newton, TD-SLIP stance with the self-consistent torque ramp) is stable "
-             "far more often (see the fixed-point table), so it also returns to w_i more "
-             "often; which TD-SLIP root and torque law details the paper used is not stated.",
+             "* **TD-SLIP in Table 6.** The paper's TD-SLIP returns to its IC in 15-18 % of "
+             "the ICs on every terrain, flat ground included, although on flat ground 64.7 % "
+             "of its runs survive all 2000 strides (Table 4: 35.29 % fail). On flat ground "
+             "an IC that is an exact fixed point either stays there or diverges, so "
+             "survivors that do not return mean the paper's TD-SLIP ICs were not exact fixed "
+             "points of the map it simulated. The paper's own SLIP (22.3 % survive, 22.08 % "
+             "return) and MD-SLIP (97.3 %, 95.2 %) show no such gap. Measured here "
+             "(`benchmarks/td_slip_gap.py perturb 20 2000`, 20 x 20 ICs, 2000 flat strides): "
+             "our exact TD-SLIP gaits survive in 78.5 % and return in 60.2 %. With theta_td "
+             "perturbed by a relative 1e-6, 1e-5 or 1e-4 they still survive in 80 %, but "
+             "return in 53.8 %, 14.5 % and 1.0 % (alpha: 56.0 %, 45.5 %, 6.0 %). A TD-SLIP "
+             "gait solved only to about 1e-5 in theta_td, as an approximate stance map or a "
+             "loose solver tolerance would give, therefore reproduces the paper's uniform "
+             "15-18 %. The same perturbation leaves MD-SLIP at 98.5 % (it drops only at "
+             "1e-4: 17 %), and SLIP goes from 22.8 % to 11.5 %. The ramp end t_f does not "
+             "explain the gap: the stable share of TD-SLIP gaits on an 8 x 8 grid is 35 of "
+             "64 with the self-consistent t_f = T_lo, 37 with t_f the passive stance's "
+             "liftoff time and 26 with t_f = pi/omega (`benchmarks/td_slip_gap.py variants "
+             "8`). Nor does the choice of root (issue 8).",
              ""]
     if ol and ol["settings"].get("quick") or db and db["settings"].get("quick"):
         lines += ["* **Quick mode.** Fewer ICs and strides than the paper: percentages move by "
