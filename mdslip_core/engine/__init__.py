@@ -13,8 +13,9 @@ Units: dimensionless (paper Table 1).  Bit-identity contract: terrain heights
 (:func:`height`) and touchdown times are the Python maps' bits; stance values agree
 with the scalar maps to rounding (MD-SLIP ~1e-14, SLIP/TD-SLIP ~1e-12); a hopper gets the
 same bits from a single stride, a batch (parallel or serial) or a run.  Failure codes are
-those of :class:`mdslip_core.Failure`.  Kernels are cached on disk (``cache=True``): the
-first call in a fresh environment compiles (tens of seconds), later processes load it.
+those of :class:`mdslip_core.Failure`.  Kernels are cached on disk (``cache=True``) in a
+folder keyed by a hash of the engine's sources (:func:`_use_keyed_cache`): the first call
+in a fresh environment compiles (tens of seconds), later processes load it.
 
 Modules, bottom up:
 
@@ -31,7 +32,36 @@ Modules, bottom up:
 * :mod:`.ode` stance wrappers (:func:`.ode.stance`, :func:`.ode.batch_stance`);
 * :mod:`.agreement` comparison harness against the scalar maps.
 """
-from .api import (
+import hashlib
+import os
+from pathlib import Path
+
+import numba
+
+
+def cache_key(sources) -> str:
+    """16 hex digits of the SHA-256 of the given source files (sorted by name)."""
+    h = hashlib.sha256()
+    for path in sorted(Path(p) for p in sources):
+        h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    return h.hexdigest()[:16]
+
+
+def _use_keyed_cache():
+    """Point numba's disk cache at a folder named by the hash of every engine source.
+
+    numba checks only the timestamp of a kernel's own file, not of the kernels it calls in
+    other files, so an edited callee could leave a stale kernel in the cache; a new key per
+    source state makes that impossible.  ``NUMBA_CACHE_DIR`` (if set) is the parent folder,
+    else this package's ``__pycache__``.  Runs before any kernel module is imported."""
+    here = Path(__file__).parent
+    base = os.environ.get("NUMBA_CACHE_DIR") or str(here / "__pycache__")
+    numba.config.CACHE_DIR = os.path.join(base, "numba-" + cache_key(here.glob("*.py")))
+
+
+_use_keyed_cache()
+
+from .api import (  # noqa: E402  (after the cache folder is set)
     EngineBatch,
     EngineRun,
     EngineStride,
@@ -40,8 +70,8 @@ from .api import (
     mdslip_stride,
     run_strides,
 )
-from .closed_form import symmetric_theta_td
-from .terrain import encode, height, heights
+from .closed_form import symmetric_theta_td  # noqa: E402
+from .terrain import encode, height, heights  # noqa: E402
 
 __all__ = ["encode", "height", "heights", "mdslip_stride", "batch_mdslip", "run_strides",
            "EngineStride", "EngineBatch", "EngineRun", "as_encoded", "symmetric_theta_td"]

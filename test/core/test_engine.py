@@ -262,3 +262,23 @@ def test_other_argument_errors():
         batch_mdslip(1.3, 1.0, 0.25, threads=0)
     with pytest.raises(ValueError, match="scalars"):
         mdslip_stride(np.ones(2), 1.0, 0.25)
+
+
+def test_kernel_cache_is_keyed_by_every_engine_source(tmp_path):
+    """numba revalidates a cached kernel by its own file only; the cache folder is named by
+    a hash of all engine sources, so editing any callee selects a fresh folder."""
+    import pathlib
+
+    import numba
+
+    import mdslip_core.engine as engine
+    from mdslip_core.engine import cache_key
+    src = sorted(pathlib.Path(engine.__file__).parent.glob("*.py"))
+    assert numba.config.CACHE_DIR.endswith("numba-" + cache_key(src))
+    copies = []
+    for f in src:
+        copies.append(tmp_path / f.name)
+        copies[-1].write_bytes(f.read_bytes())
+    assert cache_key(copies) == cache_key(src)
+    copies[-1].write_bytes(copies[-1].read_bytes() + b"\n# edited\n")
+    assert cache_key(copies) != cache_key(src)
