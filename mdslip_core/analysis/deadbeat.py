@@ -43,7 +43,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mdslip_core.analysis.inverse import DEFAULT_BOUNDS, apex_error, solve_inverse
+from mdslip_core.analysis.inverse import DEFAULT_BOUNDS, ApexError, solve_inverse
 from mdslip_core.engine.api import encode_or_none, stride_result
 from mdslip_core.models.hopper import HopperModel, check_apex
 from mdslip_core.models.mdslip import MDSLIP
@@ -142,8 +142,10 @@ class DeadbeatPlanner:
 
     def error(self, apex: Apex, values: dict) -> np.ndarray | None:
         """Relative apex error e(u) of the prediction, or None if the stride fails."""
-        return apex_error(self.model, self._observed(apex), self.target, values,
-                          self._predict_on)
+        return self._error_of(apex)(values)
+
+    def _error_of(self, apex: Apex) -> ApexError:
+        return ApexError(self.model, self._observed(apex), self.target, self._predict_on)
 
     # -- planning ------------------------------------------------------------
     def plan(self, apex: Apex) -> Plan:
@@ -239,8 +241,7 @@ class DeadbeatPlanner:
     def solve(self, apex: Apex, start: dict, free, fixed):
         """Minimise |e(u)| over the unknowns named in ``free`` (others from ``fixed``, then
         ``start``), inside ``bounds``, starting at ``start``; returns (values, |e|)."""
-        return solve_inverse(lambda values: self.error(apex, values), start, free, fixed,
-                             self.bounds)
+        return solve_inverse(self._error_of(apex), start, free, fixed, self.bounds)
 
 
 def tracking_errors(apexes, target: Apex) -> dict:

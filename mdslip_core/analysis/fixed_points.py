@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from mdslip_core.analysis.inverse import DEFAULT_BOUNDS, apex_error, solve_inverse
+from mdslip_core.analysis.inverse import DEFAULT_BOUNDS, ApexError, solve_inverse
 from mdslip_core.models.hopper import APEX_Z_RANGE, check_apex
 from mdslip_core.models.mdslip import MDSLIP
 from mdslip_core.models.slip import SLIP, TDSLIP
@@ -121,7 +121,7 @@ def mdslip_symmetric_fixed_point(model: MDSLIP, apex: Apex) -> FixedPoint:
 
 
 def _solve_fixed(model, apex: Apex, start: dict, free) -> FixedPoint:
-    values, _ = solve_inverse(lambda v: apex_error(model, apex, apex, v), start, free, {})
+    values, _ = solve_inverse(ApexError(model, apex, apex), start, free, {})
     ctrl = {n: values[n] for n in model.controls}
     return _finish(model, apex, values["theta_td"], ctrl, False)
 

@@ -5,17 +5,19 @@ relative apex error, to zero.  A failed stride has no residual (``None``); it co
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from mdslip_core.engine.api import next_apex
+from mdslip_core.engine.api import _fast_inputs, model_code, next_apex
+from mdslip_core.engine.inverse import FAIL_RESIDUAL, gauss_newton, gauss_newton_py, problem
 from mdslip_core.state import Apex
 from mdslip_core.terrain import FLAT, Terrain
 
 #: default search box per unknown (dimensionless; theta_td in rad)
 DEFAULT_BOUNDS = {"theta_td": (1e-3, 1.35), "alpha": (-5.0, 5.0), "C0": (-3.0, 3.0),
                   "C1": (-0.8, 0.8)}
-FAIL_RESIDUAL = 10.0  #: residual component used when a predicted stride fails
 
 
 def apex_error(model, apex: Apex, target: Apex, values: dict, terrain: Terrain = FLAT):
@@ -31,10 +33,45 @@ def apex_error(model, apex: Apex, target: Apex, values: dict, terrain: Terrain =
     return np.array([(nxt[0] - target.z) / target.z, (nxt[1] - target.ydot) / target.ydot])
 
 
+class ApexError:
+    """e(u) of :func:`apex_error` for one stride problem, callable on value dicts; also the
+    packed problem of the compiled solver (:meth:`compiled`)."""
+
+    def __init__(self, model, apex: Apex, target: Apex, terrain: Terrain = FLAT):
+        self.model, self.apex, self.target, self.terrain = model, apex, target, terrain
+
+    def __call__(self, values: dict):
+        return apex_error(self.model, self.apex, self.target, values, self.terrain)
+
+    def compiled(self, values: dict, free, lo, hi):
+        """(prob, slots, kind, params) for ``engine.inverse.gauss_newton`` with the
+        unknowns ``free`` boxed in [lo, hi], or None if the engine cannot run every
+        stride of the box as ``model.apex_map`` would (then the Python binding solves)."""
+        model = self.model
+        ctrl = {n: values[n] for n in model.controls}
+        code = _fast_inputs(model, self.apex, values["theta_td"], self.terrain, ctrl)
+        box = {n: (a, b) for n, a, b in zip(free, lo, hi, strict=True)}
+        if code is None or not all(math.isfinite(a) and math.isfinite(b)
+                                   for a, b in box.values()):
+            return None
+        m, names = model_code(model)
+        slots = {"theta_td": 0, **{n: j + 1 for j, n in enumerate(names)}}
+        th_lo, th_hi = box.get("theta_td", (0.0, 0.0))
+        if not set(free) <= set(slots) or th_lo < -math.pi / 2 or th_hi > math.pi / 2:
+            return None
+        vals = [values["theta_td"], *(values[n] for n in names), 0.0, 0.0][:3]
+        a, t = self.apex, self.target
+        prob = problem(m, model.k, model.c, model.stance_horizon, (a.z, a.ydot, a.y),
+                       (t.z, t.ydot), vals)
+        return prob, np.array([slots[n] for n in free], np.int64), code[0], code[1]
+
+
 def solve_inverse(error, start: dict, free, fixed: dict, bounds: dict = DEFAULT_BOUNDS):
     """Minimise |error(values)| over the unknowns named in ``free`` (others from ``fixed``,
     then ``start``) inside ``bounds``, from ``start``; returns (values, |e|).  One unknown:
-    bounded scalar minimisation; more: :func:`_gauss_newton`."""
+    bounded scalar minimisation; more: the damped Gauss-Newton of
+    :mod:`mdslip_core.engine.inverse`, one compiled call when ``error`` is an
+    :class:`ApexError` the engine can run, else its Python binding on ``error``."""
     free = tuple(free)
 
     def values_of(x):
@@ -44,8 +81,8 @@ def solve_inverse(error, start: dict, free, fixed: dict, bounds: dict = DEFAULT_
         e = error(values_of(x))
         return np.full(2, FAIL_RESIDUAL) if e is None else e
 
-    lo = np.array([bounds[n][0] for n in free])
-    hi = np.array([bounds[n][1] for n in free])
+    lo = np.array([bounds[n][0] for n in free], np.float64)
+    hi = np.array([bounds[n][1] for n in free], np.float64)
     x0 = np.clip([start[n] for n in free], lo + 1e-12, hi - 1e-12)
     if len(free) == 1:
         sol = minimize_scalar(lambda x: float(fun([x]) @ fun([x])), bounds=(lo[0], hi[0]),
@@ -53,56 +90,10 @@ def solve_inverse(error, start: dict, free, fixed: dict, bounds: dict = DEFAULT_
         x = np.array([sol.x])
         if float(fun(x) @ fun(x)) > float(fun(x0) @ fun(x0)):
             x = x0
+        e = fun(x)
     else:
-        x = _gauss_newton(fun, x0, lo, hi)
-    e = fun(x)
+        packed = error.compiled(values_of(x0), free, lo, hi) \
+            if isinstance(error, ApexError) else None
+        x, e = (gauss_newton(*packed, x0, lo, hi) if packed is not None
+                else gauss_newton_py(fun, None, 0, None, x0, lo, hi))
     return values_of(x), float(np.linalg.norm(e))
-
-
-def _gauss_newton(fun, x0, lo, hi, max_iter=30, rel_step=1e-7, ftol=1e-14, max_nfev=80):
-    """Damped Gauss-Newton/Broyden iteration on ``fun`` inside the box [lo, hi].
-
-    The Jacobian is a forward difference, refreshed only when a Broyden-updated
-    step fails; the step is the minimum-norm least-squares solution (``lstsq``), so
-    square, under- and over-determined systems all work.  Steps are halved (up to 8
-    times) until |e| decreases; failed strides (FAIL_RESIDUAL) are thereby rejected.
-    Stops at |e| < ``ftol`` (the noise floor of the integrated maps is ~1e-14) or after
-    about ``max_nfev`` evaluations of ``fun``.
-    """
-    calls = [0]
-    raw = fun
-
-    def fun(x):
-        calls[0] += 1
-        return raw(x)
-
-    x = np.asarray(x0, float)
-    e = fun(x)
-    jac, fresh = _fd_jacobian(fun, x, e, hi, rel_step), True
-    for _ in range(max_iter):
-        norm = float(np.linalg.norm(e))
-        if norm < ftol or calls[0] >= max_nfev:
-            break
-        step = np.linalg.lstsq(jac, -e, rcond=None)[0]
-        for halving in range(9):
-            xn = np.clip(x + 0.5**halving * step, lo, hi)
-            en = fun(xn)
-            if float(np.linalg.norm(en)) < norm:
-                break
-        else:
-            if fresh:
-                break
-            jac, fresh = _fd_jacobian(fun, x, e, hi, rel_step), True
-            continue
-        s_, y_ = xn - x, en - e
-        if s_ @ s_ > 0.0:
-            jac = jac + np.outer(y_ - jac @ s_, s_) / (s_ @ s_)
-        x, e, fresh = xn, en, False
-    return x
-
-
-def _fd_jacobian(fun, x, e, hi, rel_step):
-    h = rel_step * np.maximum(1.0, np.abs(x))
-    h = np.where(x + h > hi, -h, h)
-    return np.column_stack([(fun(x + h[i] * np.eye(x.size)[i]) - e) / h[i]
-                            for i in range(x.size)])

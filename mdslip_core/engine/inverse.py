@@ -1,0 +1,141 @@
+"""The damped Gauss-Newton/Broyden solve of the apex-map inverse, compiled with its residual.
+
+:func:`gauss_newton` minimises |e(x)| inside a box, where e is the relative apex error
+of one predicted stride (``analysis.inverse.apex_error``): the stride kernel
+:func:`.hopper.stride_into` runs for every residual, so a solve is one compiled call
+with no Python per evaluation.  The problem is packed in a float array (:func:`problem`:
+model code, k, c, horizon, apex, target, the full values ``(theta_td, u0, u1)``) and
+``free``, the value slots the unknowns ``x`` fill.
+
+The algorithm is written once (:func:`_solve`) and bound twice: compiled with the
+stride residual (:func:`gauss_newton`), and as plain Python with a Python residual
+``fun(x)`` (:func:`gauss_newton_py`, for models and terrains the engine cannot run).
+
+Units: dimensionless (paper Table 1).
+"""
+from __future__ import annotations
+
+import math
+import types
+
+import numpy as np
+from numba import njit
+
+from .flight import F_YD, F_Z, NFIELD, NONE
+from .hopper import stride_into
+
+FAIL_RESIDUAL = 10.0  #: residual component used when a predicted stride fails
+MAX_ITER = 30  #: Gauss-Newton iterations (a Jacobian refresh counts as one)
+MAX_NFEV = 80  #: about this many residual evaluations at most
+REL_STEP = 1e-7  #: forward-difference step, relative to max(1, |x|)
+FTOL = 1e-14  #: |e| accepted as converged (the noise floor of the integrated maps)
+HALVINGS = 9  #: step lengths 1, 1/2, ..., 1/256 tried before a step is rejected
+
+#: slots of the packed problem (:func:`problem`)
+P_MODEL, P_K, P_C, P_H, P_Z, P_YD, P_Y, P_ZT, P_YDT, P_V = range(10)
+NPROB = P_V + 3
+
+
+def problem(code, k, c, horizon, apex, target, values) -> np.ndarray:
+    """The packed problem: kernel model ``code``, k, c, stance horizon, apex (z, ydot, y),
+    target (z, ydot) and ``values`` = (theta_td, u0, u1) (the fixed ones and the start)."""
+    return np.array([code, k, c, horizon, apex[0], apex[1], apex[2], target[0], target[1],
+                     *values], np.float64)
+
+
+@njit(cache=True, error_model="numpy")
+def stride_error(prob, free, kind, tp, x):
+    """e(x) = ((z1 - z_d)/z_d, (ydot1 - ydot_d)/ydot_d) of the stride with ``x`` in the
+    value slots ``free``; FAIL_RESIDUAL per component if the stride fails."""
+    v = prob[P_V:P_V + 3].copy()
+    for i in range(free.size):
+        v[free[i]] = x[i]
+    row = np.empty(NFIELD)
+    fail = stride_into(int(prob[P_MODEL]), prob[P_Z], prob[P_YD], prob[P_Y], v[0], v[1],
+                       v[2], prob[P_K], prob[P_C], kind, tp, prob[P_H], False, row)
+    e = np.empty(2)
+    if fail != NONE:
+        e[:] = FAIL_RESIDUAL
+    else:
+        e[0] = (row[F_Z] - prob[P_ZT]) / prob[P_ZT]
+        e[1] = (row[F_YD] - prob[P_YDT]) / prob[P_YDT]
+    return e
+
+
+def _norm(e):
+    return math.sqrt(e[0] * e[0] + e[1] * e[1])
+
+
+def _solve(prob, free, kind, tp, x0, lo, hi):
+    """Damped Gauss-Newton/Broyden from ``x0`` inside [lo, hi]: returns (x, e(x)).
+
+    The Jacobian is a forward difference, refreshed only when a Broyden-updated step
+    fails; the step is the minimum-norm least-squares solution (``lstsq``: square,
+    under- and over-determined systems).  Steps are halved until |e| decreases (a step
+    into a failing stride, FAIL_RESIDUAL, is so rejected).  Stops at |e| < FTOL, after
+    about MAX_NFEV residuals, or when a fresh Jacobian's step fails.
+    """
+    n = x0.size
+    x = x0.copy()
+    e = _error(prob, free, kind, tp, x)
+    nfev = 1
+    jac = np.empty((2, n))
+    stale, fresh = True, False
+    for _ in range(MAX_ITER):
+        norm = _norm(e)
+        if norm < FTOL or nfev >= MAX_NFEV:
+            break
+        if stale:  # forward differences, stepping inward at the upper bound
+            for i in range(n):
+                xp = x.copy()
+                h = REL_STEP * max(1.0, abs(x[i]))
+                h = -h if x[i] + h > hi[i] else h
+                xp[i] = x[i] + h
+                jac[:, i] = (_error(prob, free, kind, tp, xp) - e) / h
+            nfev += n
+            stale, fresh = False, True
+        step = np.linalg.lstsq(jac, -e, -1.0)[0]  # rcond < 0: machine precision
+        xn = x.copy()
+        en = e
+        accepted = False
+        for halving in range(HALVINGS):
+            for i in range(n):
+                xn[i] = min(max(x[i] + 0.5**halving * step[i], lo[i]), hi[i])
+            en = _error(prob, free, kind, tp, xn)
+            nfev += 1
+            if _norm(en) < norm:
+                accepted = True
+                break
+        if not accepted:
+            if fresh:
+                break
+            stale = True
+            continue
+        s = xn - x
+        ss = 0.0
+        for i in range(n):
+            ss += s[i] * s[i]
+        if ss > 0.0:  # Broyden's rank-one update
+            for j in range(2):
+                d = en[j] - e[j]
+                for i in range(n):
+                    d -= jac[j, i] * s[i]
+                for i in range(n):
+                    jac[j, i] += d * s[i] / ss
+        x, e, fresh = xn, en, False
+    return x, e
+
+
+def _python_error(fun, free, kind, tp, x):
+    """The Python binding's residual: ``fun(x)`` (``prob`` is the callable itself)."""
+    return np.asarray(fun(x), np.float64)
+
+
+_error = stride_error
+_norm = njit(cache=True, error_model="numpy")(_norm)
+gauss_newton = njit(cache=True, error_model="numpy")(_solve)
+gauss_newton.__doc__ = "Compiled :func:`_solve` on the stride residual (:func:`stride_error`)."
+#: :func:`_solve` as plain Python on ``fun(x)``: ``gauss_newton_py(fun, None, 0, None, x0,
+#: lo, hi)`` (same code object, only the residual differs)
+gauss_newton_py = types.FunctionType(_solve.__code__, {**globals(), "_error": _python_error},
+                                     "gauss_newton_py")
