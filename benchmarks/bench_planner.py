@@ -9,6 +9,8 @@ the paper's apex box; for each target one warm-up plan, then ``--plans / 6`` pla
 apexes drawn within +-2 % of the target (z and ydot; for the conservative SLIP the apex
 keeps the target's energy, else no exact plan exists), each plan warm-started by the
 previous one, as in a closed loop.  Prints median, p99 and max wall time per plan, the
+thread CPU time per plan (``time.thread_time``: on a shared machine the wall-time tail
+is mostly preemption by other processes, a few ms per time slice), the
 share of plans that reach the target (``ok``) and the largest relative error of the
 predicted next apex to the target over those, checked again against the *scalar* map
 ``model.apex_map`` with the planned controls.  Single-threaded (plans are serial).
@@ -34,7 +36,7 @@ TARGETS = [(1.3, 1.0), (1.5, 2.0), (1.2, 0.6), (1.7, 2.5), (1.4, 1.5), (1.6, 3.0
 def bench(name, n_plans, rng):
     model = paper_model(name)
     per = max(n_plans // len(TARGETS), 1)
-    times, rel, oks, total = [], [], 0, 0
+    times, cpu, rel, oks, total = [], [], [], 0, 0
     for zt, ydt in TARGETS:
         target = Apex(zt, ydt)
         planner = DeadbeatPlanner(model, target)
@@ -47,17 +49,20 @@ def bench(name, n_plans, rng):
                 apex = Apex(z, math.sqrt(max(2 * (e - z), 1e-6)))
             else:
                 apex = Apex(zt * (1 + ez), ydt * (1 + ey))
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.thread_time()
             plan = planner.plan(apex)
+            cpu.append(time.thread_time() - c0)
             times.append(time.perf_counter() - t0)
             total += 1
             if plan.ok:
                 oks += 1
                 r = model.apex_map(apex, plan.theta_td, **plan.controls)  # scalar check
                 rel.append(max(abs(r.apex.z - zt) / zt, abs(r.apex.ydot - ydt) / ydt))
-    t = np.array(times) * 1e3
+    t, c = np.array(times) * 1e3, np.array(cpu) * 1e3
     return {"model": name, "n": total, "median_ms": float(np.median(t)),
             "p99_ms": float(np.percentile(t, 99)), "max_ms": float(t.max()),
+            "cpu_median_ms": float(np.median(c)), "cpu_p99_ms": float(np.percentile(c, 99)),
+            "cpu_max_ms": float(c.max()),
             "ok": oks / total, "max_rel": float(max(rel)) if rel else math.nan}
 
 
@@ -74,13 +79,14 @@ def main():
     print(f"bench_planner.py on {now}; {platform.node()} {platform.machine()}, "
           f"{os.cpu_count()} cores, load average {os.getloadavg()}")
     rng = np.random.default_rng(a.seed)
-    print("| model | plans | median [ms] | p99 [ms] | max [ms] | ok | max rel. error (scalar "
-          "map) |")
-    print("|---|---|---|---|---|---|---|")
+    print("| model | plans | median [ms] | p99 [ms] | max [ms] | CPU median / p99 / max [ms] "
+          "| ok | max rel. error (scalar map) |")
+    print("|---|---|---|---|---|---|---|---|")
     for name in a.models.split(","):
         r = bench(name, a.plans, rng)
         print(f"| {r['model']} | {r['n']} | {r['median_ms']:.3f} | {r['p99_ms']:.3f} | "
-              f"{r['max_ms']:.2f} | {100 * r['ok']:.0f} % | {r['max_rel']:.1e} |", flush=True)
+              f"{r['max_ms']:.2f} | {r['cpu_median_ms']:.3f} / {r['cpu_p99_ms']:.3f} / "
+              f"{r['cpu_max_ms']:.2f} | {100 * r['ok']:.0f} % | {r['max_rel']:.1e} |", flush=True)
     print(f"load average after: {os.getloadavg()}")
 
 
