@@ -13,15 +13,15 @@ angles) is run through
 (b) a plain per-stride baseline: closed-form flat-ground flight and one
     ``scipy.integrate.solve_ivp`` stance with a terminal liftoff event, integrating
     eqs 5-6 (SLIP), eqs 5-6 with the eq 10 torque ramp and a secant on t_f (TD-SLIP),
-    or eqs 11-12 with ``MDSLIP.stance_law`` evaluated on the state (MD-SLIP), at the
-    tolerance that meets the batch engine's accuracy target (DOP853, rtol 1e-10,
-    atol 1e-12),
+    or eqs 11-12 with ``MDSLIP.stance_law`` evaluated on the state (MD-SLIP), at rtol
+    1e-10 and at the loosest rtol whose error matches the batch engine's,
 (c) :func:`mdslip_core.batch.batch_apex_map` on N = 10,000 hoppers at once.
 
-All three are timed in the same run, in process CPU time (``time.process_time``: the
-machine is shared, and wall time would mostly measure the other processes); the
-baseline is also compared with the scalar map (max |apex difference|) so that the
-ratio compares equally accurate methods.
+All are timed in the same run, in process CPU time (``time.process_time``: the
+machine is shared, and wall time would mostly measure the other processes).  Errors are
+measured against a tight reference (MD-SLIP: the closed form; SLIP and TD-SLIP: the
+baseline at scipy's smallest rtol with capped steps), so that the matched ratio
+compares equally accurate methods.
 """
 from __future__ import annotations
 
@@ -48,9 +48,12 @@ try:
 except ImportError:  # pragma: no cover
     tqdm = None
 
-RTOL = 1e-10  #: baseline rtol (atol = rtol/100): error ~1e-9, that of the batch SLIP path
-LOOSE_CANDIDATES = (1e-8, 1e-9)  #: looser rtols tried for the strict comparison
-TARGET = {"SLIP": 1e-7, "TD-SLIP": 1e-7, "MD-SLIP": 1e-8}
+RTOL = 1e-10  #: the plain baseline's rtol (atol = rtol/100)
+MATCH_RTOLS = (1e-10, 1e-11, 1e-12, 1e-13, 3e-14)  #: rtols tried to match the engine's error
+#: the tight reference of the integrated models: DOP853 at scipy's smallest rtol with
+#: steps capped at 2e-3 (~250 per stance: truncation far below rounding), secant to 1e-14
+REF = {"rtol": 2.5e-14, "atol": 1e-18, "max_step": 2e-3, "tf_tol": 1e-14}
+N_ERR = 30  #: strides per error measurement
 HEADING = "## Models and batch engine"
 RESULTS = Path(__file__).with_name("RESULTS.md")
 
@@ -99,16 +102,23 @@ def _apex_from(x, apex: Apex):
     return r * math.cos(th) + 0.5 * zd * zd, yd
 
 
-def _solve(rhs, event, x0, rtol):
+def tolerances(rtol: float) -> dict:
+    """The plain baseline's settings at ``rtol``: atol = rtol/100, no step cap, the TD-SLIP
+    secant to min(1e-12, rtol)."""
+    return {"rtol": rtol, "atol": rtol * 1e-2, "max_step": math.inf,
+            "tf_tol": min(1e-12, rtol)}
+
+
+def _solve(rhs, event, x0, tol):
     event.terminal, event.direction = True, -1
-    sol = solve_ivp(rhs, (0.0, STANCE_HORIZON), x0, method="DOP853", rtol=rtol,
-                    atol=rtol * 1e-2, events=event)
+    sol = solve_ivp(rhs, (0.0, STANCE_HORIZON), x0, method="DOP853", rtol=tol["rtol"],
+                    atol=tol["atol"], max_step=tol["max_step"], events=event)
     if not sol.t_events[0].size:
         return None, None
     return float(sol.t_events[0][0]), sol.y_events[0][0]
 
 
-def slip_stance(k, c, x0, rtol, tau0=0.0, t_f=math.inf):
+def slip_stance(k, c, x0, tol, tau0=0.0, t_f=math.inf):
     """Eqs 5-6 with the TD-SLIP torque ramp tau0 (1 - t/t_f), t <= t_f (eq 10)."""
     def rhs(t, x):
         r, th, rd, thd = x
@@ -119,10 +129,10 @@ def slip_stance(k, c, x0, rtol, tau0=0.0, t_f=math.inf):
     def liftoff(t, x):
         return k * (1.0 - x[0]) - c * x[2]
 
-    return _solve(rhs, liftoff, x0, rtol)
+    return _solve(rhs, liftoff, x0, tol)
 
 
-def mdslip_stance(model: MDSLIP, x0, C0, C1, rtol):
+def mdslip_stance(model: MDSLIP, x0, C0, C1, tol):
     """Eqs 11-12 with the stance law (eqs 13, 21) evaluated on the integrated state."""
     from mdslip_core.state import PolarState
     law = model.stance_law(PolarState(*x0), C0, C1)
@@ -137,43 +147,45 @@ def mdslip_stance(model: MDSLIP, x0, C0, C1, rtol):
     def liftoff(t, x):
         return k * (1.0 + law(t, x)[0] - x[0]) - c * x[2]
 
-    return _solve(rhs, liftoff, x0, rtol)
+    return _solve(rhs, liftoff, x0, tol)
 
 
-def tdslip_stance(model: TDSLIP, x0, alpha, rtol):
+def tdslip_stance(model: TDSLIP, x0, alpha, tol):
     """Secant on t_f = T_lo(t_f) with a solve_ivp stance per evaluation."""
     k, c = model.k, model.c
-    t_lo, x = slip_stance(k, c, x0, rtol)
+    t_lo, x = slip_stance(k, c, x0, tol)
     if alpha == 0.0:
         return t_lo, x
     tau0 = alpha / x0[3]
     xa = t_lo if t_lo is not None else math.pi / model.omega
-    t_a = slip_stance(k, c, x0, rtol, tau0, xa)[0]
+    t_a = slip_stance(k, c, x0, tol, tau0, xa)[0]
     ga = math.nan if t_a is None else t_a - xa
     xb = xa + ga if math.isfinite(ga) else 0.9 * xa
     for _ in range(60):
-        t_lo, x = slip_stance(k, c, x0, rtol, tau0, xb)
+        t_lo, x = slip_stance(k, c, x0, tol, tau0, xb)
         if t_lo is None:
             return None, None
         gb = t_lo - xb
-        if abs(gb) < 1e-12:
+        if abs(gb) < tol["tf_tol"]:
             return t_lo, x
         xa, ga, xb = xb, gb, xb - gb * (xb - xa) / (gb - ga) if gb != ga else xb + gb
     return None, None
 
 
-def baseline_stride(name: str, model, apex: Apex, ctrl: dict, rtol: float = RTOL):
-    """One stride (z, ydot) of the plain baseline, or None on failure."""
+def baseline_stride(name: str, model, apex: Apex, ctrl: dict, rtol: float = RTOL, tol=None):
+    """One stride (z, ydot) of the plain baseline at ``rtol`` (or the settings ``tol``),
+    or None on failure."""
     td = _touchdown(apex, ctrl["theta_td"])
     if td is None:
         return None
     x0 = td
+    tol = tol or tolerances(rtol)
     if name == "SLIP":
-        t_lo, x = slip_stance(model.k, model.c, x0, rtol)
+        t_lo, x = slip_stance(model.k, model.c, x0, tol)
     elif name == "TD-SLIP":
-        t_lo, x = tdslip_stance(model, x0, ctrl["alpha"], rtol)
+        t_lo, x = tdslip_stance(model, x0, ctrl["alpha"], tol)
     elif name == "MD-SLIP":
-        t_lo, x = mdslip_stance(model, x0, ctrl["C0"], ctrl["C1"], rtol)
+        t_lo, x = mdslip_stance(model, x0, ctrl["C0"], ctrl["C1"], tol)
     else:
         return None
     return None if x is None else _apex_from(x, apex)
@@ -207,29 +219,40 @@ def bench(name: str, model, n_batch: int, seconds: float, repeats: int) -> dict:
         return model.apex_map(apex, **ctrl)
 
     out["scalar"] = _loop(scalar, n_batch, seconds, 20, f"{name} scalar")
-    if name != "active SLIP":
-        out["loose_rtol"] = _loosest_rtol(name, model, inp)
-        for key, rtol in (("baseline", RTOL), ("loose", out["loose_rtol"])):
-            out[key] = _loop(lambda i, rtol=rtol: baseline_stride(name, model, *row(inp, i),
-                                                                  rtol=rtol),
-                             n_batch, seconds, 10, f"{name} baseline rtol {rtol:g}")
-            out[key + "_err"] = _baseline_error(name, model, inp, 30, rtol)
-        ctrl = {k: v for k, v in inp.items() if k not in ("z", "ydot", "theta_td")}
-        times = []
-        for _ in range(repeats):
-            t0 = time.process_time()
-            res = batch_apex_map(model, inp["z"], inp["ydot"], inp["theta_td"], **ctrl)
-            times.append(time.process_time() - t0)
-        out["batch"] = n_batch / min(times)
-        out["batch_ok"] = float(np.mean(res.failure == 0))
-        out["batch_err"] = _batch_error(model, inp, res, 30)
-        rough = _rough_terrain()
-        if rough is not None:
-            y = np.random.default_rng(1).uniform(0.0, 50.0, n_batch)
-            t0 = time.process_time()
-            batch_apex_map(model, inp["z"], inp["ydot"], inp["theta_td"], terrain=rough, y=y,
-                           **ctrl)
-            out["batch_rough"] = n_batch / (time.process_time() - t0)
+    if name == "active SLIP":
+        return out
+    ctrl = {k: v for k, v in inp.items() if k not in ("z", "ydot", "theta_td")}
+    batch_apex_map(model, inp["z"][:8], inp["ydot"][:8], inp["theta_td"][:8],
+                   **{k: v[:8] for k, v in ctrl.items()})  # load the compiled kernels
+    times = []
+    for _ in range(repeats):
+        t0 = time.process_time()
+        res = batch_apex_map(model, inp["z"], inp["ydot"], inp["theta_td"], **ctrl)
+        times.append(time.process_time() - t0)
+    out["batch"] = n_batch / min(times)
+    out["batch_ok"] = float(np.mean(res.failure == 0))
+    ref = [reference_stride(name, model, *row(inp, i)) for i in range(N_ERR)]
+    out["ref_self"] = _reference_self_error(name, model, inp, ref)
+    out["batch_err"] = _error(ref, [None if res.failure[i] else (res.z[i], res.ydot[i])
+                                    for i in range(N_ERR)])
+    errs = {r: _error(ref, [baseline_stride(name, model, *row(inp, i), rtol=r)
+                            for i in range(N_ERR)]) for r in MATCH_RTOLS}
+    out["errs"] = errs
+    out["match_rtol"] = next((r for r in MATCH_RTOLS if errs[r] <= out["batch_err"]),
+                             MATCH_RTOLS[-1])
+    out["matched"] = errs[out["match_rtol"]] <= out["batch_err"]
+    for key, rtol in (("baseline", RTOL), ("match", out["match_rtol"])):
+        out[key] = _loop(lambda i, rtol=rtol: baseline_stride(name, model, *row(inp, i),
+                                                              rtol=rtol),
+                         n_batch, seconds, 10, f"{name} baseline rtol {rtol:g}")
+        out[key + "_err"] = errs[rtol]
+    rough = _rough_terrain()
+    if rough is not None:
+        y = np.random.default_rng(1).uniform(0.0, 50.0, n_batch)
+        t0 = time.process_time()
+        batch_apex_map(model, inp["z"], inp["ydot"], inp["theta_td"], terrain=rough, y=y,
+                       **ctrl)
+        out["batch_rough"] = n_batch / (time.process_time() - t0)
     return out
 
 
@@ -242,32 +265,31 @@ def _rough_terrain():
     return paper_terrain(3)
 
 
-def _loosest_rtol(name, model, inp, m=30):
-    """Loosest baseline rtol whose apexes agree with the scalar map within the target."""
-    for rtol in LOOSE_CANDIDATES:
-        if _baseline_error(name, model, inp, m, rtol) <= TARGET[name]:
-            return rtol
-    return RTOL
+def reference_stride(name, model, apex, ctrl):
+    """The accuracy reference (z, ydot), or None: MD-SLIP its closed form (the scalar map,
+    exact to rounding), SLIP / TD-SLIP the baseline at the tight :data:`REF` settings."""
+    if name == "MD-SLIP":
+        r = model.apex_map(apex, **ctrl)
+        return (r.apex.z, r.apex.ydot) if r.ok else None
+    return baseline_stride(name, model, apex, ctrl, tol=REF)
 
 
-def _baseline_error(name, model, inp, m, rtol):
+def _reference_self_error(name, model, inp, ref, m=5):
+    """The reference's own error, estimated on ``m`` strides against the same integration
+    with half the step cap (0 for the closed form)."""
+    if name == "MD-SLIP":
+        return 0.0
+    finer = {**REF, "max_step": REF["max_step"] / 2}
+    return _error(ref[:m], [baseline_stride(name, model, *row(inp, i), tol=finer)
+                            for i in range(m)])
+
+
+def _error(ref, got):
+    """max |z, ydot difference| over the strides where both succeed."""
     err = 0.0
-    for i in range(m):
-        apex, ctrl = row(inp, i)
-        ref = model.apex_map(apex, **ctrl)
-        b = baseline_stride(name, model, apex, ctrl, rtol)
-        if ref.ok and b is not None:
-            err = max(err, abs(ref.apex.z - b[0]), abs(ref.apex.ydot - b[1]))
-    return err
-
-
-def _batch_error(model, inp, res, m):
-    err = 0.0
-    for i in range(m):
-        apex, ctrl = row(inp, i)
-        ref = model.apex_map(apex, **ctrl)
-        if ref.ok and res.failure[i] == 0:
-            err = max(err, abs(ref.apex.z - res.z[i]), abs(ref.apex.ydot - res.ydot[i]))
+    for r, g in zip(ref, got, strict=True):
+        if r is not None and g is not None:
+            err = max(err, abs(r[0] - g[0]), abs(r[1] - g[1]))
     return err
 
 
@@ -289,23 +311,28 @@ def machine() -> dict:
             "date": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")}
 
 
+GOAL = {"SLIP": 200, "TD-SLIP": 200, "MD-SLIP": 2000}  #: batch / baseline at matched accuracy
+
+
 def table(rows: list[dict], n_batch: int) -> str:
-    lines = [f"| model | scalar apex_map | baseline rtol {RTOL:g} | batch N={n_batch:,} | "
-             "scalar / baseline | **batch / baseline** (target) | batch err | baseline err "
-             "| loose baseline (rtol) | batch / loose | loose err |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
-    target = {"SLIP": 200, "TD-SLIP": 200, "MD-SLIP": 2000}
+    lines = [f"| model | scalar apex_map | batch N={n_batch:,} | batch err | baseline rtol "
+             f"{RTOL:g} | its err | batch / it | matched baseline (rtol) | its err | "
+             "**batch / matched** (goal) | baseline err at rtol " +
+             ", ".join(f"{r:g}" for r in MATCH_RTOLS) + " | reference self-error |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         m = r["model"]
         if "batch" not in r:
-            lines.append(f"| {m} | {r['scalar']:,.0f} | n/a | n/a | | | | | | | |")
+            lines.append(f"| {m} | {r['scalar']:,.0f} | n/a | | | | | | | | | |")
             continue
+        word = "" if r["matched"] else ", tightest; still less accurate"
         lines.append(
-            f"| {m} | {r['scalar']:,.0f} | {r['baseline']:,.1f} | {r['batch']:,.0f} | "
-            f"{r['scalar'] / r['baseline']:.1f}x | **{r['batch'] / r['baseline']:,.0f}x** "
-            f"(>= {target[m]}x) | {r['batch_err']:.1e} | {r['baseline_err']:.1e} | "
-            f"{r['loose']:,.1f} ({r['loose_rtol']:g}) | {r['batch'] / r['loose']:,.0f}x | "
-            f"{r['loose_err']:.1e} |")
+            f"| {m} | {r['scalar']:,.0f} | {r['batch']:,.0f} | {r['batch_err']:.1e} | "
+            f"{r['baseline']:,.1f} | {r['baseline_err']:.1e} | "
+            f"{r['batch'] / r['baseline']:,.0f}x | {r['match']:,.1f} ({r['match_rtol']:g}"
+            f"{word}) | {r['match_err']:.1e} | **{r['batch'] / r['match']:,.0f}x** "
+            f"(>= {GOAL[m]}x) | " + ", ".join(f"{r['errs'][t]:.1e}" for t in MATCH_RTOLS) +
+            f" | {r['ref_self']:.1e} |")
     rough = [r for r in rows if "batch_rough" in r]
     if rough:
         lines += ["", f"| model | batch N={n_batch:,} on paper terrain 3 [strides/s] | "
@@ -313,9 +340,11 @@ def table(rows: list[dict], n_batch: int) -> str:
         lines += [f"| {r['model']} | {r['batch_rough']:,.0f} | {r['batch']:,.0f} |"
                   for r in rough]
     return "\n".join(lines) + (
-        "\n\nRates in strides/s.  Errors: max |apex z, ydot difference| against the scalar "
-        f"map over 30 strides (targets {TARGET['MD-SLIP']:g} MD-SLIP, {TARGET['SLIP']:g} "
-        "SLIP / TD-SLIP).")
+        f"\n\nRates in strides/s (process CPU time).  Errors: max |apex z, ydot difference| "
+        f"over {N_ERR} strides against the reference (MD-SLIP: its closed form; SLIP, "
+        "TD-SLIP: DOP853 at rtol 2.5e-14, atol 1e-18, steps <= 2e-3, t_f secant to 1e-14; "
+        "its self-error: against half the step cap on 5 strides).  Matched baseline: the "
+        "loosest rtol whose error is at most the batch's.")
 
 
 def write_results(text: str) -> None:
@@ -355,16 +384,16 @@ def main(argv=None) -> int:
 
 
 def _verdicts(rows) -> str:
-    target = {"SLIP": 200, "TD-SLIP": 200, "MD-SLIP": 2000}
     out = []
     for r in rows:
         if "batch" in r:
-            ratio = r["batch"] / r["baseline"]
-            strict = r["batch"] / r["loose"]
-            word = "met" if ratio >= target[r["model"]] else "missed"
-            out.append(f"{r['model']} {ratio:,.0f}x vs the accuracy-matched baseline "
-                       f"({strict:,.0f}x vs the loosest one): target {target[r['model']]}x "
-                       f"{word}")
+            ratio = r["batch"] / r["match"]
+            word = "met" if ratio >= GOAL[r["model"]] else "missed"
+            how = (f"matched at rtol {r['match_rtol']:g}" if r["matched"] else
+                   f"at its tightest rtol {r['match_rtol']:g}, still less accurate")
+            out.append(f"{r['model']} {ratio:,.0f}x vs the baseline {how} "
+                       f"({r['batch'] / r['baseline']:,.0f}x vs rtol {RTOL:g}): goal "
+                       f"{GOAL[r['model']]}x {word}")
     return "; ".join(out) + "."
 
 
@@ -416,10 +445,12 @@ def _section(text, info, a, rows=()) -> str:
   TD-SLIP alpha in [0, 0.4]; MD-SLIP C0, C1 in [-0.05, 0.05]; k = 36, c = 0 (SLIP) or
   0.96; flat ground.  Scalar and baseline timed for >= {a.seconds:g} s each, batch the
   best of {a.repeats} runs at N = {a.n:,}.
-* Baseline: plain per-stride `solve_ivp` (DOP853, atol = rtol/100) with a terminal
-  liftoff event and closed-form flight.  Main column: rtol {RTOL:g}, about as accurate
-  as the batch SLIP path (~1e-9).  "Loose": the loosest rtol that still meets the
-  batch agreement target, for a strict comparison.
+* Baseline: plain per-stride `solve_ivp` (DOP853, atol = rtol/100, TD-SLIP secant on
+  t_f to min(1e-12, rtol)) with a terminal liftoff event and closed-form flight, at rtol
+  {RTOL:g} and at the loosest rtol of {", ".join(f"{r:g}" for r in MATCH_RTOLS)} whose
+  error against the reference is at most the batch engine's (matched accuracy).  The
+  engine has no tolerance option (the integrated stance runs the scalar map's rtol
+  1e-12), so it is not measured at the baseline's rtol.
 
 {text}
 
