@@ -10,10 +10,13 @@ apexes drawn within +-2 % of the target (z and ydot; for the conservative SLIP t
 keeps the target's energy, else no exact plan exists), each plan warm-started by the
 previous one, as in a closed loop.  Prints median, p99 and max wall time per plan, the
 thread CPU time per plan (``time.thread_time``: on a shared machine the wall-time tail
-is mostly preemption by other processes, a few ms per time slice), the
+is mostly preemption by other processes, a few ms per time slice; "off CPU > 1 ms"
+counts the plans whose wall time exceeds their CPU time by more than 1 ms), the
 share of plans that reach the target (``ok``) and the largest relative error of the
 predicted next apex to the target over those, checked again against the *scalar* map
-``model.apex_map`` with the planned controls.  Single-threaded (plans are serial).
+``model.apex_map`` with the planned controls.  Then the failure path: a quarter as many
+plans from the same kind of apexes toward the unreachable target :data:`UNREACHABLE`
+(every plan must come back flagged, ``ok`` 0 %).  Single-threaded (plans are serial).
 """
 from __future__ import annotations
 
@@ -31,14 +34,16 @@ from mdslip_core.analysis.deadbeat import DeadbeatPlanner
 from mdslip_core.models import paper_model
 
 TARGETS = [(1.3, 1.0), (1.5, 2.0), (1.2, 0.6), (1.7, 2.5), (1.4, 1.5), (1.6, 3.0)]
+UNREACHABLE = Apex(500.0, 0.5)  #: the planners' target in the failure-path rows
 
 
-def bench(name, n_plans, rng):
+def bench(name, n_plans, rng, unreachable=False):
+    """One row; ``unreachable``: the same apexes, planned toward :data:`UNREACHABLE`."""
     model = paper_model(name)
     per = max(n_plans // len(TARGETS), 1)
     times, cpu, rel, oks, total = [], [], [], 0, 0
     for zt, ydt in TARGETS:
-        target = Apex(zt, ydt)
+        target = UNREACHABLE if unreachable else Apex(zt, ydt)
         planner = DeadbeatPlanner(model, target)
         planner.plan(Apex(zt * 1.01, ydt * 0.99))  # warm-up (and warm start)
         for _ in range(per):
@@ -57,12 +62,13 @@ def bench(name, n_plans, rng):
             if plan.ok:
                 oks += 1
                 r = model.apex_map(apex, plan.theta_td, **plan.controls)  # scalar check
-                rel.append(max(abs(r.apex.z - zt) / zt, abs(r.apex.ydot - ydt) / ydt))
+                rel.append(max(abs(r.apex.z / target.z - 1), abs(r.apex.ydot / target.ydot - 1)))
     t, c = np.array(times) * 1e3, np.array(cpu) * 1e3
-    return {"model": name, "n": total, "median_ms": float(np.median(t)),
+    return {"model": name + (" (unreachable)" if unreachable else ""), "n": total,
+            "median_ms": float(np.median(t)),
             "p99_ms": float(np.percentile(t, 99)), "max_ms": float(t.max()),
             "cpu_median_ms": float(np.median(c)), "cpu_p99_ms": float(np.percentile(c, 99)),
-            "cpu_max_ms": float(c.max()),
+            "cpu_max_ms": float(c.max()), "off_cpu": int(np.sum(t - c > 1.0)),
             "ok": oks / total, "max_rel": float(max(rel)) if rel else math.nan}
 
 
@@ -80,13 +86,14 @@ def main():
           f"{os.cpu_count()} cores, load average {os.getloadavg()}")
     rng = np.random.default_rng(a.seed)
     print("| model | plans | median [ms] | p99 [ms] | max [ms] | CPU median / p99 / max [ms] "
-          "| ok | max rel. error (scalar map) |")
-    print("|---|---|---|---|---|---|---|---|")
-    for name in a.models.split(","):
-        r = bench(name, a.plans, rng)
+          "| off CPU > 1 ms | ok | max rel. error (scalar map) |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for name, bad in [(m, bad) for bad in (False, True) for m in a.models.split(",")]:
+        r = bench(name, a.plans // 4 if bad else a.plans, rng, bad)
         print(f"| {r['model']} | {r['n']} | {r['median_ms']:.3f} | {r['p99_ms']:.3f} | "
               f"{r['max_ms']:.2f} | {r['cpu_median_ms']:.3f} / {r['cpu_p99_ms']:.3f} / "
-              f"{r['cpu_max_ms']:.2f} | {100 * r['ok']:.0f} % | {r['max_rel']:.1e} |", flush=True)
+              f"{r['cpu_max_ms']:.2f} | {r['off_cpu']} | {100 * r['ok']:.0f} % | "
+              f"{r['max_rel']:.1e} |", flush=True)
     print(f"load average after: {os.getloadavg()}")
 
 
