@@ -51,8 +51,9 @@ except ImportError:  # pragma: no cover
 RTOL = 1e-10  #: the plain baseline's rtol (atol = rtol/100)
 MATCH_RTOLS = (1e-10, 1e-11, 1e-12, 1e-13, 3e-14)  #: rtols tried to match the engine's error
 #: the tight reference of the integrated models: DOP853 at scipy's smallest rtol with
-#: steps capped at 2e-3 (~250 per stance: truncation far below rounding), secant to 1e-14
-REF = {"rtol": 2.5e-14, "atol": 1e-18, "max_step": 2e-3, "tf_tol": 1e-14}
+#: steps capped at 2e-3 (~250 per stance: truncation far below rounding), secant to
+#: 1e-14, TD-SLIP split at the torque ramp's kink t_f
+REF = {"rtol": 2.5e-14, "atol": 1e-18, "max_step": 2e-3, "tf_tol": 1e-14, "split": True}
 N_ERR = 30  #: strides per error measurement
 HEADING = "## Models and batch engine"
 RESULTS = Path(__file__).with_name("RESULTS.md")
@@ -109,17 +110,21 @@ def tolerances(rtol: float) -> dict:
             "tf_tol": min(1e-12, rtol)}
 
 
-def _solve(rhs, event, x0, tol):
+def _solve(rhs, event, x0, tol, t0=0.0, t1=STANCE_HORIZON):
+    """solve_ivp on [t0, t1] to the liftoff event: (t, state) at liftoff, (None, None)
+    if there is none, or (None, state at t1) if ``t1`` is before the horizon."""
     event.terminal, event.direction = True, -1
-    sol = solve_ivp(rhs, (0.0, STANCE_HORIZON), x0, method="DOP853", rtol=tol["rtol"],
+    sol = solve_ivp(rhs, (t0, t1), x0, method="DOP853", rtol=tol["rtol"],
                     atol=tol["atol"], max_step=tol["max_step"], events=event)
     if not sol.t_events[0].size:
-        return None, None
+        return None, (sol.y[:, -1] if t1 < STANCE_HORIZON and sol.success else None)
     return float(sol.t_events[0][0]), sol.y_events[0][0]
 
 
 def slip_stance(k, c, x0, tol, tau0=0.0, t_f=math.inf):
-    """Eqs 5-6 with the TD-SLIP torque ramp tau0 (1 - t/t_f), t <= t_f (eq 10)."""
+    """Eqs 5-6 with the TD-SLIP torque ramp tau0 (1 - t/t_f), t <= t_f (eq 10).  With
+    ``tol["split"]`` (the reference) the integration stops at the ramp's kink t_f and
+    restarts there."""
     def rhs(t, x):
         r, th, rd, thd = x
         tau = tau0 * (1.0 - t / t_f) if t <= t_f else 0.0
@@ -129,7 +134,12 @@ def slip_stance(k, c, x0, tol, tau0=0.0, t_f=math.inf):
     def liftoff(t, x):
         return k * (1.0 - x[0]) - c * x[2]
 
-    return _solve(rhs, liftoff, x0, tol)
+    if not (tol.get("split") and tau0 != 0.0 and t_f < STANCE_HORIZON):
+        return _solve(rhs, liftoff, x0, tol)
+    t_lo, x = _solve(rhs, liftoff, x0, tol, 0.0, t_f)
+    if t_lo is not None or x is None:
+        return t_lo, x
+    return _solve(rhs, liftoff, x, tol, t_f)
 
 
 def mdslip_stance(model: MDSLIP, x0, C0, C1, tol):
@@ -342,7 +352,8 @@ def table(rows: list[dict], n_batch: int) -> str:
     return "\n".join(lines) + (
         f"\n\nRates in strides/s (process CPU time).  Errors: max |apex z, ydot difference| "
         f"over {N_ERR} strides against the reference (MD-SLIP: its closed form; SLIP, "
-        "TD-SLIP: DOP853 at rtol 2.5e-14, atol 1e-18, steps <= 2e-3, t_f secant to 1e-14; "
+        "TD-SLIP: DOP853 at rtol 2.5e-14, atol 1e-18, steps <= 2e-3, t_f secant to 1e-14, "
+        "split at the kink t_f; "
         "its self-error: against half the step cap on 5 strides).  Matched baseline: the "
         "loosest rtol whose error is at most the batch's.")
 
