@@ -408,38 +408,22 @@ def _verdicts(rows) -> str:
     return "; ".join(out) + "."
 
 
-ANALYSIS = """### Where the time goes, and what would reach the targets
+ANALYSIS = """### Where the time goes
 
-* **MD-SLIP** (closed form): per hopper and stride the batch replays the scalar
-  liftoff search exactly, i.e. the leg force at every sample ``t_j = j pi/(32 w)`` up to
-  the first non-compressive one (about 30-40 samples).  A projective Moebius
-  recurrence replaces the Riccati flow, so a sample costs ~35 numpy passes of pure
-  arithmetic over the hopper arrays; the bracketed root then takes ~1.3 Newton steps
-  on a power-series continuation of the scan state (no transcendental functions).
-  What is left is numpy's per-pass memory traffic (~60% of the time in the sample
-  scan), not arithmetic.  What would add margin to 2000x: fusing the per-sample loop
-  in a compiled kernel (numba or a small C extension, an estimated 5-10x, since a
-  sample is ~60 flops), or giving up exact replication of the scalar sample grid
-  (first root from an analytic bracket), which would change failure semantics in
-  grazing cases and so was not done.
-* **SLIP / TD-SLIP** (integrated): fixed-step 12-stage DOP853 at ``h = 0.3/rate``
-  (~10-12 steps per stance) plus ~2 Newton re-steps per event, with cos/sin of the leg
-  angle carried as states (a numpy ``cos`` costs ~25 multiplications) and the stage
-  combinations as single-threaded ``einsum`` (OpenBLAS ``@`` goes multi-threaded for
-  these shapes and costs ~10x more CPU on this shared machine).  TD-SLIP repeats the
-  whole stance for each secant iteration on ``t_f`` (the scalar model's iteration,
-  ~6 stances; ``tf_guess`` halves that in campaigns).  Further: an integrator that
-  treats the stiff spring ``r'' + k r`` exactly (exponential/Gautschi RK, ~2-3x larger
-  steps), Newton on ``t_f`` with the variational equation, or a compiled stage loop.
-* **Rough terrain** adds the toe-gap scan on the scalar map's grid between the
-  terrain's ``zmax`` and ``zmin`` plus its refinement: ~20-50 ``terrain.height``
-  evaluations per hopper; with the paper terrains (~40-190 ns per point) this is the
-  larger part of an MD-SLIP stride on rough ground.  A cheaper ``height`` (tabulated
-  or piecewise-polynomial profiles) or a local ``zmax(y0, y1)`` query in the
-  ``Terrain`` interface would cut it.
-* The batch rate grows with N up to ~10^4 (Python dispatch amortised): MD-SLIP
-  ~50k strides/s at N = 256, ~140k at 1,000, ~200k+ at 10,000 (wall time, loaded
-  machine); campaign chunks should hold thousands of hoppers, not hundreds.
+* **MD-SLIP** (closed form, `engine/mdslip.py`): per stride the compiled
+  liftoff scan (samples ``t_j = j pi/(32 w)`` by recurrences, ~30-40 per stance) and a
+  Newton root, exact to rounding (~1e-15).  The baseline integrates the closed loop with
+  the stance law evaluated in Python at every right-hand side; at scipy's smallest rtol
+  it is still ~100x less accurate than the closed form, so "matched" is its tightest rtol.
+* **SLIP / TD-SLIP** (compiled DOP853, `engine/ode_stance.py`): the engine
+  runs the scalar map's rtol 1e-12 with the three work integrals in the error norm
+  (its error ~1e-12 against the reference); TD-SLIP repeats the stance once per secant
+  iteration on t_f (~5-7 stances).  The baseline's TD-SLIP error is not monotone in rtol:
+  its steps cross the torque ramp's kink at t_f (the engine and the reference end a step
+  there).  The engine has no tolerance option: running it at the baseline's rtol 1e-10
+  would need an rtol argument through ``hopper.stride_into`` and the stance kernels.
+* **Rough terrain** adds the toe-gap scan between the terrain's ``zmax`` and ``zmin``
+  and the body-clearance samples (compiled ``terrain.height`` evaluations).
 """
 
 
