@@ -134,11 +134,12 @@ class DeadbeatPlanner:
     def _observed(self, apex: Apex) -> Apex:
         return apex if self.mode == "terrain" else Apex(apex.z, apex.ydot, 0.0)
 
-    def predict(self, apex: Apex, values: dict):
-        """Predicted stride under the planner's terrain assumption (a StrideResult)."""
+    def predict(self, apex: Apex, values: dict, work: bool = True):
+        """Predicted stride under the planner's terrain assumption (a StrideResult; its
+        work terms only with ``work``)."""
         ctrl = {n: values[n] for n in self.model.controls}
         return stride_result(self.model, self._observed(apex), values["theta_td"],
-                             self._predict_on, **ctrl)
+                             self._predict_on, work, **ctrl)
 
     def error(self, apex: Apex, values: dict) -> np.ndarray | None:
         """Relative apex error e(u) of the prediction, or None if the stride fails."""
@@ -170,7 +171,7 @@ class DeadbeatPlanner:
                 best = alt
                 note = f" (fallback: spare rule {self.spare!r} failed, all unknowns solved)"
         values, resid = best
-        res = self.predict(apex, values)
+        res = self.predict(apex, values, work=False)
         ok = res.ok and resid <= self.tol
         if res.ok:
             self._last = values
