@@ -29,6 +29,7 @@ Modules, bottom up:
 * :mod:`.inputs` argument validation shared by the wrappers;
 * :mod:`.api` validated wrappers, every-model entry points, parallel-or-serial launch;
 * :mod:`.ode` stance wrappers (:func:`.ode.stance`, :func:`.ode.batch_stance`);
+* :mod:`.inverse` the apex-map inverse's Gauss-Newton solve with its stride residual;
 * :mod:`.agreement` comparison harness against the scalar maps.
 """
 from .api import (

@@ -111,19 +111,25 @@ def _solve(prob, free, kind, tp, x0, lo, hi):
                 break
             stale = True
             continue
-        s = xn - x
-        ss = 0.0
-        for i in range(n):
-            ss += s[i] * s[i]
-        if ss > 0.0:  # Broyden's rank-one update
-            for j in range(2):
-                d = en[j] - e[j]
-                for i in range(n):
-                    d -= jac[j, i] * s[i]
-                for i in range(n):
-                    jac[j, i] += d * s[i] / ss
+        _broyden(jac, xn - x, en - e)
         x, e, fresh = xn, en, False
     return x, e
+
+
+@njit(cache=True, error_model="numpy")
+def _broyden(jac, s, de):
+    """Broyden's rank-one update of ``jac`` in place for the step ``s`` and the change
+    ``de`` of the residual: jac += (de - jac s) s^T / (s^T s)."""
+    ss = 0.0
+    for i in range(s.size):
+        ss += s[i] * s[i]
+    if ss > 0.0:
+        for j in range(2):
+            d = de[j]
+            for i in range(s.size):
+                d -= jac[j, i] * s[i]
+            for i in range(s.size):
+                jac[j, i] += d * s[i] / ss
 
 
 def _python_error(fun, free, kind, tp, x):
