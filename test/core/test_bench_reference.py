@@ -23,11 +23,11 @@ def bm():
                                        ("TD-SLIP", 1e-11)])
 def test_reference_agrees_with_the_model(bm, name, tol):
     model = bm.models()[name]
-    inp = bm.make_inputs(name, 4, seed=3)
+    inp = bm.make_inputs(name, 8, seed=3)
     ctrl = {k: v for k, v in inp.items() if k not in ("z", "ydot", "theta_td")}
     eng = batch_apex_map(model, inp["z"], inp["ydot"], inp["theta_td"], **ctrl)
     compared = 0
-    for i in range(4):
+    for i in range(8):
         apex, c = bm.row(inp, i)
         ref = bm.baseline_stride(name, model, apex, c, tol=bm.REF)  # the integrated ODE
         if name == "MD-SLIP":
@@ -39,4 +39,4 @@ def test_reference_agrees_with_the_model(bm, name, tol):
         if ref is not None:
             assert ref == pytest.approx(want, abs=tol)
             compared += 1
-    assert compared >= 3
+    assert compared >= 4
