@@ -43,7 +43,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mdslip_core.analysis.inverse import DEFAULT_BOUNDS, apex_error, solve_inverse
+from mdslip_core.analysis.inverse import DEFAULT_BOUNDS, ApexError, solve_inverse
 from mdslip_core.engine.api import encode_or_none, stride_result
 from mdslip_core.models.hopper import HopperModel, check_apex
 from mdslip_core.models.mdslip import MDSLIP
@@ -134,16 +134,19 @@ class DeadbeatPlanner:
     def _observed(self, apex: Apex) -> Apex:
         return apex if self.mode == "terrain" else Apex(apex.z, apex.ydot, 0.0)
 
-    def predict(self, apex: Apex, values: dict):
-        """Predicted stride under the planner's terrain assumption (a StrideResult)."""
+    def predict(self, apex: Apex, values: dict, work: bool = True):
+        """Predicted stride under the planner's terrain assumption (a StrideResult; its
+        work terms only with ``work``)."""
         ctrl = {n: values[n] for n in self.model.controls}
         return stride_result(self.model, self._observed(apex), values["theta_td"],
-                             self._predict_on, **ctrl)
+                             self._predict_on, work, **ctrl)
 
     def error(self, apex: Apex, values: dict) -> np.ndarray | None:
         """Relative apex error e(u) of the prediction, or None if the stride fails."""
-        return apex_error(self.model, self._observed(apex), self.target, values,
-                          self._predict_on)
+        return self._error_of(apex)(values)
+
+    def _error_of(self, apex: Apex) -> ApexError:
+        return ApexError(self.model, self._observed(apex), self.target, self._predict_on)
 
     # -- planning ------------------------------------------------------------
     def plan(self, apex: Apex) -> Plan:
@@ -168,7 +171,7 @@ class DeadbeatPlanner:
                 best = alt
                 note = f" (fallback: spare rule {self.spare!r} failed, all unknowns solved)"
         values, resid = best
-        res = self.predict(apex, values)
+        res = self.predict(apex, values, work=False)
         ok = res.ok and resid <= self.tol
         if res.ok:
             self._last = values
@@ -239,8 +242,7 @@ class DeadbeatPlanner:
     def solve(self, apex: Apex, start: dict, free, fixed):
         """Minimise |e(u)| over the unknowns named in ``free`` (others from ``fixed``, then
         ``start``), inside ``bounds``, starting at ``start``; returns (values, |e|)."""
-        return solve_inverse(lambda values: self.error(apex, values), start, free, fixed,
-                             self.bounds)
+        return solve_inverse(self._error_of(apex), start, free, fixed, self.bounds)
 
 
 def tracking_errors(apexes, target: Apex) -> dict:
