@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import json
 import os
-from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
@@ -19,10 +18,15 @@ from mdslip_core.analysis.contact import gait_friction
 from mdslip_core.analysis.torque_off import compare_torque_off
 from mdslip_core.campaigns.common import YDOT_RANGE, Z_RANGE
 from mdslip_core.campaigns.gaits import gait_controls
-from mdslip_core.cli.args import Formatter, bounded
-from mdslip_core.cli.commands.stability import _heat, _save
+from mdslip_core.cli.args import Formatter
+from mdslip_core.cli.commands.stability import (
+    _heat,
+    _pool_map,
+    _save,
+    common_options,
+    grid_size,
+)
 from mdslip_core.cli.plotting import pyplot
-from mdslip_core.cli.progress import bar
 from mdslip_core.models import PAPER_C, PAPER_K, paper_model
 from mdslip_core.state import Apex
 
@@ -37,11 +41,7 @@ def add_commands(sub) -> None:
                                    "the IC box: |T/N| at liftoff, where the leg force is zero "
                                    "but the hip torque is not, and whether N turns negative "
                                    "(a contact that would have to pull the toe).")
-    p.add_argument("--n", type=bounded(int, 2, 100), default=20, help="grid points per axis")
-    p.add_argument("--k", type=bounded(float, 1.0, 1e4), default=PAPER_K)
-    p.add_argument("--c", type=bounded(float, 0.0, 100.0), default=PAPER_C)
-    p.add_argument("--out", metavar="DIR", default=os.path.join("docs", "figures"))
-    p.add_argument("--progress", action="store_true", help="tqdm progress bar")
+    common_options(p, 20, 5)
     p.set_defaults(func=run_friction)
 
     p = sub.add_parser("torque-off", formatter_class=Formatter,
@@ -50,32 +50,34 @@ def add_commands(sub) -> None:
                                    "eq 43 gait against the torque-off model's gait at the same "
                                    "theta_td and its most stable gait, with max|lambda|, hip "
                                    "work and cost of transport.  About 15-30 s per apex.")
-    p.add_argument("--n", type=bounded(int, 1, 20), default=3, help="grid points per axis")
-    p.add_argument("--k", type=bounded(float, 1.0, 1e4), default=PAPER_K)
-    p.add_argument("--c", type=bounded(float, 0.0, 100.0), default=PAPER_C)
-    p.add_argument("--workers", type=bounded(int, 1, 256), default=os.cpu_count() or 1)
-    p.add_argument("--out", metavar="DIR", default=os.path.join("docs", "figures"))
-    p.add_argument("--progress", action="store_true", help="tqdm progress bar")
+    common_options(p, 3, 2)
     p.set_defaults(func=run_torque_off)
 
 
-def friction_grid(z, yd, k: float = PAPER_K, c: float = PAPER_C, progress: bool = False):
-    """{'eq43' | 'symmetric': {field: (len(z), len(yd)) array}} (nan where no gait)."""
+def _friction_row(job):
+    """{'eq43' | 'symmetric': {field: array over yd}} at apex height z."""
+    z, yd, k, c = job
     model = paper_model("MD-SLIP", k, c)
-    zz, yy = (a.ravel() for a in np.meshgrid(z, yd, indexing="ij"))
-    gait = gait_controls("MD-SLIP", zz, yy, k, c)
-    out = {g: {f: np.full(zz.size, np.nan) for f in FIELDS} for g in ("eq43", "symmetric")}
-    with bar(zz.size, desc="friction", enabled=progress) as pbar:
-        for i in range(zz.size):
-            apex = Apex(float(zz[i]), float(yy[i]))
-            cases = {"symmetric": (model.symmetric_theta_td(apex), 0.0, 0.0),
-                     "eq43": (gait["theta_td"][i], gait["C0"][i], gait["C1"][i])}
-            for name, (th, c0, c1) in cases.items():
-                d = gait_friction(model, apex, th, c0, c1) if np.isfinite(th) else None
-                for f in FIELDS if d is not None else ():
-                    out[name][f][i] = getattr(d, f)
-            pbar.update(1)
-    return {g: {f: v.reshape(len(z), len(yd)) for f, v in d.items()} for g, d in out.items()}
+    gait = gait_controls("MD-SLIP", np.full(len(yd), z), yd, k, c)
+    out = {g: {f: np.full(len(yd), np.nan) for f in FIELDS} for g in ("eq43", "symmetric")}
+    for i, v in enumerate(yd):
+        apex = Apex(float(z), float(v))
+        cases = {"symmetric": (model.symmetric_theta_td(apex), 0.0, 0.0),
+                 "eq43": (gait["theta_td"][i], gait["C0"][i], gait["C1"][i])}
+        for name, (th, c0, c1) in cases.items():
+            d = gait_friction(model, apex, th, c0, c1) if np.isfinite(th) else None
+            for f in FIELDS if d is not None else ():
+                out[name][f][i] = getattr(d, f)
+    return out
+
+
+def friction_grid(z, yd, k: float = PAPER_K, c: float = PAPER_C, workers: int = 1,
+                  progress: bool = False):
+    """{'eq43' | 'symmetric': {field: (len(z), len(yd)) array}} (nan where no gait); rows
+    of equal z run on ``workers`` processes."""
+    jobs = [(float(v), np.asarray(yd, float), k, c) for v in z]
+    rows = _pool_map(_friction_row, jobs, workers, "friction", progress)
+    return {g: {f: np.stack([r[g][f] for r in rows]) for f in FIELDS} for g in rows[0]}
 
 
 def summary(grid: dict) -> dict:
@@ -96,9 +98,9 @@ def summary(grid: dict) -> dict:
 
 
 def run_friction(args) -> int:
-    z = np.linspace(*Z_RANGE, args.n)
-    yd = np.linspace(*YDOT_RANGE, args.n)
-    grid = friction_grid(z, yd, args.k, args.c, args.progress)
+    z = np.linspace(*Z_RANGE, grid_size(args))
+    yd = np.linspace(*YDOT_RANGE, grid_size(args))
+    grid = friction_grid(z, yd, args.k, args.c, args.workers, args.progress)
     s = summary(grid)
     for name, row in s.items():
         p10, p50, p90 = row["mu_liftoff_p10_50_90"]
@@ -139,14 +141,10 @@ def _compare(job):
 
 def run_torque_off(args) -> int:
     (z0, z1), (y0, y1) = TORQUE_OFF_BOX
-    jobs = [(float(z), float(yd), args.k, args.c) for z in np.linspace(z0, z1, args.n)
-            for yd in np.linspace(y0, y1, args.n)]
-    with bar(len(jobs), desc="torque-off", enabled=args.progress) as pbar:
-        with ProcessPoolExecutor(min(args.workers, len(jobs))) as pool:
-            rows = []
-            for r in pool.map(_compare, jobs):
-                rows.append(r)
-                pbar.update(1)
+    n = grid_size(args)
+    jobs = [(float(z), float(yd), args.k, args.c) for z in np.linspace(z0, z1, n)
+            for yd in np.linspace(y0, y1, n)]
+    rows = _pool_map(_compare, jobs, args.workers, "torque-off", args.progress)
     print(f"{'z':>5s} {'ydot':>5s} | {'gait':14s} {'theta_td':>8s} {'C0':>8s} {'C1':>8s} "
           f"{'max|lam|':>8s} {'hip W':>7s} {'neg hip':>7s} {'CoT':>7s}")
     for (z, yd, _, _), r in zip(jobs, rows, strict=True):

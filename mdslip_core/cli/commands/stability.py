@@ -22,7 +22,7 @@ K_SWEEP = (15.0, 20.0, 30.0, 36.0, 50.0, 70.0, 100.0)
 DEFAULT_OUT = os.path.join("docs", "figures")
 
 
-def _common(p, n_default, n_quick):
+def common_options(p, n_default, n_quick):
     p.add_argument("--k", type=bounded(float, 1.0, 1e4), default=PAPER_K,
                    help="dimensionless leg stiffness")
     p.add_argument("--c", type=bounded(float, 0.0, 100.0), default=PAPER_C,
@@ -37,8 +37,13 @@ def _common(p, n_default, n_quick):
     p.set_defaults(n_default=n_default, n_quick=n_quick)
 
 
+def grid_size(args) -> int:
+    """Points per axis: ``--n``, else the command's quick or default size."""
+    return args.n or (args.n_quick if args.quick else args.n_default)
+
+
 def _grid(args):
-    n = args.n or (args.n_quick if args.quick else args.n_default)
+    n = grid_size(args)
     z = np.linspace(*Z_RANGE, n)
     yd = np.linspace(*YDOT_RANGE, n + 1)[1:]  # ydot = 0 has no forward gait
     return z, yd
@@ -53,7 +58,7 @@ def add_commands(sub) -> None:
     p.add_argument("--z", type=bounded(float, 0.0, 100.0), default=1.2, help="apex height")
     p.add_argument("--ydot", type=bounded(float, 0.0, 100.0), default=2.0, help="apex speed")
     p.add_argument("--model", choices=PAPER_MODELS + ("all",), default="all")
-    _common(p, 40, 10)
+    common_options(p, 40, 10)
     p.set_defaults(func=run_fixed_points)
 
     p = sub.add_parser("stability-map", formatter_class=Formatter,
@@ -68,7 +73,7 @@ def add_commands(sub) -> None:
     p.add_argument("--k-values", type=bounded(float, 1.0, 1e4), nargs="+", default=K_SWEEP)
     p.add_argument("--k-n", type=bounded(int, 2, 100), default=None,
                    help="grid per axis of the k sweep (default 8; 4 with --quick)")
-    _common(p, 20, 5)
+    common_options(p, 20, 5)
     p.set_defaults(func=run_stability_map)
 
     p = sub.add_parser("optimize", formatter_class=Formatter,
@@ -83,7 +88,7 @@ def add_commands(sub) -> None:
                    help="Fig 8 apex speed")
     p.add_argument("--span", type=bounded(float, 0.01, 1.0), default=SPAN,
                    help="theta_td range above the symmetric angle searched [rad]")
-    _common(p, 16, 5)
+    common_options(p, 16, 5)
     p.set_defaults(func=run_optimize)
 
 
