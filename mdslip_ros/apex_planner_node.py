@@ -101,7 +101,10 @@ class ApexPlanner(ManagedNode):
             return f"needs finite z and forward speed > 0, got {target}"
         if self.cfg["planner_mode"] == "fixed":
             return ""
-        plan = DeadbeatPlanner(self.model, target).plan(target)
+        try:
+            plan = DeadbeatPlanner(self.model, target).plan(target)
+        except ValueError as e:  # the core refuses the target (outside its range)
+            return str(e)
         exact = len(self.model.controls) >= 1
         if plan.predicted is None or (exact and not plan.ok):
             return (f"no periodic gait of {self.model_name} at z = "
@@ -164,12 +167,10 @@ class ApexPlanner(ManagedNode):
     def _on_apex(self, msg):
         if not self.active:
             return
-        ns = cv.from_stamp(msg.header.stamp)
-        if ns <= self.last_ns:
-            self.diag.bad_input(topics.APEX, ValueError(
-                f"stamp {ns} ns is not newer than {self.last_ns} ns"), "apex ignored, no plan")
-            return
         try:
+            ns = cv.from_stamp(msg.header.stamp)
+            if ns <= self.last_ns:
+                raise ValueError(f"stamp {ns} ns is not newer than {self.last_ns} ns")
             apex = cv.apex_from_msg(msg, self.p)
         except ValueError as e:
             self.diag.bad_input(topics.APEX, e, "apex ignored, no plan")
@@ -183,7 +184,11 @@ class ApexPlanner(ManagedNode):
         self._answer(apex, ns)
 
     def _answer(self, apex: Apex, ns: int):
-        theta, controls = self.plan(apex, ns)
+        try:
+            theta, controls = self.plan(apex, ns)
+        except ValueError as e:  # the core refuses the apex (outside its range)
+            self.diag.bad_input(topics.APEX, e, "apex ignored, no plan")
+            return
         self.pub.publish(cv.plan_msg(self.model_name, theta, controls, ns, self.p))
 
     def plan(self, apex: Apex, ns: int = 0):

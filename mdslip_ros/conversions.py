@@ -59,8 +59,18 @@ def _set_stamp(stamp: Time, ns: int):
     stamp.sec, stamp.nanosec = divmod(int(ns), 1_000_000_000)
 
 
+def checked_ns(sec: int, nanosec: int) -> int:
+    """Integer nanoseconds of a stamp; ValueError unless sec >= 0 and nanosec < 1e9 (a
+    normalised ROS time: any other stamp cannot be answered with the same stamp)."""
+    if sec < 0 or not 0 <= nanosec < 1_000_000_000:
+        raise ValueError(f"stamp must have sec >= 0 and nanosec in [0, 1e9), got sec {sec}, "
+                         f"nanosec {nanosec}")
+    return sec * 1_000_000_000 + nanosec
+
+
 def from_stamp(stamp: Time) -> int:
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+    """Integer nanoseconds of ``stamp`` (ValueError for a stamp :func:`checked_ns` refuses)."""
+    return checked_ns(int(stamp.sec), int(stamp.nanosec))
 
 
 def _finite(name: str, values) -> list[float]:
@@ -139,9 +149,9 @@ def decode_joint_state(data: bytes):
             if len(data) >= size and data[start:end] == block:
                 v = arrays(data, end)
                 if (v[0], v[1 + counts[0]], v[2 + counts[0] + counts[1]]) == counts:
-                    sec, nsec = _LE_STAMP(data, 4)
                     a, b = 1 + counts[0], 2 + counts[0] + counts[1]
-                    return (sec * 1_000_000_000 + nsec, names, v[1:a], v[a + 1:b], v[b + 1:])
+                    return (checked_ns(*_LE_STAMP(data, 4)), names, v[1:a], v[a + 1:b],
+                            v[b + 1:])
     out = _decode_joint_state(data)
     if data[:2] == b"\x00\x01":
         _remember_layout(data, out)
@@ -175,10 +185,7 @@ def _remember_layout(data: bytes, decoded):
 
 
 def _decode_joint_state(data: bytes):
-    try:
-        order = _ORDER[data[1]] if data[0] == 0 else None
-    except IndexError:
-        order = None
+    order = _ORDER.get(data[1]) if len(data) >= 2 and data[0] == 0 else None
     if order is None:
         raise ValueError(f"not a CDR-encoded message (header {bytes(data[:4]).hex()})")
     u32, stamp = _STRUCTS[order]
@@ -213,7 +220,7 @@ def _decode_joint_state(data: bytes):
         raise ValueError(f"malformed JointState bytes ({e})") from None
     if pos > len(data):
         raise ValueError("malformed JointState bytes (truncated)")
-    return sec * 1_000_000_000 + nsec, tuple(names), arrays[0], arrays[1], arrays[2]
+    return checked_ns(sec, nsec), tuple(names), arrays[0], arrays[1], arrays[2]
 
 
 def _layout(data: bytes) -> tuple[int, list[int]]:
@@ -376,13 +383,12 @@ def command_from_raw(data: bytes, p: RobotParams, names=topics.COMMAND_JOINTS):
 
 
 def stamp_of_raw(data: bytes) -> int:
-    """Header stamp [ns] of any serialized stamped message (header first), -1 if unreadable."""
+    """Header stamp [ns] of any serialized stamped message (header first), -1 if unreadable
+    or not a valid stamp (:func:`checked_ns`)."""
     try:
-        order = _ORDER[data[1]]
-        sec, nsec = _STRUCTS[order][1](data, 4)
-    except (KeyError, IndexError, struct.error):
+        return checked_ns(*_STRUCTS[_ORDER[data[1]]][1](data, 4))
+    except (KeyError, IndexError, struct.error, ValueError):
         return -1
-    return sec * 1_000_000_000 + nsec
 
 
 # leg state (JointState [leg, hip]) -------------------------------------------------------
@@ -457,9 +463,14 @@ def stream_values(cmd: Command, p: RobotParams) -> dict:
 
 
 def stream_value_from_msg(msg: Float64MultiArray, topic: str) -> float:
-    """The single finite value of a forward command stream message."""
+    """The single finite value of a forward command stream message (an empty layout, or
+    one describing that single entry)."""
     if len(msg.data) != 1:
         raise ValueError(f"{topic}: data needs 1 entry (one joint), got {len(msg.data)}")
+    dims = [d.size for d in msg.layout.dim]
+    if msg.layout.data_offset != 0 or (dims and math.prod(dims) != 1):
+        raise ValueError(f"{topic}: layout must describe 1 entry at offset 0, got sizes "
+                         f"{dims}, data_offset {msg.layout.data_offset}")
     return _finite(f"{topic}.data", msg.data)[0]
 
 
@@ -520,14 +531,23 @@ def profile_msg(y, z, ns: int, p: RobotParams) -> Path:
     return msg
 
 
+#: terrain profile limits [m]: coordinates within +-PROFILE_LIMIT, samples at least
+#: PROFILE_MIN_SPACING apart (the plant's touchdown search steps by the sample spacing)
+PROFILE_LIMIT, PROFILE_MIN_SPACING = 1e6, 1e-6
+
+
 def profile_from_msg(msg: Path, p: RobotParams) -> tuple[np.ndarray, np.ndarray]:
-    """Dimensionless (y, z) samples of a TERRAIN_PROFILE message (y strictly increasing)."""
+    """Dimensionless (y, z) samples of a TERRAIN_PROFILE message (y increasing by at least
+    PROFILE_MIN_SPACING, every coordinate within +-PROFILE_LIMIT)."""
     if len(msg.poses) < 2:
         raise ValueError(f"terrain profile needs >= 2 poses, got {len(msg.poses)}")
     y = np.array(_finite("profile x", (q.pose.position.x for q in msg.poses)))
     z = np.array(_finite("profile z", (q.pose.position.z for q in msg.poses)))
-    if np.any(np.diff(y) <= 0.0):
-        raise ValueError("terrain profile: pose x must be strictly increasing")
+    if np.any(np.abs(y) > PROFILE_LIMIT) or np.any(np.abs(z) > PROFILE_LIMIT):
+        raise ValueError(f"terrain profile: pose x and z must be within +-{PROFILE_LIMIT:g} m")
+    if np.any(np.diff(y) < PROFILE_MIN_SPACING):
+        raise ValueError("terrain profile: pose x must increase by at least "
+                         f"{PROFILE_MIN_SPACING:g} m from pose to pose")
     return core(y, "length", p), core(z, "length", p)
 
 

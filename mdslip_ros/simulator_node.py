@@ -264,8 +264,12 @@ class Simulator(ManagedNode):
         self.cmd_ns = self.now_ns()
 
     def _on_plan(self, msg):
-        if (self.active and self.awaiting is not None
-                and cv.from_stamp(msg.header.stamp) == self.awaiting[0]):
+        try:
+            ns = cv.from_stamp(msg.header.stamp)
+        except ValueError as e:
+            self.diag.bad_input(topics.PLAN, e, "plan ignored")
+            return
+        if self.active and self.awaiting is not None and ns == self.awaiting[0]:
             self.answer["plan"] = True
             self._maybe_advance()
 

@@ -72,16 +72,28 @@ class Trail(Node):
 
     def _odom(self, m):
         t, tw = m.pose.pose.position, m.twist.twist.linear
-        self.path.append((cv.from_stamp(m.header.stamp), t.x, t.z, tw.x, tw.z))
+        try:
+            self.path.append((cv.from_stamp(m.header.stamp), t.x, t.z, tw.x, tw.z))
+        except ValueError as e:
+            self._skip(topics.ODOM, e)
 
     def _touchdown(self, raw):
-        ns, names, position, _, _ = cv.decode_joint_state(raw)
+        try:
+            ns, names, position, _, _ = cv.decode_joint_state(raw)
+        except ValueError as e:
+            self._skip(topics.TOUCHDOWN, e)
+            return
         by = dict(zip(names, position, strict=False))
         if self.path and topics.LEG_JOINT in by and topics.HIP_JOINT in by:
             self.touchdowns.append((ns, self.path[-1], by[topics.LEG_JOINT], by[topics.HIP_JOINT]))
 
     def _profile(self, m):
         self.profile = [(q.pose.position.x, q.pose.position.z) for q in m.poses]
+
+    def _skip(self, topic: str, error: Exception):
+        """A message the plots cannot use: logged and left out of the plots."""
+        self.get_logger().warning(f"bad_input: ignored a message on {topic}: {error}",
+                                  throttle_duration_sec=1.0)
 
     def toes(self, gravity: float) -> list[tuple[float, float]]:
         """(x, z) of the toe at each touchdown [m]: the last body state before it carried

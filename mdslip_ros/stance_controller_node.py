@@ -154,6 +154,10 @@ class StanceController(ManagedNode):
             error = None
         except ValueError as e:
             ns, x, error = cv.stamp_of_raw(raw), None, e
+        if ns < 0:
+            self.diag.bad_input(topic, error, "message dropped, no answer (no valid stamp to "
+                                "answer with)")
+            return None
         if ns < self.last_ns:
             self.diag.bad_input(topic, ValueError(f"stamp {ns} ns is older than {self.last_ns} "
                                                   "ns"), "message dropped, no answer")
@@ -215,7 +219,11 @@ class StanceController(ManagedNode):
         flight.  A late plan for the apex before this stance only updates the next stride."""
         if not self.active:
             return
-        ns = cv.from_stamp(msg.header.stamp)
+        try:
+            ns = cv.from_stamp(msg.header.stamp)
+        except ValueError as e:
+            self.diag.bad_input(topics.PLAN, e, "plan ignored, no answer")
+            return
         try:
             self.theta_td, self.controls = cv.plan_from_msg(msg, self.model_name, self.p)
         except ValueError as e:

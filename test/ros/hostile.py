@@ -1,0 +1,478 @@
+"""Hostile messages for the nodes' subscriptions (hypothesis strategies) and a harness that
+feeds them to real, active nodes and checks the issue-12 property.
+
+Property, per message: the node's callback does not raise (the executor would kill the
+node), every message the oracle calls bad gets a diagnostic (``bad_input`` and the like
+on /diagnostics) and, if it is answered, a safe answer (no torque), and every message any
+node publishes holds finite numbers only.
+
+:class:`Capture` records every publication (``Publisher.publish`` and the nodes' raw
+publish) while installed; :class:`Harness` calls a node's real subscription callback for a
+topic (``node.subscriptions``) directly, so the same code serves the hypothesis tests
+(``test_node_fuzz.py``) and the benchmark (``benchmarks/fuzz_nodes.py``).
+"""
+from __future__ import annotations
+
+import array
+import collections
+import contextlib
+import math
+import struct
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from unittest import mock
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+from hypothesis import strategies as st
+from nav_msgs.msg import Odometry, Path
+from rclpy.publisher import Publisher
+from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool, Float64MultiArray, MultiArrayDimension
+
+from mdslip_ros import topics
+from mdslip_ros.managed import ManagedNode
+
+NAN, INF = math.nan, math.inf
+SPECIAL = [0.0, -0.0, 5e-324, -5e-324, 1e-310, 1e308, -1e308, NAN, INF, -INF]
+INT32, UINT32 = (-2**31, 2**31 - 1), (0, 2**32 - 1)
+
+
+# -- values ------------------------------------------------------------------------------------
+def hostile(lo: float, hi: float):
+    """Floats of [lo, hi] (plausible) mixed with the special values and any float."""
+    return st.one_of(st.floats(lo, hi), st.sampled_from(SPECIAL),
+                     st.floats(allow_nan=True, allow_infinity=True, allow_subnormal=True))
+
+
+def stamps(current=None):
+    """(sec, nanosec) stamps: plausible, ``current()`` (a stamp the node waits for), or any
+    int32/uint32 pair (negative, huge, nanosec >= 1e9)."""
+    plausible = st.tuples(st.integers(0, 1000), st.integers(0, 999_999_999))
+    anything = st.tuples(st.integers(*INT32), st.integers(*UINT32))
+    options = [plausible, anything, st.sampled_from([(0, 0), (INT32[1], UINT32[1]),
+                                                     (INT32[0], 0), (-1, 999_999_999)])]
+    if current is not None:
+        options.append(st.just("current"))
+    return st.one_of(*options)
+
+
+def set_stamp(msg, stamp, current=None):
+    """Put ``stamp`` ((sec, nanosec) or ``"current"``) in ``msg.header.stamp``."""
+    if stamp == "current":
+        ns = current()
+        stamp = divmod(ns, 1_000_000_000) if ns is not None and 0 <= ns < 2**62 else (0, 0)
+        stamp = stamp if stamp[0] <= INT32[1] else (0, 0)
+    msg.header.stamp = Time(sec=stamp[0], nanosec=stamp[1])
+    return msg
+
+
+def _names(good: tuple[str, ...]):
+    """Joint names: wrong, missing, duplicated, reordered, with extra joints, any text."""
+    pool = [*good, "knee", "", "leg ", "hip\x00", "é"]
+    return st.one_of(st.permutations([*good, "knee"]), st.lists(st.sampled_from(pool), max_size=4),
+                     st.lists(st.text(max_size=6), max_size=3))
+
+
+#: how a plausible JointState is spoiled: names, one array's length, values, stamp, frame
+_SPOILERS = ("names", "length", "values", "stamp", "frame")
+
+
+@st.composite
+def joint_states(draw, good: tuple[str, ...], box=(-3.0, 3.0), current=None):
+    """A plausible JointState (names ``good``, values in ``box``, stamp ``current()`` if
+    given) with up to three of :data:`_SPOILERS` applied."""
+    spoil = draw(st.sets(st.sampled_from(_SPOILERS), max_size=3))
+    names = draw(_names(good)) if "names" in spoil else list(good)
+    value = hostile(*box) if "values" in spoil else st.floats(*box)
+    arrays = [draw(st.lists(value, min_size=len(names), max_size=len(names)))
+              for _ in range(3)]
+    if "length" in spoil:
+        arrays[draw(st.integers(0, 2))] = draw(st.lists(value, max_size=5))
+    msg = JointState(name=names, position=arrays[0], velocity=arrays[1], effort=arrays[2])
+    msg.header.frame_id = draw(st.text(max_size=300)) if "frame" in spoil else "base_link"
+    stamp = draw(stamps()) if "stamp" in spoil or current is None else "current"
+    return set_stamp(msg, stamp, current)
+
+
+def mutate_bytes(data: bytes):
+    """Truncations, overwritten bytes, a huge u32 length/count, or the wrong byte order."""
+    n = len(data)
+    return st.one_of(
+        st.integers(0, max(n - 1, 0)).map(lambda i: data[:i]),
+        st.tuples(st.integers(0, max(n - 1, 0)), st.binary(min_size=1, max_size=8)).map(
+            lambda a: data[:a[0]] + a[1] + data[a[0] + len(a[1]):]),
+        st.tuples(st.integers(0, max(n - 4, 0)), st.sampled_from(
+            [0xFFFFFFFF, 0x7FFFFFFF, 10001, 0x10000])).map(
+            lambda a: data[:a[0]] + struct.pack("<I", a[1]) + data[a[0] + 4:]),
+        st.just(b"\x00\x00" + data[2:]), st.just(data + b"\x00" * 7))
+
+
+def raw_joint_states(good: tuple[str, ...], box=(-3.0, 3.0), current=None):
+    """Serialized JointStates: well formed, mutated, or arbitrary bytes."""
+    valid = joint_states(good, box, current).map(lambda m: bytes(serialize_message(m)))
+    return st.one_of(valid, valid, valid.flatmap(mutate_bytes), st.binary(max_size=120))
+
+
+@st.composite
+def odometries(draw, current=None):
+    msg = Odometry()
+    msg.pose.pose.position.x = draw(hostile(-10.0, 10.0))
+    msg.pose.pose.position.z = draw(hostile(0.0, 3.0))
+    msg.twist.twist.linear.x = draw(hostile(-1.0, 8.0))
+    msg.twist.twist.linear.z = draw(hostile(-1.0, 1.0))
+    return set_stamp(msg, draw(stamps(current)), current)
+
+
+@st.composite
+def paths(draw):
+    """Terrain profiles: too short, unsorted, hostile heights, or plausible."""
+    xs = draw(st.lists(hostile(-5.0, 50.0), max_size=6))
+    if draw(st.booleans()):
+        xs = sorted(x for x in xs if not math.isnan(x))
+    msg = Path()
+    for x in xs:
+        pose = PoseStamped()
+        pose.pose.position.x, pose.pose.position.z = x, draw(hostile(-0.5, 0.5))
+        msg.poses.append(pose)
+    return msg
+
+
+@st.composite
+def multi_arrays(draw):
+    """Float64MultiArray commands of any length and layout."""
+    msg = Float64MultiArray(data=draw(st.lists(hostile(-2.0, 2.0), max_size=3)))
+    dims = st.builds(MultiArrayDimension, label=st.text(max_size=5),
+                     size=st.integers(*UINT32), stride=st.integers(*UINT32))
+    msg.layout.dim = draw(st.one_of(st.just([]), st.just(
+        [MultiArrayDimension(label="joints", size=1, stride=1)]), st.lists(dims, max_size=2)))
+    msg.layout.data_offset = draw(st.one_of(st.just(0), st.integers(*UINT32)))
+    return msg
+
+
+# -- oracle: is a message bad? -----------------------------------------------------------------
+def _stamp_bad(stamp) -> bool:
+    return stamp.nanosec >= 1_000_000_000
+
+
+def joint_state_bad(msg: JointState, names, fields) -> bool:
+    """Bad: a needed joint missing or repeated, an array not one per name, a needed value
+    not finite, or a stamp with nanosec >= 1e9."""
+    got = list(msg.name)
+    if _stamp_bad(msg.header.stamp) or any(got.count(n) != 1 for n in names):
+        return True
+    for f in fields:
+        values = getattr(msg, f)
+        if len(values) != len(got) or not all(math.isfinite(values[got.index(n)])
+                                              for n in names):
+            return True
+    return False
+
+
+def raw_bad(data: bytes, names, fields, check=None) -> bool:
+    """Bad bytes: not a JointState rclpy can read, or a bad JointState (``check`` adds
+    node-specific rules to :func:`joint_state_bad`)."""
+    try:
+        msg = deserialize_message(data, JointState)
+    except Exception:  # noqa: BLE001 - whatever rclpy refuses is bad
+        return True
+    return joint_state_bad(msg, names, fields) or bool(check and check(msg))
+
+
+def leg_length_bad(msg: JointState) -> bool:
+    return not msg.position[list(msg.name).index(topics.LEG_JOINT)] > 0.0
+
+
+def odom_bad(msg: Odometry) -> bool:
+    v = (msg.pose.pose.position.x, msg.pose.pose.position.z, msg.twist.twist.linear.x)
+    return _stamp_bad(msg.header.stamp) or not all(map(math.isfinite, v))
+
+
+def path_bad(msg: Path) -> bool:
+    """Bad: < 2 poses, a coordinate not finite or beyond 1e6 m, samples < 1e-6 m apart."""
+    x = [q.pose.position.x for q in msg.poses]
+    z = [q.pose.position.z for q in msg.poses]
+    return (len(x) < 2 or not all(math.isfinite(v) and abs(v) <= 1e6 for v in x + z)
+            or any(b - a < 1e-6 for a, b in zip(x, x[1:], strict=False)))
+
+
+def multi_array_bad(msg: Float64MultiArray) -> bool:
+    dims = msg.layout.dim
+    return (len(msg.data) != 1 or not math.isfinite(msg.data[0]) or msg.layout.data_offset != 0
+            or math.prod(d.size for d in dims) != 1)
+
+
+# -- capture and finiteness --------------------------------------------------------------------
+def non_finite(msg, path: str = "") -> list[str]:
+    """Paths of the float fields of ``msg`` (recursively) that are not finite."""
+    if isinstance(msg, float):
+        return [] if math.isfinite(msg) else [path]
+    if isinstance(msg, (list, tuple, array.array, np.ndarray)):
+        return [p for i, v in enumerate(msg) for p in non_finite(v, f"{path}[{i}]")]
+    if hasattr(msg, "get_fields_and_field_types"):
+        return [p for f in msg.get_fields_and_field_types()
+                for p in non_finite(getattr(msg, f), f"{path}.{f}")]
+    return []
+
+
+@dataclass
+class Output:
+    topic: str
+    msg: object
+
+
+@dataclass
+class Capture:
+    """Every message published while :meth:`installed` (raw bytes deserialized)."""
+
+    outputs: list = field(default_factory=list)
+
+    def record(self, pub, msg):
+        if isinstance(msg, (bytes, bytearray, memoryview)):
+            try:
+                msg = deserialize_message(bytes(msg), pub.msg_type)
+            except Exception:  # noqa: BLE001 - hostile bytes a test peer published: kept raw
+                msg = bytes(msg)
+        self.outputs.append(Output(pub.topic_name, msg))
+
+    @contextlib.contextmanager
+    def installed(self):
+        """Patch ``Publisher.publish`` and ``ManagedNode.raw_publish`` (nodes created inside
+        the block publish raw through the capture too)."""
+        publish, raw_publish = Publisher.publish, ManagedNode.raw_publish
+        capture = self
+
+        def recording_publish(pub, msg):
+            capture.record(pub, msg)
+            return publish(pub, msg)
+
+        def recording_raw(pub):
+            send = raw_publish(pub)
+
+            def publish_raw(data):
+                capture.record(pub, data)
+                return send(data)
+            return publish_raw
+        with mock.patch.object(Publisher, "publish", recording_publish), \
+                mock.patch.object(ManagedNode, "raw_publish", staticmethod(recording_raw)):
+            yield self
+
+
+# -- the harness -------------------------------------------------------------------------------
+@dataclass
+class Result:
+    """What one message caused: the answers on the node's answer topics, the diagnostic
+    statuses (heartbeats excluded), and the non-finite fields of every output."""
+
+    answers: list
+    diagnostics: list
+    non_finite: list
+
+
+@dataclass
+class Stats:
+    """Counts of a fuzz campaign (per topic and in total)."""
+
+    messages: collections.Counter = field(default_factory=collections.Counter)
+    bad: collections.Counter = field(default_factory=collections.Counter)
+    answers: collections.Counter = field(default_factory=collections.Counter)
+    diagnostics: collections.Counter = field(default_factory=collections.Counter)
+    deaths: collections.Counter = field(default_factory=collections.Counter)
+    non_finite: collections.Counter = field(default_factory=collections.Counter)
+    violations: list = field(default_factory=list)
+
+
+class Harness:
+    """Calls the real subscription callbacks of active nodes and checks each result."""
+
+    def __init__(self, capture: Capture, stats: Stats | None = None, strict: bool = True):
+        self.capture = capture
+        self.stats = stats or Stats()
+        self.strict = strict  # raise AssertionError on a violation (else only count it)
+
+    def _violation(self, key: str, problem: str, msg):
+        self.stats.violations.append((key, problem, msg))
+        if self.strict:
+            raise AssertionError(f"{key}: {problem} for {msg!r}")
+
+    def callback(self, node, topic: str):
+        """The callback of ``node``'s subscription on ``topic`` (relative name)."""
+        name = node.resolve_topic_name(topic)
+        (sub,) = [s for s in node.subscriptions if s.topic_name == name]
+        return sub.callback
+
+    def send(self, node, topic: str, msg, answer_topics=(), bad: bool = False) -> Result:
+        """Deliver ``msg`` to ``node``'s ``topic`` callback; count and return the result.
+        An exception escaping the callback is a node death."""
+        key = f"{node.get_name()}:{topic}"
+        st_ = self.stats
+        st_.messages[key] += 1
+        st_.bad[key] += bad
+        start = len(self.capture.outputs)
+        try:
+            self.callback(node, topic)(msg)
+        except Exception as e:  # noqa: BLE001 - any exception kills the node in the executor
+            st_.deaths[key] += 1
+            self._violation(key, f"callback raised {type(e).__name__}: {e}", msg)
+        new = self.capture.outputs[start:]
+        answers = [o.msg for o in new if o.topic in
+                   {node.resolve_topic_name(t) for t in answer_topics}]
+        diags = [s for o in new if isinstance(o.msg, DiagnosticArray) for s in o.msg.status
+                 if not s.name.endswith(": status")]
+        bad_fields = [f"{o.topic}{p}" for o in new for p in non_finite(o.msg)]
+        st_.answers[key] += bool(answers)
+        st_.diagnostics[key] += bool(diags)
+        st_.non_finite[key] += bool(bad_fields)
+        return Result(answers, diags, bad_fields)
+
+    def check(self, node, target: Target, msg) -> Result:
+        """:meth:`send`, then the property: finite outputs; a bad message gets a diagnostic
+        and, if answered, a safe answer (``target.safe(node, answers)``)."""
+        bad = target.bad(node, msg)
+        res = self.send(node, target.topic, msg, target.answers, bad)
+        problems = list(res.non_finite and [f"non-finite outputs {res.non_finite}"])
+        if bad and not res.diagnostics:
+            problems.append("bad message without a diagnostic")
+        if bad and res.answers and target.safe and not target.safe(node, res.answers):
+            problems.append(f"bad message answered unsafely: {res.answers}")
+        if problems:
+            self._violation(f"{node.get_name()}:{target.topic}", "; ".join(problems), msg)
+        return res
+
+
+def commands_safe(node, answers) -> bool:
+    """Controller: every leg command it answered with has zero hip torque."""
+    return all(list(a.effort)[list(a.name).index(topics.HIP_JOINT)] == 0.0 for a in answers)
+
+
+def plant_safe(node, answers) -> bool:
+    """Simulator: the command the plant advanced with has zero hip torque."""
+    return node.plant.cmd.tau == 0.0
+
+
+# -- the targets: one per subscription of the nodes --------------------------------------------
+@dataclass(frozen=True)
+class Target:
+    """A subscription under fuzz: ``messages(node)`` is the strategy, ``bad(node, msg)`` the
+    oracle, ``answers`` the topics that answer it, ``safe`` the check of a bad answer."""
+
+    node: str
+    topic: str
+    messages: Callable
+    bad: Callable
+    answers: tuple = ()
+    safe: Callable | None = None
+
+    @property
+    def id(self) -> str:
+        return f"{self.node}:{self.topic}"
+
+
+def _newer(node):
+    """A stamp just after the newest one the node answered (so it is answered)."""
+    return lambda: max(node.last_ns, 0) + 1_000_000
+
+
+def _awaited(sim):
+    return lambda: sim.awaiting[0] if sim.awaiting else None
+
+
+STATE_FIELDS = ("position", "velocity")
+SIM_SAMPLES = (topics.LEG_STATE, topics.TOUCHDOWN, topics.LIFTOFF, topics.APEX)
+_plan_fields = topics.PLAN_FIELDS["MDSLIP"]
+
+
+def _leg_states(node):
+    return raw_joint_states(topics.STATE_JOINTS, (-3.0, 3.0), _newer(node))
+
+
+def _leg_bad(node, data):
+    return raw_bad(data, topics.STATE_JOINTS, STATE_FIELDS, leg_length_bad)
+
+
+def _plan_bad(node, msg):
+    return joint_state_bad(msg, _plan_fields, ("position",)) or not (
+        -math.pi / 2 < msg.position[list(msg.name).index("theta_td")] < math.pi / 2)
+
+
+def _apex_bad(node, msg):
+    ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+    return odom_bad(msg) or ns <= node.last_ns
+
+
+def _command_bad(node, data):
+    return raw_bad(data, topics.COMMAND_JOINTS, ("position", "effort"))
+
+
+def _never(node, msg):
+    return False
+
+
+TARGETS = (
+    *(Target("controller", t, _leg_states, _leg_bad, (topics.LEG_COMMAND,), commands_safe)
+      for t in (topics.LEG_STATE, topics.TOUCHDOWN, topics.LIFTOFF)),
+    Target("controller", topics.PLAN, lambda n: joint_states(
+        _plan_fields, (-1.0, 1.0), _newer(n)), _plan_bad, (topics.LEG_COMMAND,),
+        commands_safe),
+    Target("controller", topics.ESTOP, lambda n: st.builds(Bool, data=st.booleans()), _never,
+           (topics.LEG_COMMAND,)),
+    Target("planner", topics.APEX, lambda n: odometries(_newer(n)), _apex_bad,
+           (topics.PLAN,)),
+    Target("planner", topics.TARGET_APEX, lambda n: odometries(), lambda n, m: odom_bad(m)),
+    Target("planner", topics.TERRAIN_PROFILE, lambda n: paths(), lambda n, m: path_bad(m)),
+    Target("simulator", topics.LEG_COMMAND, lambda n: raw_joint_states(
+        topics.COMMAND_JOINTS, (-0.1, 0.1), _awaited(n)), _command_bad, SIM_SAMPLES,
+        plant_safe),
+    Target("simulator", topics.PLAN, lambda n: joint_states(
+        _plan_fields, (-1.0, 1.0), _awaited(n)), _never, SIM_SAMPLES),
+    Target("simulator", topics.TERRAIN_PROFILE, lambda n: paths(), lambda n, m: path_bad(m)),
+    Target("simulator", topics.ESTOP, lambda n: st.builds(Bool, data=st.booleans()), _never),
+    *(Target("streams", t, lambda n: multi_arrays(), lambda n, m: multi_array_bad(m))
+      for t in topics.CONTROLLER_COMMANDS),
+    # the stack's plot listener: bad messages are logged and left out of the plots
+    Target("trail", topics.ODOM, lambda n: odometries(), _never),
+    Target("trail", topics.TOUCHDOWN, lambda n: raw_joint_states(topics.STATE_JOINTS), _never),
+    Target("trail", topics.TERRAIN_PROFILE, lambda n: paths(), _never),
+)
+
+
+def _node_factories(context) -> dict:
+    from rclpy.parameter import Parameter
+
+    from mdslip_ros.apex_planner_node import ApexPlanner
+    from mdslip_ros.simulator_node import Simulator
+    from mdslip_ros.stack import Trail
+    from mdslip_ros.stance_controller_node import StanceController
+    quick = Parameter("terrain_timeout", value=0.0)
+    return {
+        "controller": lambda: StanceController(context=context),
+        "planner": lambda: ApexPlanner(context=context),
+        "simulator": lambda: Simulator(context=context, parameter_overrides=[quick]),
+        "streams": lambda: Simulator("streams_simulator", context=context, parameter_overrides=[
+            quick, Parameter("real_time_factor", value=1.0),
+            Parameter("command_source", value="ros2_control")]),
+        "trail": lambda: Trail(context=context),
+    }
+
+
+NODES = ("controller", "planner", "simulator", "streams", "trail")
+
+
+@contextlib.contextmanager
+def fleet(context, names=NODES):
+    """The nodes ``names`` (of :data:`NODES`), configured and active, in ``context``: the
+    controller, the planner, a lockstep simulator (started), a real-time simulator on the
+    ros2_control streams (``streams``) and the stack's plot listener (``trail``)."""
+    factories, nodes = _node_factories(context), {}
+    try:
+        for name in names:
+            nodes[name] = factories[name]()
+            if hasattr(nodes[name], "_start"):
+                nodes[name]._start()
+        yield nodes
+    finally:
+        for node in nodes.values():
+            node.destroy_node()

@@ -1,0 +1,197 @@
+"""Issue 12, the ROS part: the nodes' subscription callbacks under hostile messages
+(hypothesis; the long campaign is ``benchmarks/fuzz_nodes.py``).
+
+Property (test/ros/hostile.py): no callback raises (the executor would kill the node),
+every bad message gets a diagnostic on /diagnostics (and a log line) and, if answered, a
+safe answer, and every published message holds finite numbers only."""
+import struct
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+hypothesis = pytest.importorskip("hypothesis")
+pytestmark = pytest.mark.ros
+
+import hostile  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from geometry_msgs.msg import PoseStamped  # noqa: E402
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+from nav_msgs.msg import Odometry, Path  # noqa: E402
+from rclpy.experimental import EventsExecutor  # noqa: E402
+from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
+from ros_procs import spin_until  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout  # noqa: E402
+
+from mdslip_ros import conversions as cv  # noqa: E402
+from mdslip_ros import topics  # noqa: E402
+
+FUZZ = settings(max_examples=150, deadline=None, derandomize=True, database=None,
+                suppress_health_check=list(HealthCheck))
+
+
+@pytest.fixture
+def fuzzed(ctx, request):
+    """(harness, node, its targets) for the node named by the test's parameter."""
+    name = request.param
+    capture = hostile.Capture()
+    with capture.installed(), hostile.fleet(ctx, (name,)) as nodes:
+        yield (hostile.Harness(capture), nodes[name],
+               [t for t in hostile.TARGETS if t.node == name])
+
+
+@pytest.mark.parametrize("fuzzed", hostile.NODES, indirect=True)
+def test_node_callbacks_survive_hostile_messages(fuzzed):
+    """Each example: one hostile message on one of the node's subscriptions, delivered to
+    the node's real callback (the node keeps its state from example to example)."""
+    harness, node, targets = fuzzed
+
+    @FUZZ
+    @given(st.data())
+    def one_message(data):
+        target = data.draw(st.sampled_from(targets))
+        harness.check(node, target, data.draw(target.messages(node)))
+    one_message()
+    assert sum(harness.stats.messages.values()) >= FUZZ.max_examples
+
+
+# -- the raw decoder -------------------------------------------------------------------------
+@settings(FUZZ, max_examples=400)
+@given(hostile.raw_joint_states(topics.STATE_JOINTS))
+def test_decode_joint_state_rejects_what_it_cannot_read(data):
+    """Truncated, garbage, huge-count bytes: decode_joint_state raises ValueError or returns
+    what rclpy reads from the same bytes (a message with a valid stamp)."""
+    try:
+        ns, names, position, velocity, effort = cv.decode_joint_state(data)
+    except ValueError:
+        return
+    msg = deserialize_message(data, JointState)
+    assert ns == cv.from_stamp(msg.header.stamp)
+    assert list(names) == list(msg.name)
+    for got, want in ((position, msg.position), (velocity, msg.velocity),
+                      (effort, msg.effort)):
+        assert [struct.pack("<d", v) for v in got] == [struct.pack("<d", v) for v in want]
+
+
+# -- the bugs the fuzz found (each killed its node before the fix) -----------------------------
+def _joint_state(names, values, sec=1, nanosec=0) -> JointState:
+    msg = JointState(name=list(names), position=list(values), velocity=[0.0] * len(values),
+                     effort=[0.0] * len(values))
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+    return msg
+
+
+def _path(xs) -> Path:
+    msg = Path()
+    for x in xs:
+        pose = PoseStamped()
+        pose.pose.position.x = x
+        msg.poses.append(pose)
+    return msg
+
+
+def _apex(z, xdot, sec=1) -> Odometry:
+    msg = Odometry()
+    msg.pose.pose.position.z, msg.twist.twist.linear.x = z, xdot
+    msg.header.stamp.sec = sec
+    return msg
+
+
+_MAX_STAMP = dict(sec=2**31 - 1, nanosec=2**32 - 1)
+REGRESSIONS = {
+    # stamp nanosec >= 1e9: the answer's stamp overflowed int32 (struct.error)
+    "leg_state_unnormalised_stamp": ("controller", topics.LEG_STATE, bytes(serialize_message(
+        _joint_state(topics.STATE_JOINTS, (1.0, 0.1), **_MAX_STAMP)))),
+    "touchdown_unnormalised_stamp": ("controller", topics.TOUCHDOWN, bytes(serialize_message(
+        _joint_state(topics.STATE_JOINTS, (1.0, 0.1), **_MAX_STAMP)))),
+    "plan_unnormalised_stamp": ("controller", topics.PLAN, _joint_state(
+        topics.PLAN_FIELDS["MDSLIP"], (0.2, 0.0, 0.0), **_MAX_STAMP)),
+    # encapsulation byte 0x11: KeyError in the decoder
+    "leg_state_unknown_encapsulation": ("controller", topics.LIFTOFF, b"\x00\x11" + bytes(
+        serialize_message(_joint_state(topics.STATE_JOINTS, (1.0, 0.1))))[2:]),
+    # apex / target beyond the core's range: the core's ValueError escaped the callback
+    "apex_beyond_the_core_range": ("planner", topics.APEX, _apex(1e5, 1e5)),
+    "target_beyond_the_core_range": ("planner", topics.TARGET_APEX, _apex(1e300, 1.0)),
+    # a profile with subnormal spacing: the plant's touchdown search wanted 23 GiB
+    "profile_subnormal_spacing": ("simulator", topics.TERRAIN_PROFILE, _path((0.0, 5e-324))),
+    # a stream whose layout describes 3 entries: was applied as one
+    "stream_wrong_layout": ("streams", topics.HIP_EFFORT_COMMANDS, Float64MultiArray(
+        data=[1.0], layout=MultiArrayLayout(dim=[MultiArrayDimension(size=3, stride=3)]))),
+    # garbage on the stack's plot listener: ValueError escaped (the stack died)
+    "trail_garbage_touchdown": ("trail", topics.TOUCHDOWN, b"\x00\x01\x00\x00garbage"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(REGRESSIONS))
+def test_fuzz_finds_are_handled(ctx, case):
+    name, topic, msg = REGRESSIONS[case]
+    (target,) = [t for t in hostile.TARGETS if (t.node, t.topic) == (name, topic)]
+    capture = hostile.Capture()
+    with capture.installed(), hostile.fleet(ctx, (name,)) as nodes:
+        res = hostile.Harness(capture).check(nodes[name], target, msg)
+    if name != "trail":
+        assert res.diagnostics
+        assert all(s.name.endswith("/bad_input") for s in res.diagnostics), res.diagnostics
+
+
+# -- through real DDS topics -----------------------------------------------------------------
+class Peer(rclpy.node.Node):
+    """Publishes raw bytes on the controller's leg-state topic and counts what comes back."""
+
+    def __init__(self, context):
+        super().__init__("fuzz_peer", context=context)
+        self.pub = self.create_publisher(JointState, topics.LEG_STATE, topics.qos(topics.LEG_STATE))
+        self.commands, self.reports = [], []
+        self.create_subscription(JointState, topics.LEG_COMMAND, self.commands.append,
+                                 topics.qos(topics.LEG_COMMAND))
+        self.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._diag,
+                                 topics.qos(topics.DIAGNOSTICS))
+
+    def _diag(self, msg):
+        self.reports.extend(s for s in msg.status if s.name == "stance_controller/bad_input")
+
+
+def test_hostile_leg_states_through_dds_get_an_answer_or_a_diagnostic(ctx, capfd):
+    """Hostile bytes published on hopper/joint_states reach the controller through DDS: each
+    gets a finite leg command or a bad_input diagnostic on /diagnostics (and a log line),
+    and the peer receives exactly what the controller published for it."""
+    from mdslip_ros.stance_controller_node import StanceController
+    capture = hostile.Capture()
+    with capture.installed():
+        ctrl, peer = StanceController(context=ctx), Peer(ctx)
+    ex = EventsExecutor(context=ctx)
+    ex.add_node(ctrl)
+    ex.add_node(peer)
+
+    def published():  # (leg commands, bad_input reports) the controller published so far
+        out = capture.outputs
+        return (sum(o.topic == "/" + topics.LEG_COMMAND for o in out),
+                sum(s.name == "stance_controller/bad_input" for o in out
+                    if isinstance(o.msg, DiagnosticArray) for s in o.msg.status))
+    try:
+        assert spin_until(ex, lambda: peer.pub.get_subscription_count() > 0
+                          and ctrl.pub.get_subscription_count() > 0, 60), "never matched"
+
+        @settings(FUZZ, max_examples=30)
+        @given(hostile.raw_joint_states(topics.STATE_JOINTS, current=hostile._newer(ctrl)))
+        def one_message(data):
+            before = published()
+            with capture.installed():
+                peer.pub.publish(data)
+                assert spin_until(ex, lambda: published() != before and published() == (
+                    len(peer.commands), len(peer.reports)), 30), \
+                    f"published {published()}, received {len(peer.commands)}, " \
+                    f"{len(peer.reports)} for {data!r}"
+            commands, reports = (a - b for a, b in zip(published(), before, strict=True))
+            assert reports or not hostile._leg_bad(ctrl, data), f"no diagnostic for {data!r}"
+            assert not any(hostile.non_finite(c) for c in peer.commands)
+            assert all(hostile.commands_safe(ctrl, peer.commands[-commands:]) for _ in
+                       [0] if reports and commands)
+        one_message()
+    finally:
+        ex.shutdown()
+        ctrl.destroy_node()
+        peer.destroy_node()
+    assert peer.reports, "no hostile message was reported: the fuzz did not reach the node"
+    assert "bad_input: rejected message on hopper/joint_states" in capfd.readouterr().err
