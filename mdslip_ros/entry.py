@@ -4,9 +4,12 @@ from __future__ import annotations
 import sys
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
+
+from . import paramfile
 
 
 def run(node_cls, args=None) -> int:
@@ -14,7 +17,13 @@ def run(node_cls, args=None) -> int:
     shuts the context down) or, if the node has a ``finished`` future (the simulator's
     ``max_strides``), until that completes.  Returns the exit status (1 if the node could
     not be created)."""
-    rclpy.init(args=args)
+    if not paramfile.args_ok(node_cls.__name__, sys.argv if args is None else args):
+        return 1
+    try:
+        rclpy.init(args=args)
+    except RCLError as e:  # ROS arguments rcl refuses
+        print(f"{node_cls.__name__}: {e}", file=sys.stderr)
+        return 1
     node, status = None, 0
     try:
         try:

@@ -29,7 +29,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.validate_full_topic_name import validate_full_topic_name
 from rclpy.validate_topic_name import validate_topic_name
 
-from mdslip_ros import topics
+from mdslip_ros import paramfile, topics
 from mdslip_ros.bag import STORAGES, BagWriter, qos_from_rclpy
 from mdslip_ros.bag import main as bag_main
 from mdslip_ros.diagnostics import Diagnostics
@@ -192,6 +192,8 @@ def main(args=None) -> int:
     argv = sys.argv[1:] if args is None else list(args)
     if "--reindex" in argv:
         return bag_main(["reindex", *argv[argv.index("--reindex") + 1:]])
+    if not paramfile.args_ok("recorder", sys.argv if args is None else args):
+        return 1
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = _stop_on_signals()
     node = None

@@ -23,6 +23,7 @@ import sys
 import time
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.experimental import EventsExecutor
@@ -35,7 +36,7 @@ from mdslip_core.analysis.deadbeat import tracking_errors
 from mdslip_core.state import Apex
 
 from . import conversions as cv
-from . import topics
+from . import paramfile, topics
 from .apex_planner_node import ApexPlanner
 from .simulator_node import Simulator
 from .stance_controller_node import StanceController
@@ -365,6 +366,8 @@ def ros_namespace(argv) -> str | None:
 
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
+    if not paramfile.args_ok("stack", argv):  # before rcl reads the files (remove_ros_args)
+        return 1
     a = parse_args(remove_ros_args(["stack", *argv])[1:])
     os.makedirs(a.out, exist_ok=True)
     bag = None if a.no_bag else os.path.join(a.out, "bag")
@@ -372,7 +375,11 @@ def main(argv=None) -> int:
         print(f"stack: {bag} exists; choose another --out or remove it", file=sys.stderr)
         return 2
     context = rclpy.Context()
-    rclpy.init(args=["stack", *argv], context=context)
+    try:
+        rclpy.init(args=["stack", *argv], context=context)
+    except RCLError as e:  # ROS arguments rcl refuses
+        print(f"stack: {e}", file=sys.stderr)
+        return 1
     stack = None
     try:
         stack = Stack(_per_node(_given(a)), model=None, bag=bag, context=context,

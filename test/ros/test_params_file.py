@@ -1,0 +1,136 @@
+"""``--params-file`` checks (mdslip_ros.paramfile): every malformed file is refused with
+the file, the line and the reason, before rcl sees it; the entry points exit 1 without a
+traceback and change nothing."""
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+pytestmark = pytest.mark.ros
+
+from ros_procs import executable  # noqa: E402
+
+from mdslip_ros import paramfile  # noqa: E402
+from mdslip_ros.paramfile import ParamsFileError, check_file  # noqa: E402
+
+T = "terrain:\n  ros__parameters:\n"
+#: case -> (file content, line named, words the message must hold)
+MALFORMED = {
+    "empty": (b"", None, ["empty"]),
+    "binary": (b"terrain:\n\xff\xfe\x00\x81garbage", 2, ["not UTF-8"]),
+    "huge": (T.encode() + b"".join(b"    flat_height: 1.0\n" for _ in range(60000)), None,
+             ["limited to"]),
+    "nan": (T + "    flat_height: .nan\n", 3, ["flat_height", "not finite", "[-1000, 1000]"]),
+    "inf": (T + "    profile_length: .inf\n", 3, ["profile_length", "not finite"]),
+    "wrong_type": (T + "    flat_height: high\n", 3, ["flat_height", "must be a number"]),
+    "float_for_int": (T + "    terrain_number: 2.5\n", 3, ["terrain_number", "an integer"]),
+    "string_for_bool": ("simulator:\n  ros__parameters:\n    reset_on_fall: maybe\n", 3,
+                        ["reset_on_fall", "true or false"]),
+    "out_of_range": (T + "    flat_height: 5000.0\n", 3,
+                     ["flat_height", "outside its range", "[-1000, 1000]"]),
+    "int_out_of_range": (T + "    terrain_number: 9\n", 3, ["terrain_number", "[1, 7]"]),
+    "bad_choice": (T + "    terrain: moon\n", 3, ["terrain", "paper", "moon"]),
+    "unknown_key": (T + "    rest_length: 1.0\n    flat_hieght: 1.0\n", 4,
+                    ["flat_hieght", "no such parameter"]),
+    "unknown_wildcard_key": ("/**:\n  ros__parameters:\n    mas: 1.0\n", 3, ["mas", "any node"]),
+    "unknown_node": ("planer:\n  ros__parameters:\n    target_z: 1.0\n", 1, ["planer"]),
+    "duplicate_key": (T + "    flat_height: 1.0\n    flat_height: 2.0\n", 4,
+                      ["duplicate key", "flat_height"]),
+    "duplicate_node": (T + "    flat_height: 1.0\n" + T + "    flat_height: 2.0\n", 4,
+                       ["duplicate key", "terrain"]),
+    "syntax": (T + "    flat_height: [1.0\n", 4, ["not valid YAML"]),
+    "no_ros__parameters": ("terrain:\n  flat_height: 1.0\n", 1, ["ros__parameters"]),
+    "empty_ros__parameters": ("terrain:\n  ros__parameters:\n", 2, ["non-empty mapping"]),
+    "top_level_list": ("- 1\n- 2\n", 1, ["a list"]),
+    "top_level_scalar": ("hello\n", 1, ["scalar"]),
+}
+
+
+def _write(tmp_path, content) -> str:
+    f = tmp_path / "params.yaml"
+    (f.write_bytes if isinstance(content, bytes) else f.write_text)(content)
+    return str(f)
+
+
+@pytest.mark.parametrize("case", sorted(MALFORMED))
+def test_malformed_params_file_is_refused_naming_file_and_line(tmp_path, case):
+    content, line, words = MALFORMED[case]
+    path = _write(tmp_path, content)
+    with pytest.raises(ParamsFileError) as e:
+        check_file(path)
+    text = str(e.value)
+    assert text.startswith(f"{path}:{line}: " if line else f"{path}: "), text
+    for w in words:
+        assert w in text, text
+
+
+def test_missing_params_file_is_refused(tmp_path):
+    with pytest.raises(ParamsFileError, match="cannot read"):
+        check_file(str(tmp_path / "nope.yaml"))
+
+
+@pytest.mark.parametrize("content", [
+    T + "    rest_length: 2\n    profile_length: 10\n",  # integers for float parameters
+    "simulator:\n  ros__parameters:\n    reset_on_fall: yes\n    autostart: Off\n",  # rcl bools
+    "/**/simulator:\n  ros__parameters:\n    qos_overrides:\n      /hopper/joint_states:\n"
+    "        publisher:\n          depth: 5\n    use_sim_time: true\n",
+    "/h1/stance_controller:\n  ros__parameters:\n    hip_mode: effort\n",
+    "/**:\n  ros__parameters:\n    mass: 12.5\n",
+], ids=["int_for_float", "yaml11_bools", "qos_overrides_and_use_sim_time", "namespaced",
+        "wildcard"])
+def test_good_params_files_pass(tmp_path, content):
+    check_file(_write(tmp_path, content))
+
+
+def test_the_shipped_config_passes():
+    from test_time_and_params import REPO
+    check_file(str(REPO / "config" / "hopper.yaml"))
+
+
+def test_ranges_come_from_the_declared_descriptors(tmp_path, monkeypatch):
+    """One source of truth: narrowing a Spec's range narrows what the checker accepts."""
+    import dataclasses
+
+    from mdslip_ros import terrain_node
+    specs = paramfile.node_specs()
+    specs["terrain"]["flat_height"] = dataclasses.replace(
+        specs["terrain"]["flat_height"], lo=-1.0, hi=1.0)
+    with pytest.raises(ParamsFileError, match=r"\[-1, 1\]"):
+        check_file(_write(tmp_path, T + "    flat_height: 2.0\n"), specs)
+    assert terrain_node.SPECS  # the real specs are untouched
+    check_file(_write(tmp_path, T + "    flat_height: 2.0\n"))
+
+
+def test_params_files_found_only_in_ros_args():
+    argv = ["--out", "x", "--ros-args", "-p", "a:=1", "--params-file", "a.yaml", "--",
+            "--params-file", "not_ros.yaml", "--ros-args", "--params-file", "b.yaml"]
+    assert paramfile.params_files(argv) == ["a.yaml", "b.yaml"]
+
+
+@pytest.mark.parametrize("entry", ["terrain", "stack"])
+def test_entry_point_main_refuses_before_rcl_and_changes_nothing(tmp_path, capsys, entry):
+    """main() returns 1 with the file and line on stderr; the stack creates no output dir."""
+    from mdslip_ros import stack, terrain_node
+    path = _write(tmp_path, T + "    flat_height: 5000.0\n")
+    out = tmp_path / "out"
+    if entry == "stack":
+        status = stack.main(["--out", str(out), "--ros-args", "--params-file", path])
+    else:
+        status = terrain_node.main(["terrain", "--ros-args", "--params-file", path])
+    err = capsys.readouterr().err
+    assert status == 1 and f"{path}:3: parameter flat_height = 5000.0" in err, err
+    assert "Traceback" not in err and not out.exists()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", ["binary", "duplicate_key", "out_of_range"])
+@pytest.mark.parametrize("exe", ["stance_controller", "stack"])
+def test_console_scripts_exit_1_without_a_traceback(tmp_path, exe, case):
+    import subprocess
+    content, line, words = MALFORMED[case]
+    path = _write(tmp_path, content.replace(b"terrain", b"stance_controller") if isinstance(
+        content, bytes) else content.replace("terrain", "stance_controller").replace(
+        "flat_height", "theta_td_default").replace("5000.0", "3.0"))
+    args = ["--out", str(tmp_path / "out")] if exe == "stack" else []
+    run = subprocess.run([str(executable(exe)), *args, "--ros-args", "--params-file", path],
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 1, run.stderr
+    assert f"{path}:{line}: " in run.stderr and "Traceback" not in run.stderr, run.stderr
