@@ -3,8 +3,9 @@ subscription of the controller, the planner and the simulators (test/ros/hostile
 delivered to the real callbacks of active in-process nodes.
 
 Counts per subscription and in total: messages, bad messages (oracle), messages answered
-(a command / plan / next sample), messages with a diagnostic, node deaths (a callback
-raised: must be 0) and messages with a non-finite output (must be 0).
+(a command / plan / next sample), bad messages answered safely (zero torque), messages
+with a diagnostic, node deaths (a callback raised: must be 0) and messages with a
+non-finite output (must be 0).  Exit status 1 if any property was violated.
 
 Run:  ``./dev python benchmarks/fuzz_nodes.py --messages 10000 [--seed 1] [--json out.json]``
 """
@@ -26,7 +27,7 @@ from hostile import TARGETS, Capture, Harness, fleet  # noqa: E402
 from hypothesis import HealthCheck, Phase, given, seed, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-COLUMNS = ("messages", "bad", "answers", "diagnostics", "deaths", "non_finite")
+COLUMNS = ("messages", "bad", "answers", "safe_answers", "diagnostics", "deaths", "non_finite")
 
 
 def run_node(harness, node, targets, n: int, rng_seed: int):

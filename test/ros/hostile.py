@@ -158,13 +158,14 @@ def _stamp_bad(stamp) -> bool:
     return stamp.nanosec >= 1_000_000_000
 
 
-def joint_state_bad(msg: JointState, names, fields) -> bool:
-    """Bad: a needed joint missing or repeated, an array not one per name, a needed value
-    not finite, or a stamp with nanosec >= 1e9."""
+def joint_state_bad(msg: JointState, needs: dict) -> bool:
+    """Bad: a needed joint missing or repeated, a needed array not one per name, a needed
+    value not finite, or a stamp with nanosec >= 1e9 (``needs``: field -> joints read)."""
     got = list(msg.name)
-    if _stamp_bad(msg.header.stamp) or any(got.count(n) != 1 for n in names):
+    needed = {n for names in needs.values() for n in names}
+    if _stamp_bad(msg.header.stamp) or any(got.count(n) != 1 for n in needed):
         return True
-    for f in fields:
+    for f, names in needs.items():
         values = getattr(msg, f)
         if len(values) != len(got) or not all(math.isfinite(values[got.index(n)])
                                               for n in names):
@@ -172,14 +173,14 @@ def joint_state_bad(msg: JointState, names, fields) -> bool:
     return False
 
 
-def raw_bad(data: bytes, names, fields, check=None) -> bool:
+def raw_bad(data: bytes, needs: dict, check=None) -> bool:
     """Bad bytes: not a JointState rclpy can read, or a bad JointState (``check`` adds
     node-specific rules to :func:`joint_state_bad`)."""
     try:
         msg = deserialize_message(data, JointState)
     except Exception:  # noqa: BLE001 - whatever rclpy refuses is bad
         return True
-    return joint_state_bad(msg, names, fields) or bool(check and check(msg))
+    return joint_state_bad(msg, needs) or bool(check and check(msg))
 
 
 def leg_length_bad(msg: JointState) -> bool:
@@ -274,11 +275,14 @@ class Result:
 
 @dataclass
 class Stats:
-    """Counts of a fuzz campaign (per topic and in total)."""
+    """Counts of a fuzz campaign per ``<node>:<topic>``: messages, bad ones (oracle),
+    answered ones, bad ones answered safely, ones with a diagnostic, node deaths, ones with
+    a non-finite output, and the violations (key, problem, message)."""
 
     messages: collections.Counter = field(default_factory=collections.Counter)
     bad: collections.Counter = field(default_factory=collections.Counter)
     answers: collections.Counter = field(default_factory=collections.Counter)
+    safe_answers: collections.Counter = field(default_factory=collections.Counter)
     diagnostics: collections.Counter = field(default_factory=collections.Counter)
     deaths: collections.Counter = field(default_factory=collections.Counter)
     non_finite: collections.Counter = field(default_factory=collections.Counter)
@@ -336,8 +340,11 @@ class Harness:
         problems = list(res.non_finite and [f"non-finite outputs {res.non_finite}"])
         if bad and not res.diagnostics:
             problems.append("bad message without a diagnostic")
-        if bad and res.answers and target.safe and not target.safe(node, res.answers):
-            problems.append(f"bad message answered unsafely: {res.answers}")
+        if bad and res.answers and target.safe:
+            if target.safe(node, res.answers):
+                self.stats.safe_answers[f"{node.get_name()}:{target.topic}"] += 1
+            else:
+                problems.append(f"bad message answered unsafely: {res.answers}")
         if problems:
             self._violation(f"{node.get_name()}:{target.topic}", "; ".join(problems), msg)
         return res
@@ -380,7 +387,9 @@ def _awaited(sim):
     return lambda: sim.awaiting[0] if sim.awaiting else None
 
 
-STATE_FIELDS = ("position", "velocity")
+STATE_NEEDS = {f: topics.STATE_JOINTS for f in ("position", "velocity")}
+#: a command's effort is read for the hip only (the leg actuator's is unused)
+COMMAND_NEEDS = {"position": topics.COMMAND_JOINTS, "effort": (topics.HIP_JOINT,)}
 SIM_SAMPLES = (topics.LEG_STATE, topics.TOUCHDOWN, topics.LIFTOFF, topics.APEX)
 _plan_fields = topics.PLAN_FIELDS["MDSLIP"]
 
@@ -390,11 +399,11 @@ def _leg_states(node):
 
 
 def _leg_bad(node, data):
-    return raw_bad(data, topics.STATE_JOINTS, STATE_FIELDS, leg_length_bad)
+    return raw_bad(data, STATE_NEEDS, leg_length_bad)
 
 
 def _plan_bad(node, msg):
-    return joint_state_bad(msg, _plan_fields, ("position",)) or not (
+    return joint_state_bad(msg, {"position": _plan_fields}) or not (
         -math.pi / 2 < msg.position[list(msg.name).index("theta_td")] < math.pi / 2)
 
 
@@ -404,7 +413,7 @@ def _apex_bad(node, msg):
 
 
 def _command_bad(node, data):
-    return raw_bad(data, topics.COMMAND_JOINTS, ("position", "effort"))
+    return raw_bad(data, COMMAND_NEEDS)
 
 
 def _never(node, msg):
