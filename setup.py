@@ -21,7 +21,8 @@ setup(
     # install (package.xml) or from the optional ``ros`` extra below.
     install_requires=["numpy>=1.24", "scipy>=1.10", "numba>=0.60"],
     extras_require={
-        "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces", "rosbags>=0.10"],
+        "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces", "rosbags>=0.10",
+                "ruamel.yaml>=0.17"],  # params-file checks (also a rosbags dependency)
         "plot": ["matplotlib>=3.7", "tqdm>=4.60"],
         "dask": ["dask[distributed]>=2023.1"],
         "test": ["pytest>=7", "hypothesis>=6", "ruff>=0.4", "matplotlib>=3.7", "tqdm>=4.60",

@@ -195,3 +195,31 @@ def test_hostile_leg_states_through_dds_get_an_answer_or_a_diagnostic(ctx, capfd
         peer.destroy_node()
     assert peer.reports, "no hostile message was reported: the fuzz did not reach the node"
     assert "bad_input: rejected message on hopper/joint_states" in capfd.readouterr().err
+
+
+def test_undeserializable_bytes_on_a_message_subscription_leave_the_node_running(ctx):
+    """Bytes rclpy cannot turn into an Odometry, published on hopper/apex (a message, not a
+    raw, subscription of the planner): the EventsExecutor drops them before any node code
+    runs, and the next good apex still gets its plan."""
+    from mdslip_ros.apex_planner_node import ApexPlanner
+    planner = ApexPlanner(context=ctx)
+    peer = rclpy.create_node("apex_peer", context=ctx)
+    pub = peer.create_publisher(Odometry, topics.APEX, topics.qos(topics.APEX))
+    plans = []
+    peer.create_subscription(JointState, topics.PLAN, plans.append, topics.qos(topics.PLAN))
+    ex = EventsExecutor(context=ctx)
+    ex.add_node(planner)
+    ex.add_node(peer)
+    try:
+        assert spin_until(ex, lambda: pub.get_subscription_count() > 0
+                          and planner.pub.get_subscription_count() > 0, 60), "never matched"
+        for garbage in (b"", b"\x00\x01\x00\x00garbage", b"\x00\x01\x00\x00" + b"\xff" * 400):
+            pub.publish(garbage)
+        good = cv.apex_msg(planner.target, 1_000_000, planner.p)
+        pub.publish(good)
+        assert spin_until(ex, lambda: plans, 60), f"no plan: {dict(planner.diag.counts)}"
+        assert cv.from_stamp(plans[0].header.stamp) == 1_000_000 and len(plans) == 1
+    finally:
+        ex.shutdown()
+        planner.destroy_node()
+        peer.destroy_node()
