@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import math
 import sys
-from pathlib import Path
 
 MAX_BYTES = 1 << 20  #: larger params files are refused (config/hopper.yaml is ~5 KB)
 #: parameters rclpy declares on every node
@@ -111,11 +110,12 @@ def _load(path):
     from ruamel.yaml import YAML
     from ruamel.yaml.error import MarkedYAMLError, YAMLError
     try:
-        data = Path(path).read_bytes()
+        with open(path, "rb") as f:  # at most MAX_BYTES + 1 (a device or a FIFO never ends)
+            data = f.read(MAX_BYTES + 1)
     except OSError as e:
         raise ParamsFileError(path, None, f"cannot read the file ({e.strerror})") from None
     if len(data) > MAX_BYTES:
-        raise ParamsFileError(path, None, f"file of {len(data)} bytes; params files are "
+        raise ParamsFileError(path, None, f"more than {MAX_BYTES} bytes; params files are "
                               f"limited to {MAX_BYTES} bytes")
     try:
         text = data.decode("utf-8")

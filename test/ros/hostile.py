@@ -64,7 +64,7 @@ def set_stamp(msg, stamp, current=None):
     """Put ``stamp`` ((sec, nanosec) or ``"current"``) in ``msg.header.stamp``."""
     if stamp == "current":
         ns = current()
-        stamp = divmod(ns, 1_000_000_000) if ns is not None and 0 <= ns < 2**62 else (0, 0)
+        stamp = divmod(ns, 1_000_000_000) if ns is not None and ns >= 0 else (0, 0)
         stamp = stamp if stamp[0] <= INT32[1] else (0, 0)
     msg.header.stamp = Time(sec=stamp[0], nanosec=stamp[1])
     return msg

@@ -186,8 +186,8 @@ def test_hostile_leg_states_through_dds_get_an_answer_or_a_diagnostic(ctx, capfd
             commands, reports = (a - b for a, b in zip(published(), before, strict=True))
             assert reports or not hostile._leg_bad(ctrl, data), f"no diagnostic for {data!r}"
             assert not any(hostile.non_finite(c) for c in peer.commands)
-            assert all(hostile.commands_safe(ctrl, peer.commands[-commands:]) for _ in
-                       [0] if reports and commands)
+            if reports and commands:  # a rejected sample answered: the safe command
+                assert hostile.commands_safe(ctrl, peer.commands[-commands:])
         one_message()
     finally:
         ex.shutdown()

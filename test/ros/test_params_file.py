@@ -67,6 +67,12 @@ def test_missing_params_file_is_refused(tmp_path):
         check_file(str(tmp_path / "nope.yaml"))
 
 
+def test_endless_params_file_is_refused():
+    """A device that never ends is read only up to the size limit."""
+    with pytest.raises(ParamsFileError, match="limited to"):
+        check_file("/dev/zero")
+
+
 @pytest.mark.parametrize("content", [
     T + "    rest_length: 2\n    profile_length: 10\n",  # integers for float parameters
     "simulator:\n  ros__parameters:\n    reset_on_fall: yes\n    autostart: Off\n",  # rcl bools
