@@ -308,9 +308,10 @@ class Harness:
         (sub,) = [s for s in node.subscriptions if s.topic_name == name]
         return sub.callback
 
-    def send(self, node, topic: str, msg, answer_topics=(), bad: bool = False) -> Result:
-        """Deliver ``msg`` to ``node``'s ``topic`` callback; count and return the result.
-        An exception escaping the callback is a node death."""
+    def send(self, node, topic: str, msg, answer_topics=(), bad: bool = False,
+             after=None) -> Result:
+        """Deliver ``msg`` to ``node``'s ``topic`` callback (then ``after(node)``); count and
+        return the result.  An exception escaping either is a node death."""
         key = f"{node.get_name()}:{topic}"
         st_ = self.stats
         st_.messages[key] += 1
@@ -318,6 +319,8 @@ class Harness:
         start = len(self.capture.outputs)
         try:
             self.callback(node, topic)(msg)
+            if after is not None:
+                after(node)
         except Exception as e:  # noqa: BLE001 - any exception kills the node in the executor
             st_.deaths[key] += 1
             self._violation(key, f"callback raised {type(e).__name__}: {e}", msg)
@@ -336,7 +339,7 @@ class Harness:
         """:meth:`send`, then the property: finite outputs; a bad message gets a diagnostic
         and, if answered, a safe answer (``target.safe(node, answers)``)."""
         bad = target.bad(node, msg)
-        res = self.send(node, target.topic, msg, target.answers, bad)
+        res = self.send(node, target.topic, msg, target.answers, bad, target.after)
         problems = list(res.non_finite and [f"non-finite outputs {res.non_finite}"])
         if bad and not res.diagnostics:
             problems.append("bad message without a diagnostic")
@@ -372,6 +375,7 @@ class Target:
     bad: Callable
     answers: tuple = ()
     safe: Callable | None = None
+    after: Callable | None = None  #: run on the node after each message (e.g. a plant step)
 
     @property
     def id(self) -> str:
@@ -439,7 +443,9 @@ TARGETS = (
         _plan_fields, (-1.0, 1.0), _awaited(n)), _never, SIM_SAMPLES),
     Target("simulator", topics.TERRAIN_PROFILE, lambda n: paths(), lambda n, m: path_bad(m)),
     Target("simulator", topics.ESTOP, lambda n: st.builds(Bool, data=st.booleans()), _never),
-    *(Target("streams", t, lambda n: multi_arrays(), lambda n, m: multi_array_bad(m))
+    # real time: the timer steps the plant; here one step after each message
+    *(Target("streams", t, lambda n: multi_arrays(), lambda n, m: multi_array_bad(m),
+             SIM_SAMPLES, plant_safe, after=lambda n: n.step())
       for t in topics.CONTROLLER_COMMANDS),
     # the stack's plot listener: bad messages are logged and left out of the plots
     Target("trail", topics.ODOM, lambda n: odometries(), _never),
