@@ -531,16 +531,19 @@ def profile_msg(y, z, ns: int, p: RobotParams) -> Path:
     return msg
 
 
-#: terrain profile limits [m]: coordinates within +-PROFILE_LIMIT, samples at least
-#: PROFILE_MIN_SPACING apart (the plant's touchdown search steps by the sample spacing)
-PROFILE_LIMIT, PROFILE_MIN_SPACING = 1e6, 1e-6
+#: terrain profile limits [m]: coordinates within +-PROFILE_LIMIT (the terrain node's
+#: profile_start and profile_length ranges stay inside), samples at least
+#: PROFILE_MIN_SPACING apart (the plant's touchdown search steps by the sample spacing),
+#: at most PROFILE_MAX_SAMPLES poses
+PROFILE_LIMIT, PROFILE_MIN_SPACING, PROFILE_MAX_SAMPLES = 1e7, 1e-6, 1_000_000
 
 
 def profile_from_msg(msg: Path, p: RobotParams) -> tuple[np.ndarray, np.ndarray]:
     """Dimensionless (y, z) samples of a TERRAIN_PROFILE message (y increasing by at least
     PROFILE_MIN_SPACING, every coordinate within +-PROFILE_LIMIT)."""
-    if len(msg.poses) < 2:
-        raise ValueError(f"terrain profile needs >= 2 poses, got {len(msg.poses)}")
+    if not 2 <= len(msg.poses) <= PROFILE_MAX_SAMPLES:
+        raise ValueError(f"terrain profile needs 2 to {PROFILE_MAX_SAMPLES} poses, got "
+                         f"{len(msg.poses)}")
     y = np.array(_finite("profile x", (q.pose.position.x for q in msg.poses)))
     z = np.array(_finite("profile z", (q.pose.position.z for q in msg.poses)))
     if np.any(np.abs(y) > PROFILE_LIMIT) or np.any(np.abs(z) > PROFILE_LIMIT):

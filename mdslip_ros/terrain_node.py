@@ -79,6 +79,9 @@ class TerrainNode(ManagedNode):
             y = np.array([y0, y1])
         else:
             n = int(np.ceil(self.cfg["profile_length"] / self.cfg["profile_spacing"]))
+            if n + 1 > cv.PROFILE_MAX_SAMPLES:
+                raise ValueError(f"profile_length / profile_spacing gives {n + 1} samples; "
+                                 f"the profile holds at most {cv.PROFILE_MAX_SAMPLES}")
             y = np.linspace(y0, y1, n + 1)
         return y, np.asarray(self.terrain.height(y), float)
 

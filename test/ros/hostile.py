@@ -193,10 +193,10 @@ def odom_bad(msg: Odometry) -> bool:
 
 
 def path_bad(msg: Path) -> bool:
-    """Bad: < 2 poses, a coordinate not finite or beyond 1e6 m, samples < 1e-6 m apart."""
+    """Bad: < 2 poses, a coordinate not finite or beyond 1e7 m, samples < 1e-6 m apart."""
     x = [q.pose.position.x for q in msg.poses]
     z = [q.pose.position.z for q in msg.poses]
-    return (len(x) < 2 or not all(math.isfinite(v) and abs(v) <= 1e6 for v in x + z)
+    return (len(x) < 2 or not all(math.isfinite(v) and abs(v) <= 1e7 for v in x + z)
             or any(b - a < 1e-6 for a, b in zip(x, x[1:], strict=False)))
 
 

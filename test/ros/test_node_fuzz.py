@@ -223,3 +223,15 @@ def test_undeserializable_bytes_on_a_message_subscription_leave_the_node_running
         ex.shutdown()
         planner.destroy_node()
         peer.destroy_node()
+
+
+def test_terrain_node_refuses_a_profile_too_long_for_its_spacing(ctx):
+    """profile_length 1e6 m at 1e-4 m spacing (each within its range): 10^10 samples, an
+    80 GB allocation in configure before; now refused with the reason."""
+    from rclpy.parameter import Parameter
+
+    from mdslip_ros.terrain_node import TerrainNode
+    with pytest.raises(ValueError, match="at most 1000000"):
+        TerrainNode(context=ctx, parameter_overrides=[
+            Parameter("terrain_number", value=3), Parameter("profile_length", value=1e6),
+            Parameter("profile_spacing", value=1e-4)])
