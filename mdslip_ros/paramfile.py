@@ -203,6 +203,8 @@ def _check_value(path, line, name, value, spec):
         raise ParamsFileError(path, line, f"parameter {name} must be one of "
                               f"{list(spec.choices)}, got {value!r}")
     lo, hi = _range(spec)
+    if want is float and not math.isfinite(value) and lo is None:
+        raise ParamsFileError(path, line, f"parameter {name} = {value!r} is not finite")
     if lo is not None and not (math.isfinite(value) and lo <= value <= hi):
         what = "is not finite" if not math.isfinite(value) else "is outside its range"
         raise ParamsFileError(path, line, f"parameter {name} = {value!r} {what}: allowed "
