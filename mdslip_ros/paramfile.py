@@ -101,7 +101,12 @@ def check_file(path, specs: dict | None = None) -> None:
         if not isinstance(params, dict) or not params:
             raise ParamsFileError(path, _line(section, "ros__parameters"),
                                   f"ros__parameters of {key!r} must be a non-empty mapping")
+        seen = {}
         for name, value, line in _flatten(params):
+            if name in seen:  # e.g. ``a.b: 1`` and ``a: {b: 2}``
+                raise ParamsFileError(path, line, f"parameter {name} is set twice in "
+                                      f"{key!r} (first on line {seen[name]})")
+            seen[name] = line
             _check_param(path, line, str(key), nodes, specs, name, value)
 
 

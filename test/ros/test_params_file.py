@@ -36,6 +36,9 @@ MALFORMED = {
                       ["duplicate key", "flat_height"]),
     "duplicate_node": (T + "    flat_height: 1.0\n" + T + "    flat_height: 2.0\n", 4,
                        ["duplicate key", "terrain"]),
+    "duplicate_dotted_name": ("/**:\n  ros__parameters:\n    qos_overrides./a.publisher.depth: 5"
+                              "\n    qos_overrides:\n      /a:\n        publisher:\n"
+                              "          depth: 6\n", 7, ["set twice", "line 3"]),
     "syntax": (T + "    flat_height: [1.0\n", 4, ["not valid YAML"]),
     "no_ros__parameters": ("terrain:\n  flat_height: 1.0\n", 1, ["ros__parameters"]),
     "empty_ros__parameters": ("terrain:\n  ros__parameters:\n", 2, ["non-empty mapping"]),
