@@ -143,3 +143,64 @@ def test_console_scripts_exit_1_without_a_traceback(tmp_path, exe, case):
                          capture_output=True, text=True, timeout=120)
     assert run.returncode == 1, run.stderr
     assert f"{path}:{line}: " in run.stderr and "Traceback" not in run.stderr, run.stderr
+
+
+# -- property: what the checker accepts, rcl and rclpy accept too -------------------------------
+def _terrain_values():
+    from hypothesis import strategies as st
+
+    from mdslip_ros.terrain_node import SPECS
+    specs = {s.name: s for s in SPECS}
+    value = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-10, 10**7),
+                      st.booleans(), st.sampled_from(["paper", "flat", "csv", "moon", ""]))
+
+    def near(s):  # values near the declared range (inside and just outside) or anything
+        if s.lo is None:
+            return value
+        inside = (st.integers(int(s.lo), int(s.hi)) if not s.is_float
+                  else st.floats(s.lo, s.hi))
+        return st.one_of(inside, st.just(s.hi * 2 + 1), value)
+    names = st.sampled_from(sorted(n for n in specs if n not in ("csv_path", "terrain")))
+    return st.dictionaries(names, names.flatmap(lambda n: near(specs[n])), min_size=1,
+                           max_size=4)
+
+
+def test_what_the_checker_accepts_rclpy_accepts(tmp_path):
+    """Hypothesis: terrain parameter sets near and beyond the declared ranges, written as YAML;
+    a file the checker accepts starts a terrain node without a ParameterException (types and
+    ranges agree with the descriptors rclpy enforces), a refused one names a line."""
+    import io
+
+    from hypothesis import HealthCheck, given, settings
+    from rclpy.exceptions import ParameterException
+    from ruamel.yaml import YAML
+
+    from mdslip_ros.terrain_node import TerrainNode
+    path = tmp_path / "p.yaml"
+    accepted = []
+
+    @settings(max_examples=40, deadline=None, derandomize=True, database=None,
+              suppress_health_check=list(HealthCheck))
+    @given(_terrain_values())
+    def one_file(values):
+        out = io.StringIO()
+        YAML().dump({"terrain": {"ros__parameters": {"terrain": "flat", **values}}}, out)
+        path.write_text(out.getvalue())
+        try:
+            check_file(str(path))
+        except ParamsFileError as e:
+            assert str(e).startswith(f"{path}:"), e
+            return
+        accepted.append(values)
+        ctx = rclpy.Context()
+        rclpy.init(args=["terrain", "--ros-args", "--params-file", str(path)], context=ctx)
+        try:
+            TerrainNode(context=ctx).destroy_node()
+        except ParameterException as e:
+            raise AssertionError(f"checker accepted, rclpy refused: {e}\n{out.getvalue()}") from e
+        except ValueError:  # a configuration the node refuses (e.g. too many samples)
+            pass
+        finally:
+            rclpy.shutdown(context=ctx)
+    one_file()
+    assert accepted, "no generated file was accepted: the property was not exercised"
