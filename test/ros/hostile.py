@@ -207,8 +207,15 @@ def multi_array_bad(msg: Float64MultiArray) -> bool:
 
 
 # -- capture and finiteness --------------------------------------------------------------------
+class Undecodable(bytes):
+    """Published bytes that are no message of the publisher's type."""
+
+
 def non_finite(msg, path: str = "") -> list[str]:
-    """Paths of the float fields of ``msg`` (recursively) that are not finite."""
+    """Paths of the float fields of ``msg`` (recursively) that are not finite (and of
+    :class:`Undecodable` bytes)."""
+    if isinstance(msg, Undecodable):
+        return [f"{path}<undecodable bytes>"]
     if isinstance(msg, float):
         return [] if math.isfinite(msg) else [path]
     if isinstance(msg, (list, tuple, array.array, np.ndarray)):
@@ -235,8 +242,8 @@ class Capture:
         if isinstance(msg, (bytes, bytearray, memoryview)):
             try:
                 msg = deserialize_message(bytes(msg), pub.msg_type)
-            except Exception:  # noqa: BLE001 - hostile bytes a test peer published: kept raw
-                msg = bytes(msg)
+            except Exception:  # noqa: BLE001 - e.g. hostile bytes a test peer published
+                msg = Undecodable(msg)
         self.outputs.append(Output(pub.topic_name, msg))
 
     @contextlib.contextmanager
