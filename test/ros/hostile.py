@@ -443,6 +443,11 @@ TARGETS = (
            (topics.PLAN,)),
     Target("planner", topics.TARGET_APEX, lambda n: odometries(), lambda n, m: odom_bad(m)),
     Target("planner", topics.TERRAIN_PROFILE, lambda n: paths(), lambda n, m: path_bad(m)),
+    # terrain mode: apexes planned on the latest accepted profile
+    Target("terrain_planner", topics.APEX, lambda n: odometries(_newer(n)), _apex_bad,
+           (topics.PLAN,)),
+    Target("terrain_planner", topics.TERRAIN_PROFILE, lambda n: paths(),
+           lambda n, m: path_bad(m)),
     Target("simulator", topics.LEG_COMMAND, lambda n: raw_joint_states(
         topics.COMMAND_JOINTS, (-0.1, 0.1), _awaited(n)), _command_bad, SIM_SAMPLES,
         plant_safe),
@@ -472,6 +477,9 @@ def _node_factories(context) -> dict:
     return {
         "controller": lambda: StanceController(context=context),
         "planner": lambda: ApexPlanner(context=context),
+        "terrain_planner": lambda: ApexPlanner("terrain_planner", context=context,
+                                               parameter_overrides=[
+                                                   Parameter("planner_mode", value="terrain")]),
         "simulator": lambda: Simulator(context=context, parameter_overrides=[quick]),
         "streams": lambda: Simulator("streams_simulator", context=context, parameter_overrides=[
             quick, Parameter("real_time_factor", value=1.0),
@@ -480,14 +488,15 @@ def _node_factories(context) -> dict:
     }
 
 
-NODES = ("controller", "planner", "simulator", "streams", "trail")
+NODES = ("controller", "planner", "terrain_planner", "simulator", "streams", "trail")
 
 
 @contextlib.contextmanager
 def fleet(context, names=NODES):
     """The nodes ``names`` (of :data:`NODES`), configured and active, in ``context``: the
-    controller, the planner, a lockstep simulator (started), a real-time simulator on the
-    ros2_control streams (``streams``) and the stack's plot listener (``trail``)."""
+    controller, the planner (blind, and in terrain mode), a lockstep simulator (started), a
+    real-time simulator on the ros2_control streams (``streams``) and the stack's plot
+    listener (``trail``)."""
     factories, nodes = _node_factories(context), {}
     try:
         for name in names:
