@@ -366,6 +366,15 @@ def leg_state_from_raw(data: bytes, p: RobotParams, names=topics.STATE_JOINTS):
     return ns, PolarState(r / s["length"], th, rd / s["velocity"], thd / s["angular_velocity"])
 
 
+def check_command(cmd: Command) -> Command:
+    """``cmd`` if physically possible: |dr_act| below one rest length, |theta| <= pi (a
+    finite but absurd command drives the ideal plant to overflow); else ValueError."""
+    if not (abs(cmd.dr_act) < 1.0 and abs(cmd.theta) <= math.pi):
+        raise ValueError(f"leg command: dr_act must be within one rest length and theta in "
+                         f"[-pi, pi] rad, got dr_act {cmd.dr_act!r} r0, theta {cmd.theta!r}")
+    return cmd
+
+
 def command_from_raw(data: bytes, p: RobotParams, names=topics.COMMAND_JOINTS):
     """(stamp ns, dimensionless Command) of a serialized LEG_COMMAND message."""
     ns, got, position, _, effort = decode_joint_state(data)
@@ -379,7 +388,7 @@ def command_from_raw(data: bytes, p: RobotParams, names=topics.COMMAND_JOINTS):
         dr, th = _pick(position, len(got), index, "position", "leg command")
         _, tau = _pick(effort, len(got), index, "effort", "leg command")
     s = p.scales
-    return ns, Command(dr / s["length"], tau / s["torque"], th)
+    return ns, check_command(Command(dr / s["length"], tau / s["torque"], th))
 
 
 def stamp_of_raw(data: bytes) -> int:

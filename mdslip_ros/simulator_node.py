@@ -249,18 +249,19 @@ class Simulator(ManagedNode):
         """ros2_control mode: the latest value of each forward command stream."""
         if not self.active:
             return
+        s, st = self.p.scales, dict(self.streams)
         try:
-            self.streams[topic] = cv.stream_value_from_msg(msg, topic)
+            st[topic] = cv.stream_value_from_msg(msg, topic)
+            cmd = cv.check_command(Command(
+                st.get(topics.LEG_ACTUATOR_COMMANDS, 0.0) / s["length"],
+                st.get(topics.HIP_EFFORT_COMMANDS, 0.0) / s["torque"],
+                st.get(topics.HIP_POSITION_COMMANDS, self.cmd.theta)))
         except ValueError as e:
             self.streams.clear()
             self.cmd = self.safe_command()
             self.diag.bad_input(topic, e, "safe command applied")
             return
-        s = self.p.scales
-        st = self.streams
-        self.cmd = Command(st.get(topics.LEG_ACTUATOR_COMMANDS, 0.0) / s["length"],
-                           st.get(topics.HIP_EFFORT_COMMANDS, 0.0) / s["torque"],
-                           st.get(topics.HIP_POSITION_COMMANDS, self.cmd.theta))
+        self.streams, self.cmd = st, cmd
         self.cmd_ns = self.now_ns()
 
     def _on_plan(self, msg):
@@ -409,6 +410,9 @@ class Simulator(ManagedNode):
     def _advance(self, applied: Command):
         event = self.plant.advance((self.tick + 1) * self.dt, applied)
         self._count_saturation()
+        if not self._plant_finite():
+            self._on_fall(f"NON_FINITE_STATE under the command {applied}")
+            return
         if event == Event.NONE:
             self.tick += 1
             self._publish_tick()
@@ -422,9 +426,19 @@ class Simulator(ManagedNode):
         else:
             self._on_fall()
 
-    def _on_fall(self):
+    def _plant_finite(self) -> bool:
+        """The plant's time, body and leg state are finite (an absurd but finite command,
+        e.g. tau = 1e138 N m, can drive the ideal plant to overflow)."""
+        p = self.plant
+        return all(map(math.isfinite, (p.t, *p.body_state(), *p.leg_state().as_array())))
+
+    def _on_fall(self, name: str | None = None):
+        """A fall (the plant's failure code, or ``name``): reported, then a reset (or the end,
+        without ``reset_on_fall``)."""
         self.falls += 1
-        name = self.plant.failure.name
+        name = name or self.plant.failure.name
+        if not math.isfinite(self.plant.t):  # keep the time base: the reset starts at the tick
+            self.plant.t = self.tick * self.dt
         t = cv.si(self.plant.t, "time", self.p)
         self.diag.report("fall", ERROR, f"fall: {name} at t = {t:.4f} s", failure=name)
         if self.cfg["reset_on_fall"]:

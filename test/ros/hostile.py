@@ -424,7 +424,14 @@ def _apex_bad(node, msg):
 
 
 def _command_bad(node, data):
-    return raw_bad(data, COMMAND_NEEDS)
+    return raw_bad(data, COMMAND_NEEDS, command_absurd)
+
+
+def command_absurd(msg: JointState) -> bool:
+    """dr_act beyond one rest length or theta beyond pi (SI command, default robot)."""
+    names = list(msg.name)
+    dr, th = (msg.position[names.index(j)] for j in topics.COMMAND_JOINTS)
+    return not (abs(dr) < 1.0 and abs(th) <= math.pi)
 
 
 def _never(node, msg):

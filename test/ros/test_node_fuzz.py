@@ -4,6 +4,7 @@
 Property (test/ros/hostile.py): no callback raises (the executor would kill the node),
 every bad message gets a diagnostic on /diagnostics (and a log line) and, if answered, a
 safe answer, and every published message holds finite numbers only."""
+import math
 import struct
 
 import pytest
@@ -82,6 +83,12 @@ def _joint_state(names, values, sec=1, nanosec=0) -> JointState:
     return msg
 
 
+def _command(dr_act, theta) -> JointState:
+    msg = JointState(name=list(topics.COMMAND_JOINTS), position=[dr_act, theta],
+                     velocity=[0.0, 0.0], effort=[0.0, 0.0])
+    return msg
+
+
 def _path(xs) -> Path:
     msg = Path()
     for x in xs:
@@ -118,6 +125,13 @@ REGRESSIONS = {
     # a stream whose layout describes 3 entries: was applied as one
     "stream_wrong_layout": ("streams", topics.HIP_EFFORT_COMMANDS, Float64MultiArray(
         data=[1.0], layout=MultiArrayLayout(dim=[MultiArrayDimension(size=3, stride=3)]))),
+    # absurd finite commands (then one overflow of the ideal plant: NaN on every output)
+    "stream_absurd_leg_actuator": ("streams", topics.LEG_ACTUATOR_COMMANDS, Float64MultiArray(
+        data=[1.5416972152688544e138])),
+    "stream_absurd_hip_position": ("streams", topics.HIP_POSITION_COMMANDS, Float64MultiArray(
+        data=[-4.971062654943727e16])),
+    "command_absurd_dr_act": ("simulator", topics.LEG_COMMAND, bytes(serialize_message(
+        _command(2.0, 0.1)))),
     # garbage on the stack's plot listener: ValueError escaped (the stack died)
     "trail_garbage_touchdown": ("trail", topics.TOUCHDOWN, b"\x00\x01\x00\x00garbage"),
 }
@@ -235,3 +249,27 @@ def test_terrain_node_refuses_a_profile_too_long_for_its_spacing(ctx):
         TerrainNode(context=ctx, parameter_overrides=[
             Parameter("terrain_number", value=3), Parameter("profile_length", value=1e6),
             Parameter("profile_spacing", value=1e-4)])
+
+
+def test_a_plant_overflow_is_a_fall_and_never_reaches_the_outputs(ctx):
+    """An overflow of the ideal plant (found with stream commands the checks now refuse:
+    theta -5e16 rad held, then dr_act 1.5e138 m) made every later sample, odometry and
+    marker NaN.  Whatever drives the plant's state non-finite is now a fall (reported,
+    reset) and nothing non-finite is published."""
+    capture = hostile.Capture()
+    with capture.installed(), hostile.fleet(ctx, ("streams",)) as nodes:
+        sim = nodes["streams"]
+        advance = sim.plant.advance
+
+        def overflowing(t_end, cmd):  # the plant's state overflows on this step
+            event = advance(t_end, cmd)
+            sim.plant.body = (math.nan,) * 4
+            return event
+        sim.plant.advance = overflowing
+        sim.step()
+        sim.plant.advance = advance
+        for _ in range(20):
+            sim.step()
+        bad = [f"{o.topic}{p}" for o in capture.outputs for p in hostile.non_finite(o.msg)]
+        assert not bad, bad[:5]
+        assert sim.diag.counts["fall"] == 1 and sim._plant_finite()
