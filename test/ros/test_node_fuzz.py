@@ -75,17 +75,11 @@ def test_decode_joint_state_rejects_what_it_cannot_read(data):
         assert [struct.pack("<d", v) for v in got] == [struct.pack("<d", v) for v in want]
 
 
-# -- the bugs the fuzz found (each killed its node before the fix) -----------------------------
+# -- what the fuzz found (each case failed before its fix) ---------------------------------
 def _joint_state(names, values, sec=1, nanosec=0) -> JointState:
     msg = JointState(name=list(names), position=list(values), velocity=[0.0] * len(values),
                      effort=[0.0] * len(values))
     msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
-    return msg
-
-
-def _command(dr_act, theta) -> JointState:
-    msg = JointState(name=list(topics.COMMAND_JOINTS), position=[dr_act, theta],
-                     velocity=[0.0, 0.0], effort=[0.0, 0.0])
     return msg
 
 
@@ -131,7 +125,7 @@ REGRESSIONS = {
     "stream_absurd_hip_position": ("streams", topics.HIP_POSITION_COMMANDS, Float64MultiArray(
         data=[-4.971062654943727e16])),
     "command_absurd_dr_act": ("simulator", topics.LEG_COMMAND, bytes(serialize_message(
-        _command(2.0, 0.1)))),
+        _joint_state(topics.COMMAND_JOINTS, (2.0, 0.1))))),
     # garbage on the stack's plot listener: ValueError escaped (the stack died)
     "trail_garbage_touchdown": ("trail", topics.TOUCHDOWN, b"\x00\x01\x00\x00garbage"),
 }
