@@ -125,7 +125,7 @@ REGRESSIONS = {
     "stream_absurd_hip_position": ("streams", topics.HIP_POSITION_COMMANDS, Float64MultiArray(
         data=[-4.971062654943727e16])),
     "command_absurd_dr_act": ("simulator", topics.LEG_COMMAND, bytes(serialize_message(
-        _joint_state(topics.COMMAND_JOINTS, (2.0, 0.1))))),
+        _joint_state(topics.COMMAND_JOINTS, (2.0, 0.1), sec=0)))),  # the awaited sample
     # garbage on the stack's plot listener: ValueError escaped (the stack died)
     "trail_garbage_touchdown": ("trail", topics.TOUCHDOWN, b"\x00\x01\x00\x00garbage"),
 }
