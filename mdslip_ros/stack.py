@@ -23,6 +23,7 @@ import sys
 import time
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.experimental import EventsExecutor
@@ -35,7 +36,7 @@ from mdslip_core.analysis.deadbeat import tracking_errors
 from mdslip_core.state import Apex
 
 from . import conversions as cv
-from . import topics
+from . import paramfile, topics
 from .apex_planner_node import ApexPlanner
 from .simulator_node import Simulator
 from .stance_controller_node import StanceController
@@ -72,16 +73,28 @@ class Trail(Node):
 
     def _odom(self, m):
         t, tw = m.pose.pose.position, m.twist.twist.linear
-        self.path.append((cv.from_stamp(m.header.stamp), t.x, t.z, tw.x, tw.z))
+        try:
+            self.path.append((cv.from_stamp(m.header.stamp), t.x, t.z, tw.x, tw.z))
+        except ValueError as e:
+            self._skip(topics.ODOM, e)
 
     def _touchdown(self, raw):
-        ns, names, position, _, _ = cv.decode_joint_state(raw)
+        try:
+            ns, names, position, _, _ = cv.decode_joint_state(raw)
+        except ValueError as e:
+            self._skip(topics.TOUCHDOWN, e)
+            return
         by = dict(zip(names, position, strict=False))
         if self.path and topics.LEG_JOINT in by and topics.HIP_JOINT in by:
             self.touchdowns.append((ns, self.path[-1], by[topics.LEG_JOINT], by[topics.HIP_JOINT]))
 
     def _profile(self, m):
         self.profile = [(q.pose.position.x, q.pose.position.z) for q in m.poses]
+
+    def _skip(self, topic: str, error: Exception):
+        """A message the plots cannot use: logged and left out of the plots."""
+        self.get_logger().warning(f"bad_input: ignored a message on {topic}: {error}",
+                                  throttle_duration_sec=1.0)
 
     def toes(self, gravity: float) -> list[tuple[float, float]]:
         """(x, z) of the toe at each touchdown [m]: the last body state before it carried
@@ -353,6 +366,8 @@ def ros_namespace(argv) -> str | None:
 
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
+    if not paramfile.args_ok("stack", argv):  # before rcl reads the files (remove_ros_args)
+        return 1
     a = parse_args(remove_ros_args(["stack", *argv])[1:])
     os.makedirs(a.out, exist_ok=True)
     bag = None if a.no_bag else os.path.join(a.out, "bag")
@@ -360,7 +375,11 @@ def main(argv=None) -> int:
         print(f"stack: {bag} exists; choose another --out or remove it", file=sys.stderr)
         return 2
     context = rclpy.Context()
-    rclpy.init(args=["stack", *argv], context=context)
+    try:
+        rclpy.init(args=["stack", *argv], context=context)
+    except RCLError as e:  # ROS arguments rcl refuses
+        print(f"stack: {e}", file=sys.stderr)
+        return 1
     stack = None
     try:
         stack = Stack(_per_node(_given(a)), model=None, bag=bag, context=context,
