@@ -119,8 +119,8 @@ def batch_apex_map(model: HopperModel, z, ydot, theta_td, terrain: Terrain = FLA
     hopper is ``ok`` only if every number of its stride is finite (else NO_LIFTOFF).
 
     ``tf_guess`` (TD-SLIP only; validated, nan = no guess) is accepted for
-    compatibility and has no effect: the engine always runs the scalar map's t_f secant
-    from its own start, so results do not depend on it.  ``threads``: numba threads
+    compatibility and has no effect: the engine always solves for t_f (Newton) from its
+    own start, so results do not depend on it.  ``threads``: numba threads
     for this call (default: numba's setting).
     """
     a, shape = _as_arrays(model, z, ydot, theta_td, y, controls)

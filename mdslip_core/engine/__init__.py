@@ -24,7 +24,7 @@ Modules, bottom up:
 * :mod:`.mdslip` MD-SLIP liftoff search, body clearance, work, the MD-SLIP stride;
 * :mod:`.stance_rhs` SLIP / TD-SLIP stance ODE (eqs 5-6, 10);
 * :mod:`.dop853` scipy's DOP853 tableau, step, error norm and dense output;
-* :mod:`.ode_stance` SLIP / TD-SLIP stance: events, integration, t_f secant, kernels;
+* :mod:`.ode_stance` SLIP / TD-SLIP stance: events, integration, t_f Newton, kernels;
 * :mod:`.hopper` one stride / batch / run kernel set for every model;
 * :mod:`.inputs` argument validation shared by the wrappers;
 * :mod:`.api` validated wrappers, every-model entry points, parallel-or-serial launch;

@@ -11,7 +11,10 @@ columns in increasing ``j``, read from scipy's arrays at import (skipping zeros 
 no finite sum), with the coefficients as compile-time constants.
 
 All arithmetic is on rows of one workspace ``W`` (see ``_W_*``): rows, not array views,
-are passed around (a view costs a reference-count round trip per call).
+are passed around (a view costs a reference-count round trip per call).  ``n`` is the
+ODE's component count (the RMS norms divide by it), ``m`` the count integrated
+(:func:`.stance_rhs.rhs`): the norms sum over the first ``min(m, n)`` components, so
+components that are identically zero (m < n) or are a sensitivity (m > n) change no step.
 
 Units: dimensionless (paper Table 1).  Bit-identity contract: the steps are scipy's up to
 the summation order of its ``dot`` (stance values agree with the scalar model to ~1e-14).
@@ -73,18 +76,19 @@ def _combo(W, i, a, cols):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage(tt, h, W, dst, a, cols, k, c, tau0, t_f, n):
+def _stage(tt, h, W, dst, a, cols, k, c, tau0, t_f, n, m):
     """Stage ``dst``: y + (sum_j a[j] K_j) h into the stage row, its rhs at ``tt``."""
-    for i in range(n):
+    for i in range(m):
         W[W_YS, i] = W[W_Y, i] + _combo(W, i, a, cols) * h
-    rhs(tt, W, W_YS, dst, k, c, tau0, t_f, n)
+    rhs(tt, W, W_YS, dst, k, c, tau0, t_f, n, m)
 
 
 @njit(cache=True, error_model="numpy")
-def _rms(W, v, scale, n):
-    """scipy ``common.norm(v / scale)`` of workspace rows: RMS norm."""
+def _rms(W, v, scale, n, m):
+    """scipy ``common.norm(v / scale)`` of workspace rows: RMS norm (n components, the
+    first min(m, n) nonzero)."""
     s = 0.0
-    for i in range(n):
+    for i in range(min(m, n)):
         q = W[v, i] / W[scale, i]
         s += q * q
     return math.sqrt(s) / n ** 0.5
@@ -103,7 +107,7 @@ def pymax(a, b):
 
 
 @njit(cache=True, error_model="numpy")
-def initial_step(k, c, tau0, t_f, horizon, rtol, atol, n, W):
+def initial_step(k, c, tau0, t_f, horizon, rtol, atol, n, m, W):
     """scipy ``select_initial_step`` for t0 = 0, direction +1, max_step inf.
 
     y0 = W[W_Y], f0 = W[W_F]; rows W_DF (scale), W_YS (y1), W_DF + 1 (f1) are scratch.
@@ -112,20 +116,20 @@ def initial_step(k, c, tau0, t_f, horizon, rtol, atol, n, W):
     if interval == 0.0:
         return 0.0
     sc = W_DF
-    for i in range(n):
+    for i in range(min(m, n)):
         W[sc, i] = atol + abs(W[W_Y, i]) * rtol
-    d0 = _rms(W, W_Y, sc, n)
-    d1 = _rms(W, W_F, sc, n)
+    d0 = _rms(W, W_Y, sc, n, m)
+    d1 = _rms(W, W_F, sc, n, m)
     if d0 < 1e-5 or d1 < 1e-5:
         h0 = 1e-6
     else:
         h0 = 0.01 * d0 / d1
     h0 = pymin(h0, interval)
-    for i in range(n):
+    for i in range(m):
         W[W_YS, i] = W[W_Y, i] + h0 * 1.0 * W[W_F, i]
-    rhs(0.0 + h0 * 1.0, W, W_YS, W_DF + 1, k, c, tau0, t_f, n)
+    rhs(0.0 + h0 * 1.0, W, W_YS, W_DF + 1, k, c, tau0, t_f, n, m)
     s = 0.0
-    for i in range(n):
+    for i in range(min(m, n)):
         q = (W[W_DF + 1, i] - W[W_F, i]) / W[sc, i]
         s += q * q
     d2 = (math.sqrt(s) / n ** 0.5) / h0
@@ -137,32 +141,32 @@ def initial_step(k, c, tau0, t_f, horizon, rtol, atol, n, W):
 
 
 @njit(cache=True, error_model="numpy")
-def rk_step(t, h, k, c, tau0, t_f, n, W):
+def rk_step(t, h, k, c, tau0, t_f, n, m, W):
     """scipy ``rk_step``: stages into W[0:13], y_new into W[W_YN] (f_new = W[NS])."""
-    for i in range(n):
+    for i in range(m):
         W[0, i] = W[W_F, i]
-    _stage(t + _C[1] * h, h, W, 1, _A1, _N1, k, c, tau0, t_f, n)
-    _stage(t + _C[2] * h, h, W, 2, _A2, _N2, k, c, tau0, t_f, n)
-    _stage(t + _C[3] * h, h, W, 3, _A3, _N3, k, c, tau0, t_f, n)
-    _stage(t + _C[4] * h, h, W, 4, _A4, _N4, k, c, tau0, t_f, n)
-    _stage(t + _C[5] * h, h, W, 5, _A5, _N5, k, c, tau0, t_f, n)
-    _stage(t + _C[6] * h, h, W, 6, _A6, _N6, k, c, tau0, t_f, n)
-    _stage(t + _C[7] * h, h, W, 7, _A7, _N7, k, c, tau0, t_f, n)
-    _stage(t + _C[8] * h, h, W, 8, _A8, _N8, k, c, tau0, t_f, n)
-    _stage(t + _C[9] * h, h, W, 9, _A9, _N9, k, c, tau0, t_f, n)
-    _stage(t + _C[10] * h, h, W, 10, _A10, _N10, k, c, tau0, t_f, n)
-    _stage(t + _C[11] * h, h, W, 11, _A11, _N11, k, c, tau0, t_f, n)
-    for i in range(n):
+    _stage(t + _C[1] * h, h, W, 1, _A1, _N1, k, c, tau0, t_f, n, m)
+    _stage(t + _C[2] * h, h, W, 2, _A2, _N2, k, c, tau0, t_f, n, m)
+    _stage(t + _C[3] * h, h, W, 3, _A3, _N3, k, c, tau0, t_f, n, m)
+    _stage(t + _C[4] * h, h, W, 4, _A4, _N4, k, c, tau0, t_f, n, m)
+    _stage(t + _C[5] * h, h, W, 5, _A5, _N5, k, c, tau0, t_f, n, m)
+    _stage(t + _C[6] * h, h, W, 6, _A6, _N6, k, c, tau0, t_f, n, m)
+    _stage(t + _C[7] * h, h, W, 7, _A7, _N7, k, c, tau0, t_f, n, m)
+    _stage(t + _C[8] * h, h, W, 8, _A8, _N8, k, c, tau0, t_f, n, m)
+    _stage(t + _C[9] * h, h, W, 9, _A9, _N9, k, c, tau0, t_f, n, m)
+    _stage(t + _C[10] * h, h, W, 10, _A10, _N10, k, c, tau0, t_f, n, m)
+    _stage(t + _C[11] * h, h, W, 11, _A11, _N11, k, c, tau0, t_f, n, m)
+    for i in range(m):
         W[W_YN, i] = W[W_Y, i] + h * _combo(W, i, _B, _NB)
-    rhs(t + h, W, W_YN, NS, k, c, tau0, t_f, n)
+    rhs(t + h, W, W_YN, NS, k, c, tau0, t_f, n, m)
 
 
 @njit(cache=True, error_model="numpy")
-def error_norm(h, rtol, atol, n, W):
+def error_norm(h, rtol, atol, n, m, W):
     """DOP853 ``_estimate_error_norm`` with scipy's scale atol + max(|y|, |y_new|) rtol."""
     s5 = 0.0
     s3 = 0.0
-    for i in range(n):
+    for i in range(min(m, n)):
         scale = atol + _npmax(abs(W[W_Y, i]), abs(W[W_YN, i])) * rtol
         e5 = _combo(W, i, _E5, _NE5) / scale
         e3 = _combo(W, i, _E3, _NE3) / scale
@@ -187,15 +191,15 @@ def _npmax(a, b):
 
 
 @njit(cache=True, error_model="numpy")
-def dense_prepare(t_old, h, k, c, tau0, t_f, n, W):
+def dense_prepare(t_old, h, k, c, tau0, t_f, n, m, W):
     """DOP853 ``_dense_output_impl``: extra stages W[13:16] and F into W[W_DF:W_DF+7].
 
     Needs W[W_Y] = y_old, W[W_YN] = y, W[0] = f_old, W[12] = f (the step's stages).
     """
-    _stage(t_old + _CX[0] * h, h, W, 13, _AX0, _NX0, k, c, tau0, t_f, n)
-    _stage(t_old + _CX[1] * h, h, W, 14, _AX1, _NX1, k, c, tau0, t_f, n)
-    _stage(t_old + _CX[2] * h, h, W, 15, _AX2, _NX2, k, c, tau0, t_f, n)
-    for i in range(n):
+    _stage(t_old + _CX[0] * h, h, W, 13, _AX0, _NX0, k, c, tau0, t_f, n, m)
+    _stage(t_old + _CX[1] * h, h, W, 14, _AX1, _NX1, k, c, tau0, t_f, n, m)
+    _stage(t_old + _CX[2] * h, h, W, 15, _AX2, _NX2, k, c, tau0, t_f, n, m)
+    for i in range(m):
         dy = W[W_YN, i] - W[W_Y, i]
         fo = W[0, i]
         W[W_DF, i] = dy

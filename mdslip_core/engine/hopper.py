@@ -5,9 +5,9 @@ A model is a small integer (:data:`MDSLIP`, :data:`ODE`) plus two controls ``u0,
 * ``MDSLIP``: ``u0, u1 = C0, C1``; the closed-form stride of :mod:`.mdslip` (eqs 13-27);
 * ``ODE``: SLIP and TD-SLIP, ``u0 = alpha`` (0: passive SLIP, any ``c``), ``u1`` unused:
   the shared descent of :mod:`.flight`, the compiled DOP853 stance of :mod:`.ode_stance`
-  (eqs 5-6, 10; ``TDSLIP._consistent_tf`` included), the body-clearance check of
-  ``hopper._body_clearance`` on rough ground (the converged stance is integrated once
-  more and its dense output sampled at the scalar map's 129 times), then the ascent.
+  (eqs 5-6, 10; the t_f of ``TDSLIP._consistent_tf`` by Newton), the body-clearance
+  check of ``hopper._body_clearance`` on rough ground (the converged stance's dense
+  output, rebuilt from its recorded steps, at the scalar map's 129 times), the ascent.
 
 The stance always integrates the three work integrals with the state, as the scalar
 model does (they enter its error norm), so the steps, hence the results, are the scalar
@@ -90,18 +90,21 @@ __all__ = ["MDSLIP", "ODE", "CYCLE_MAX", "FIELDS", "NFIELD", "stride_into", "str
 
 @njit(cache=True, error_model="numpy")
 def _body_hits_ode(k, c, rd_td, theta_td, thd_td, tau0, t_f, t_lo, horizon, y_toe, z_toe,
-                   kind, tp):
-    """``hopper._body_clearance`` for the integrated stance: re-run the converged stance
-    (same steps) and test the body at ``linspace(0, t_lo, 129)`` on its dense output."""
+                   kind, tp, tape):
+    """``hopper._body_clearance`` for the integrated stance: the body at ``linspace(0,
+    t_lo, 129)`` on the converged stance's dense output (from its recorded steps, or,
+    if the stance was longer than the tape, from a rerun: the same steps, the same bits)."""
     n = CLEARANCE_SAMPLES - 1
     ts = np.empty(CLEARANCE_SAMPLES)
     for j in range(CLEARANCE_SAMPLES):
         ts[j] = linspace_at(j, t_lo, n)
     xs = np.full((CLEARANCE_SAMPLES, 4), math.nan)
-    W = np.empty((W_ROWS, _ode.NWORK))
-    res = np.empty(_ode.NWORK)
-    _ode.integrate(k, c, 1.0, theta_td, rd_td, thd_td, tau0, t_f, horizon, _ode.RTOL,
-                   _ode.ATOL, _ode.NWORK, W, res, ts, xs)
+    if not _ode.sample_tape(tape, k, c, tau0, t_f, ts, xs):
+        W = np.empty((W_ROWS, _ode.NWORK))
+        res = np.empty(_ode.NWORK)
+        _ode.integrate(k, c, 1.0, theta_td, rd_td, thd_td, tau0, t_f, horizon, _ode.RTOL,
+                       _ode.ATOL, _ode.NWORK, _ode.NWORK, W, res, ts, xs,
+                       np.empty((0, _ode.TAPE_ROWS, _ode.NSTATE)))
     zmax = tp[1]
     for j in range(CLEARANCE_SAMPLES):
         r = xs[j, 0]
@@ -123,8 +126,10 @@ def _ode_into(z, ydot, y, theta_td, alpha, k, c, kind, tp, horizon, row):
         return fail
     out = np.empty(_ode.NOUT)
     codes = np.empty(_ode.NCODE, np.int64)
+    rough = not (kind == FLAT and tp[3] == 0.0)
+    tape = np.empty((_ode.TAPE_STEPS if rough else 0, _ode.TAPE_ROWS, _ode.NSTATE))
     _ode.stance_into(k, c, 1.0, theta_td, rd_td, thd_td, alpha, horizon, _ode.RTOL,
-                     _ode.ATOL, _ode.NWORK, _ode.TF_TOL, _ode.MAX_ITER, out, codes)
+                     _ode.ATOL, _ode.NWORK, _ode.TF_TOL, _ode.MAX_ITER, out, codes, tape)
     if codes[0] != NONE:
         return codes[0]
     t_lo = out[_ode.O_T]
@@ -139,11 +144,11 @@ def _ode_into(z, ydot, y, theta_td, alpha, k, c, kind, tp, horizon, row):
     row[F_DAMP] = out[_ode.O_DAMP]
     row[F_UNLOAD] = out[_ode.O_UNLOAD]
     row[F_POS] = out[_ode.O_POS]
-    if not (kind == FLAT and tp[3] == 0.0):
+    if rough:
         tau0 = out[_ode.O_TAU0]
         t_f = out[_ode.O_TF] if tau0 != 0.0 else math.inf
         if _body_hits_ode(k, c, rd_td, theta_td, thd_td, tau0, t_f, t_lo, horizon, y_toe,
-                          z_toe, kind, tp):
+                          z_toe, kind, tp, tape):
             return BODY_HIT_GROUND
     return ascend(r, th, rd, thd, y_toe, z_toe, row)
 

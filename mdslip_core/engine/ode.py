@@ -1,7 +1,7 @@
 """Python entry points of the compiled SLIP / TD-SLIP stance: :func:`stance`, :func:`batch_stance`.
 
 The stance (eqs 5-6 with the hip torque of eq 10; leg force ``F = k (1 - r) - c r'``,
-eq 33) runs in :mod:`.ode_stance` (events, integration, the TD-SLIP secant for ``t_f``)
+eq 33) runs in :mod:`.ode_stance` (events, integration, the TD-SLIP Newton for ``t_f``)
 on the DOP853 of :mod:`.dop853` and the right-hand side of :mod:`.stance_rhs`; this
 module validates and broadcasts the inputs and packs the results.
 
@@ -78,7 +78,7 @@ class StanceResult(NamedTuple):
     ``model.apex_map`` on flat ground (adds FORWARD_REVERSAL / NO_FLIGHT at liftoff).
     ``work``: hip, damping, positive (nan with ``work=False``) and unload, as
     ``res.work``.  ``tau0``, ``t_f``: the TD-SLIP ramp (t_f nan when passive);
-    ``iterations``: secant rounds; ``steps``: accepted integrator steps in total.
+    ``iterations``: Newton rounds; ``steps``: accepted integrator steps in total.
     """
 
     r: float
