@@ -36,7 +36,7 @@ NSTATE, NWORK = 4, 7  #: components without / with the work integrals
 NMAX = NWORK + NSTATE  #: most components integrated (work integrals and sensitivity)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def rhs(t, W, src, dst, k, c, tau0, t_f, n, m):
     """``slip.integrate_stance.rhs`` (gravity 1) of state row ``src`` into row ``dst``.
 
@@ -45,6 +45,8 @@ def rhs(t, W, src, dst, k, c, tau0, t_f, n, m):
     passive and c = 0), ``m = n + NSTATE`` adds the sensitivity ``s = dx/dt_f`` at
     columns n..n+3 (module doc).  Workspace rows, not array views, are passed around: a
     view costs a reference-count round trip per call, which was half the time of a step.
+    Inlined by numba (``inline="always"``): left to LLVM, the larger function was called
+    per stage, 1.6x the time per step.
     """
     r = W[src, 0]
     th = W[src, 1]
@@ -67,14 +69,25 @@ def rhs(t, W, src, dst, k, c, tau0, t_f, n, m):
         W[dst, 5] = c * rd * rd
         W[dst, 6] = 0.0 if 0.0 > p else p  # Python max(p, 0.0)
     if m > n:
-        sr = W[src, n]
-        sth = W[src, n + 1]
-        srd = W[src, n + 2]
-        sthd = W[src, n + 3]
-        dtau = tau0 * t / (t_f * t_f) if ramp else 0.0
-        W[dst, n] = srd
-        W[dst, n + 1] = sthd
-        W[dst, n + 2] = (thd * thd - k) * sr + sn * sth - c * srd + 2.0 * r * thd * sthd
-        W[dst, n + 3] = ((-(sn - 2.0 * rd * thd) / (r * r) - 2.0 * tau / (r * r * r)) * sr
-                         + cs / r * sth - 2.0 * thd / r * srd - 2.0 * rd / r * sthd
-                         + dtau / (r * r))
+        _variational(t, W, src, dst, k, c, tau0, t_f, n, tau, sn, cs)
+
+
+@njit(cache=True, error_model="numpy", inline="never")
+def _variational(t, W, src, dst, k, c, tau0, t_f, n, tau, sn, cs):
+    """ds/dt = J s + df/dt_f (module doc) of the sensitivity at columns n..n+3; ``tau``,
+    ``sn``, ``cs``: the torque, sin th and cos th of the state.  Not inlined (only the
+    cheap Newton rounds take it): :func:`rhs` stays small."""
+    r = W[src, 0]
+    rd = W[src, 2]
+    thd = W[src, 3]
+    sr = W[src, n]
+    sth = W[src, n + 1]
+    srd = W[src, n + 2]
+    sthd = W[src, n + 3]
+    dtau = tau0 * t / (t_f * t_f) if tau0 != 0.0 and t <= t_f else 0.0
+    W[dst, n] = srd
+    W[dst, n + 1] = sthd
+    W[dst, n + 2] = (thd * thd - k) * sr + sn * sth - c * srd + 2.0 * r * thd * sthd
+    W[dst, n + 3] = ((-(sn - 2.0 * rd * thd) / (r * r) - 2.0 * tau / (r * r * r)) * sr
+                     + cs / r * sth - 2.0 * thd / r * srd - 2.0 * rd / r * sthd
+                     + dtau / (r * r))
