@@ -514,8 +514,7 @@ def test_recorded_steps_give_the_rerun_samples_bit_for_bit(c, tau0):
     xs = np.full((129, 4), np.nan)
     assert sample_tape(tape, k, c, tau0, t_f, ts, xs)
     assert bits(xs).tolist() == bits(rerun).tolist()
-    short = np.empty((steps // 2,) + tape.shape[1:])
-    assert not sample_tape(short, k, c, tau0, t_f, ts, xs)  # the tape ends first
+    assert not sample_tape(tape[:steps // 2].copy(), k, c, tau0, t_f, ts, xs)  # ends first
 
 
 def test_conservative_passive_stance_skips_the_zero_work_terms_bit_for_bit():
