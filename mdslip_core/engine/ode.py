@@ -11,7 +11,8 @@ Bit-identity contract: both entry points run the per-hopper kernel
 :func:`.ode_stance.stance_into`, so hopper ``i`` of a batch (parallel, serial, any thread
 count) gets exactly the bits :func:`stance` gives; against the scalar model
 ``TDSLIP(k, c).stance`` (``SLIP`` for ``alpha = 0``) passive stances agree to ~1e-14,
-TD-SLIP to the scalar model's kink error (see :mod:`.ode_stance`).
+TD-SLIP to its t_f tolerance plus the scalar model's kink error (Newton, not the scalar
+secant: see :mod:`.ode_stance`).
 
 Usage::
 
