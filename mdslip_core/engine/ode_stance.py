@@ -29,14 +29,15 @@ deliberate changes (the step end at t_f, and Newton instead of the secant for t_
   returned, which takes the scalar model's steps at that t_f), so the engine and the
   scalar map converge to the same root along different paths: t_f and the liftoff state
   agree to ~1e-12 plus the kink error above (~1e-9 relative at worst), not bit for bit.
-  Failure codes agree except in grazing cases: an iterate whose stance does not lift
-  off gives NO_LIFTOFF in both, and the two paths visit different iterates (a stance
-  that barely lifts off, or barely misses the leg-horizontal or collapse event, can be
-  a failure on one path only); and where g has no root near the passive start, the
-  secant can spend its 60 rounds (NO_LIFTOFF) while Newton reaches a far root (seen
-  once in ``test_engine_ode``'s wide box, k = 1.5, c = 12).  On the paper's TD-SLIP
-  gaits: 4-5 rounds, ~65 steps per stance (most on 4 components) instead of the
-  secant's ~120 on 7;
+  Where Newton fails (an iterate that does not lift off, t_f <= 0, 60 rounds: T_lo far
+  from monotone, e.g. a heavily damped leg) the scalar model's secant runs, so a
+  NO_LIFTOFF is the scalar model's.  Failure codes therefore agree except where g has
+  no root near the passive start: the secant can spend its 60 rounds (NO_LIFTOFF) while
+  Newton reaches a far root (1 of 164 draws of ``test_engine_ode``'s wide box: k = 1.5,
+  c = 12), and in grazing cases (a final run that barely lifts off, or barely
+  misses the leg-horizontal or collapse event, at the two slightly different roots).
+  On the paper's TD-SLIP gaits: 4-5 rounds, ~65 steps per stance (most on 4
+  components) instead of the secant's ~120 on 7;
 * the steps of the returned stance can be recorded (``tape``) and its dense output
   sampled afterwards (:func:`sample_tape`, the body-clearance check), with the bits a
   second integration would give.
@@ -322,8 +323,8 @@ def _t_lo(k, c, r0, th0, rd0, thd0, tau0, x, horizon, rtol, atol, n, m, W, res, 
 
 
 @njit(cache=True, error_model="numpy")
-def _consistent_tf(k, c, r0, th0, rd0, thd0, tau0, horizon, rtol, atol, n, tf_tol,
-                   max_iter, W, res, tape):
+def _newton_tf(k, c, r0, th0, rd0, thd0, tau0, horizon, rtol, atol, n, tf_tol, max_iter,
+               W, res, tape):
     """TD-SLIP's ramp end: the root of g(t_f) = T_lo(t_f) - t_f (eq 10) by Newton.
 
     Returns (failure, t_f, t_lo, steps, rounds); the converged run's liftoff state is in
@@ -340,7 +341,8 @@ def _consistent_tf(k, c, r0, th0, rd0, thd0, tau0, horizon, rtol, atol, n, tf_to
     2. the final law's run (n components, the scalar model's steps): accepted when
        |g| < tf_tol, else another Newton step with the last g'.
 
-    A non-finite g after the first round, t_f <= 0 or ``max_iter`` rounds: NO_LIFTOFF.
+    A non-finite g after the first round, t_f <= 0 or ``max_iter`` rounds: NO_LIFTOFF
+    (then :func:`_consistent_tf` runs the scalar model's secant).
     """
     no_tape = np.empty((0, TAPE_ROWS, NSTATE))
     if c > 0.0:
@@ -388,6 +390,56 @@ def _consistent_tf(k, c, r0, th0, rd0, thd0, tau0, horizon, rtol, atol, n, tf_to
         if not x > 0.0:
             return NO_LIFTOFF, math.nan, math.nan, steps, it + 1
     return NO_LIFTOFF, math.nan, math.nan, steps, max_iter
+
+
+@njit(cache=True, error_model="numpy")
+def _secant_tf(k, c, r0, th0, rd0, thd0, tau0, horizon, rtol, atol, n, tf_tol, max_iter,
+               W, res, tape):
+    """``TDSLIP._consistent_tf``'s secant, as :func:`_newton_tf` returns: start at the
+    passive liftoff time (pi/sqrt(k) if none), ``x1 = x0 + g0`` (0.9 x0 if g0 is not
+    finite), every round at the scalar model's accuracy."""
+    no_tape = np.empty((0, TAPE_ROWS, NSTATE))
+    x0, _, steps = _t_lo(k, c, r0, th0, rd0, thd0, 0.0, math.inf, horizon, rtol, atol, n,
+                         n, W, res, no_tape)
+    if not math.isfinite(x0):
+        x0 = math.pi / math.sqrt(k)
+    tl, _, st = _t_lo(k, c, r0, th0, rd0, thd0, tau0, x0, horizon, rtol, atol, n, n, W,
+                      res, no_tape)
+    steps += st
+    g0 = tl - x0
+    x1 = x0 + g0 if math.isfinite(g0) else 0.9 * x0
+    for it in range(max_iter):
+        tl, _, st = _t_lo(k, c, r0, th0, rd0, thd0, tau0, x1, horizon, rtol, atol, n, n, W,
+                          res, tape)
+        steps += st
+        g1 = tl - x1
+        if not math.isfinite(g1):
+            return NO_LIFTOFF, math.nan, math.nan, steps, it + 1
+        if abs(g1) < tf_tol:
+            return NONE, x1, tl, steps, it + 1
+        nxt = x1 - g1 * (x1 - x0) / (g1 - g0) if g1 != g0 else x1 + g1
+        x0 = x1
+        g0 = g1
+        x1 = nxt
+        if x1 <= 0.0:
+            return NO_LIFTOFF, math.nan, math.nan, steps, it + 1
+    return NO_LIFTOFF, math.nan, math.nan, steps, max_iter
+
+
+@njit(cache=True, error_model="numpy")
+def _consistent_tf(k, c, r0, th0, rd0, thd0, tau0, horizon, rtol, atol, n, tf_tol,
+                   max_iter, W, res, tape):
+    """t_f by :func:`_newton_tf`; where Newton fails, by the scalar model's secant
+    (:func:`_secant_tf`), so a NO_LIFTOFF is the scalar model's (the steps and rounds
+    of both are counted)."""
+    fail, t_f, t_lo, steps, rounds = _newton_tf(k, c, r0, th0, rd0, thd0, tau0, horizon,
+                                                rtol, atol, n, tf_tol, max_iter, W, res,
+                                                tape)
+    if fail == NONE:
+        return fail, t_f, t_lo, steps, rounds
+    fail, t_f, t_lo, st, r2 = _secant_tf(k, c, r0, th0, rd0, thd0, tau0, horizon, rtol,
+                                         atol, n, tf_tol, max_iter, W, res, tape)
+    return fail, t_f, t_lo, steps + st, rounds + r2
 
 
 @njit(cache=True, error_model="numpy")

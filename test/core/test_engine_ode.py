@@ -526,3 +526,19 @@ def test_conservative_passive_stance_skips_the_zero_work_terms_bit_for_bit():
         assert a[:3] == b[:3]
         assert bits(a[3][:4]).tolist() == bits(b[3]).tolist()
         assert np.all(a[3][4:] == 0.0)
+
+
+@pytest.mark.parametrize("k, td, alpha", [
+    (20.0, (1.0, -1.285666726815914, -1.4686502342122862, 0.32554794029878753),
+     0.8736880186753826),
+    (60.0, (1.0, 0.1920967680341421, -1.44257438595859, 0.3546444649394127),
+     -0.7023287051349385),
+])
+def test_where_newton_fails_the_secant_gives_the_scalar_outcome(k, td, alpha):
+    """c = 12: T_lo(t_f) is far from monotone and Newton steps to t_f <= 0 or cycles;
+    the scalar secant converges.  The kernel then runs the secant too: same outcome (these
+    were NO_LIFTOFF before the fallback)."""
+    ref = TDSLIP(k, 12.0).stance(PolarState(*td), alpha=alpha)
+    s = stance(td[1], td[2], td[3], k=k, c=12.0, alpha=alpha)
+    assert ref.failure == Failure.NONE and s.failure == 0
+    assert abs(s.t_lo - ref.t_lo) < 1e-9 and abs(s.t_f - s.t_lo) < 1e-12
