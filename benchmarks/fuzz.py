@@ -630,9 +630,12 @@ CSV_CASES = {
     "whitespace": ("b'0 0\\n1\\t0.5\\n'", None, "ok"),
     "semicolon": ("b'0;0\\n1;0.5\\n'", 1, "error"),
     "unclosed_quote": ("b'0,\"0\\n1,0\\n'", 1, "error"),
-    "long_line": ("b'0,0\\n' + b'1' * 10**6 + b',0\\n'", None, "ok"),
-    "huge_numbers": ("b'0,1e308\\n1,-1e308\\n'", None, "ok"),
-    "subnormal_steps": ("b'0,0\\n5e-324,1\\n1e-323,0\\n'", None, "ok"),
+    # documented ranges (CsvTerrain.from_file): y finite in [-1e9, 1e9] (a 1e6-digit
+    # number is inf), z in [-1e3, 1e3], y steps >= 1e-9
+    "long_line": ("b'0,0\\n' + b'1' * 10**6 + b',0\\n'", 2, "error"),
+    "long_line_ok": ("b'0,0\\n1.' + b'0' * 10**6 + b',0\\n'", None, "ok"),
+    "huge_numbers": ("b'0,1e308\\n1,-1e308\\n'", 1, "error"),
+    "subnormal_steps": ("b'0,0\\n5e-324,1\\n1e-323,0\\n'", 2, "error"),
     "directory": (None, None, "error"),
     "missing_file": (None, None, "error"),
 }
@@ -668,8 +671,7 @@ def gen_csv_file(D) -> Spec:
         lines = [ln.replace("nan", "nan").replace("inf", "inf") for ln in lines]
         header = D.p(0.3)
         defect = None
-        bad_z = [ln for ln in lines if not all(
-            math.isfinite(float(v)) for v in ln.split(","))]
+        bad_z = [ln for ln in lines if not _csv_values_ok(ln.split(","))]
         if not bad_z and D.p(0.6):
             i = D.int(0, len(lines) - 1)
             kind = D.choice(["nan", "unsorted", "duplicate", "missing", "text", "extra",
@@ -702,7 +704,7 @@ def gen_csv_file(D) -> Spec:
         if defect is None and bad_z:  # first line holding a NaN/inf (no other defect)
             for no, ln in enumerate(text.split("\n"), start=1):
                 vals = [v for v in ln.split(",") if _isfloat(v)]
-                if not ln.startswith("#") and any(not math.isfinite(float(v)) for v in vals):
+                if not ln.startswith("#") and len(vals) == 2 and not _csv_values_ok(vals):
                     defect = no
                     break
         S.setup = "_p = tempfile.mkdtemp() + '/terrain.csv'\n" \
@@ -714,6 +716,13 @@ def gen_csv_file(D) -> Spec:
     S.call = (f"CsvTerrain.from_file(_p, outside={outside!r}{per})")
     S.meta["periodic"] = outside == "periodic"
     return S
+
+
+def _csv_values_ok(vals) -> bool:
+    """A data line's (y, z) inside from_file's documented ranges (finite, |y| <= 1e9,
+    |z| <= 1e3)."""
+    y, z = (float(v) for v in vals)
+    return abs(y) <= 1e9 and abs(z) <= 1e3
 
 
 def _isfloat(s):

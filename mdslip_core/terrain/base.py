@@ -3,10 +3,25 @@
 Subclasses implement :meth:`Terrain.height`.  ``zmin``/``zmax`` bound the profile
 (used to limit event searches) and ``resolution`` is the shortest horizontal
 feature length [r0] that event location must resolve.
+
+Contract of ``height(y)`` (every terrain, issue 12): ``y`` must be finite and in
+:data:`Y_RANGE` (far beyond any reachable apex, ``APEX_Y_RANGE`` = +-1e6); then the
+height is finite.  Anything else (NaN, +-inf, |y| > 1e9) raises ValueError naming ``y``
+and the range.
 """
 from __future__ import annotations
 
 import numpy as np
+
+from mdslip_core.validate import check_array, check_finite
+
+Y_RANGE = (-1e9, 1e9)        #: positions y [r0] accepted by ``height`` (and CSV samples)
+HEIGHT_RANGE = (-1e3, 1e3)   #: any terrain height, amplitude, offset or base [r0]
+
+
+def positions(y) -> np.ndarray:
+    """``y`` as a float array, ValueError naming ``y`` unless finite and in :data:`Y_RANGE`."""
+    return check_array("y", y, *Y_RANGE)
 
 
 class Terrain:
@@ -17,7 +32,8 @@ class Terrain:
     resolution: float = 0.02
 
     def height(self, y):
-        """Ground height at horizontal position(s) ``y`` (same shape as ``y``)."""
+        """Ground height at horizontal position(s) ``y`` (same shape as ``y``); ``y``
+        finite in :data:`Y_RANGE`, else ValueError naming ``y``."""
         raise NotImplementedError
 
     def __call__(self, y):
@@ -25,19 +41,19 @@ class Terrain:
 
 
 class Flat(Terrain):
-    """Level ground at constant height ``h`` (default 0, the paper's terrain 1)."""
+    """Level ground at constant height ``h`` (default 0, the paper's terrain 1).
+
+    Valid: ``h`` in :data:`HEIGHT_RANGE` = [-1e3, 1e3] r0 (ValueError naming ``h``).
+    """
 
     resolution = np.inf
 
     def __init__(self, h: float = 0.0):
-        h = float(h)
-        if not np.isfinite(h):
-            raise ValueError(f"flat terrain height h must be finite, got {h!r}")
-        self.h = h
-        self.zmin = self.zmax = h
+        self.h = check_finite("h", h, *HEIGHT_RANGE)
+        self.zmin = self.zmax = self.h
 
     def height(self, y):
-        return np.full_like(np.asarray(y, dtype=float), self.h)
+        return np.full_like(positions(y), self.h)
 
     def __repr__(self):
         return f"Flat(h={self.h})"

@@ -42,7 +42,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from mdslip_core.terrain.base import Terrain
+from mdslip_core.terrain.base import Terrain, positions
 from mdslip_core.terrain.paper import _BASE, PAPER_PERIOD
 from mdslip_core.terrain.shapes import (
     Mounds,
@@ -322,7 +322,7 @@ class WindowedTerrain(PeriodicTerrain):
         self.resolution = grid_resolution(kz)
 
     def height(self, y):
-        y = np.asarray(y, dtype=float)
+        y = positions(y)
         n = self._kz.size - 1
         u = np.mod(y, self.period) * (n / self.period)
         i = np.minimum(u.astype(np.intp), n - 1)

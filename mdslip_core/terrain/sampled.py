@@ -3,23 +3,27 @@ seeded random band-limited profiles."""
 from __future__ import annotations
 
 import csv
+import io
 import math
 import numbers
 import os
+import warnings
 
 import numpy as np
 
+from mdslip_core.terrain.base import HEIGHT_RANGE, Y_RANGE
 from mdslip_core.terrain.shapes import (
-    HEIGHT_RANGE,
     LENGTH_RANGE,
     MAX_POINTS,
+    MIN_SPACING,
     TWO_PI,
     PeriodicTerrain,
     _as_array,
+    check_knots,
     pl_moments,
     pl_resolution,
 )
-from mdslip_core.validate import check_finite
+from mdslip_core.validate import check_finite, quiet
 
 
 # --------------------------------------------------------------------------- CSV terrains
@@ -28,7 +32,10 @@ class TerrainFileError(ValueError):
 
 
 class CsvTerrain(PeriodicTerrain):
-    """Linear interpolation through user samples ``(y_i, z_i)`` [r0], ``y`` strictly increasing.
+    """Linear interpolation through user samples ``(y_i, z_i)`` [r0].
+
+    Valid: 2 to 2^24 points, ``y`` finite in [-1e9, 1e9] and increasing by >= 1e-9 per
+    point, ``z`` finite in [-1e3, 1e3] (ValueError naming the source otherwise).
 
     ``outside`` chooses the behaviour beyond the sampled range:
 
@@ -54,14 +61,11 @@ class CsvTerrain(PeriodicTerrain):
             raise ValueError(f"{source}: y and z must be finite (no NaN/inf)")
         if y.size > MAX_POINTS:
             raise ValueError(f"{source}: at most {MAX_POINTS} points, got {y.size}")
-        if np.any(np.abs(y) > 1e9):
-            raise ValueError(f"{source}: y must be in [-1e9, 1e9]")
+        if np.any(np.abs(y) > Y_RANGE[1]):
+            raise ValueError(f"{source}: y must be in {list(Y_RANGE)}")
         if np.any(z < HEIGHT_RANGE[0]) or np.any(z > HEIGHT_RANGE[1]):
             raise ValueError(f"{source}: z must be in {list(HEIGHT_RANGE)}")
-        if np.any(np.diff(y) <= 0.0):
-            i = int(np.flatnonzero(np.diff(y) <= 0.0)[0]) + 1
-            raise ValueError(f"{source}: y must increase strictly (point {i}: y = {y[i]!r} "
-                             f"after {y[i - 1]!r})")
+        check_knots("y", y, f"{source}: ")
         if outside not in ("hold", "periodic"):
             raise ValueError(f"outside must be 'hold' or 'periodic', got {outside!r}")
         self.y, self.z, self.outside, self.source = y, z, outside, source
@@ -94,54 +98,25 @@ class CsvTerrain(PeriodicTerrain):
         """Read two columns ``y, z`` [r0]; an optional first header line; ``#`` comments.
 
         Columns are split on ``delimiter`` (default: ``,`` if the line has one, else
-        whitespace).  Raises :class:`TerrainFileError` naming the file and line.
+        whitespace); fields may be quoted (``"1.5"``).  Valid values: ``y`` finite in
+        [-1e9, 1e9], increasing by >= 1e-9 per line, ``z`` finite in [-1e3, 1e3], at
+        least 2 data lines.  Anything else raises :class:`TerrainFileError` naming the
+        file and (for a defect on one line) ``path:line:``.  Large files load at numpy
+        speed (a valid 1e6-line file well under a second).
         """
         path = os.fspath(path)
+        lines = _read_lines(path)
+        header = _header_line(lines, delimiter)
+        rows = _rows_fast(lines, delimiter, header)
+        if rows is None:  # a textual defect somewhere: find it line by line
+            rows, linenos = _rows_slow(path, lines, delimiter, header)
+            line_of = linenos.__getitem__
+        else:
+            def line_of(k):
+                return _content_line(lines, k, header)
+        _check_rows(path, rows, line_of)
         try:
-            with open(path, newline="", encoding="utf-8-sig") as fh:
-                lines = fh.read().splitlines()
-        except OSError as exc:
-            raise TerrainFileError(f"{path}: cannot read terrain file ({exc.strerror})") from None
-        except UnicodeDecodeError:
-            raise TerrainFileError(f"{path}: not a text file") from None
-        ys, zs = [], []
-        first = _first_content_line(lines)
-        for lineno, raw in enumerate(lines, start=1):
-            text = raw.split("#", 1)[0].strip()
-            if not text:
-                continue
-            if delimiter is not None:
-                fields = next(csv.reader([text], delimiter=delimiter))
-            elif "," in text:
-                fields = next(csv.reader([text]))
-            else:
-                fields = text.split()
-            fields = [f.strip() for f in fields]
-            try:
-                vals = [float(f) for f in fields]
-            except ValueError:
-                header = lineno == first and not any(_is_float(f) for f in fields)
-                if header:
-                    continue  # a header line: the first content line, no numeric field
-                bad = next(f for f in fields if not _is_float(f))
-                raise TerrainFileError(f"{path}:{lineno}: non-numeric value {bad!r} "
-                                       f"in line {raw.strip()!r}") from None
-            if len(vals) != 2:
-                raise TerrainFileError(f"{path}:{lineno}: expected 2 columns (y, z), got "
-                                       f"{len(vals)} in line {raw.strip()!r}")
-            if not all(math.isfinite(v) for v in vals):
-                raise TerrainFileError(f"{path}:{lineno}: NaN or infinite value in line "
-                                       f"{raw.strip()!r}")
-            if ys and vals[0] <= ys[-1][0]:
-                raise TerrainFileError(f"{path}:{lineno}: y must increase strictly, got "
-                                       f"{vals[0]!r} after {ys[-1][0]!r} (line {ys[-1][1]})")
-            ys.append((vals[0], lineno))
-            zs.append(vals[1])
-        if len(ys) < 2:
-            raise TerrainFileError(f"{path}: a terrain needs at least 2 data points, "
-                                   f"found {len(ys)}")
-        try:
-            return cls([v for v, _ in ys], zs, outside=outside, period=period, source=path)
+            return cls(rows[:, 0], rows[:, 1], outside=outside, period=period, source=path)
         except TerrainFileError:
             raise
         except ValueError as exc:
@@ -186,11 +161,121 @@ def _is_float(s):
         return False
 
 
-def _first_content_line(lines):
-    for i, raw in enumerate(lines, start=1):
-        if raw.split("#", 1)[0].strip():
-            return i
+def _read_lines(path) -> list[str]:
+    """The file's lines (universal newlines, UTF-8 with optional BOM), or TerrainFileError."""
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read()
+    except OSError as exc:
+        raise TerrainFileError(f"{path}: cannot read terrain file ({exc.strerror})") from None
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        raise TerrainFileError(f"{path}:{line}: not a UTF-8 text file (byte "
+                               f"0x{data[exc.start]:02x})") from None
+    return text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
+
+
+def _content(raw: str) -> str:
+    return raw.split("#", 1)[0].strip()
+
+
+def _fields(text: str, delimiter: str | None) -> list[str]:
+    """The fields of one content line (ValueError from the csv module on bad quoting)."""
+    sep = delimiter if delimiter is not None else ("," if "," in text else None)
+    if '"' in text:
+        return [f.strip() for f in next(csv.reader([text], delimiter=sep or " ",
+                                                   skipinitialspace=True, strict=True))
+                if sep is not None or f]
+    return [f.strip() for f in text.split(sep)]
+
+
+def _header_line(lines, delimiter) -> int:
+    """Line number of a header (first content line, two non-numeric fields), else 0."""
+    for lineno, raw in enumerate(lines, start=1):
+        text = _content(raw)
+        if text:
+            try:
+                fields = _fields(text, delimiter)
+            except csv.Error:
+                return 0
+            return lineno if len(fields) == 2 and not any(map(_is_float, fields)) else 0
     return 0
+
+
+def _rows_fast(lines, delimiter, header):
+    """(n, 2) array of the data lines by ``np.loadtxt``; None if any line does not parse."""
+    text = "\n".join(lines)
+    if '"' in text or "\x00" in text:
+        return None
+    sep = delimiter if delimiter is not None else ("," if "," in text else None)
+    try:
+        with warnings.catch_warnings():  # "input contained no data": _check_rows says so
+            warnings.simplefilter("ignore", UserWarning)
+            rows = np.loadtxt(io.StringIO(text), delimiter=sep, comments="#",
+                              skiprows=header, ndmin=2, dtype=float)
+    except ValueError:
+        return None
+    return rows if rows.shape[1:] == (2,) else None
+
+
+def _rows_slow(path, lines, delimiter, header):
+    """(n, 2) array and the line number of each row; TerrainFileError at a bad line."""
+    rows, linenos = [], []
+    for lineno, raw in enumerate(lines, start=1):
+        text = _content(raw)
+        if not text or lineno == header:
+            continue
+        try:
+            fields = _fields(text, delimiter)
+        except csv.Error as exc:
+            raise TerrainFileError(f"{path}:{lineno}: malformed line {raw.strip()!r} "
+                                   f"({exc})") from None
+        bad = [f for f in fields if not _is_float(f)]
+        if bad:
+            raise TerrainFileError(f"{path}:{lineno}: non-numeric value {bad[0]!r} "
+                                   f"in line {raw.strip()!r}")
+        if len(fields) != 2:
+            raise TerrainFileError(f"{path}:{lineno}: expected 2 columns (y, z), got "
+                                   f"{len(fields)} in line {raw.strip()!r}")
+        rows.append([float(f) for f in fields])
+        linenos.append(lineno)
+    return np.array(rows, dtype=float).reshape(-1, 2), linenos
+
+
+def _content_line(lines, k, header) -> int:
+    """Line number of data row ``k`` (0-based)."""
+    for lineno, raw in enumerate(lines, start=1):
+        if lineno != header and _content(raw):
+            if k == 0:
+                return lineno
+            k -= 1
+    raise IndexError(k)
+
+
+def _check_rows(path, rows, line_of) -> None:
+    """TerrainFileError naming the first line whose values are outside the valid ranges."""
+    y, z = rows[:, 0], rows[:, 1]
+    with np.errstate(invalid="ignore"):
+        bad = ~((np.abs(y) <= Y_RANGE[1]) & (z >= HEIGHT_RANGE[0]) & (z <= HEIGHT_RANGE[1]))
+        bad[1:] |= ~(np.diff(y) >= MIN_SPACING)
+    if np.any(bad):
+        k = int(np.argmax(bad))
+        y, z = y.tolist(), z.tolist()
+        if not all(map(math.isfinite, (y[k], z[k]))):
+            what = f"NaN or infinite value (y = {y[k]!r}, z = {z[k]!r})"
+        elif not abs(y[k]) <= Y_RANGE[1]:
+            what = f"y = {y[k]!r} outside the valid range {list(Y_RANGE)}"
+        elif not HEIGHT_RANGE[0] <= z[k] <= HEIGHT_RANGE[1]:
+            what = f"z = {z[k]!r} outside the valid range {list(HEIGHT_RANGE)}"
+        else:
+            what = (f"y must increase strictly, by >= {MIN_SPACING} per line; got {y[k]!r} "
+                    f"after {y[k - 1]!r}")
+        raise TerrainFileError(f"{path}:{line_of(k)}: {what}")
+    if rows.shape[0] < 2:
+        raise TerrainFileError(f"{path}: a terrain needs at least 2 data points, "
+                               f"found {rows.shape[0]}")
 
 
 # --------------------------------------------------------------------------- random terrains
@@ -251,10 +336,12 @@ class RandomTerrain(PeriodicTerrain):
         elif spectrum == "lowpass":
             if isinstance(order, bool) or not isinstance(order, numbers.Integral) or order < 1:
                 raise ValueError(f"order must be a positive integer, got {order!r}")
-            S = 1.0 / (1.0 + (f / fc) ** (2 * order))
+            with quiet():  # far above the corner (f/fc)**(2 order) overflows: S = 0 exactly
+                S = 1.0 / (1.0 + (f / fc) ** (2 * order))
         elif spectrum == "bandpass":
             bw = check_finite("bandwidth", bandwidth, 0.0, lo_open=True)
-            S = np.exp(-0.5 * ((f - fc) / (bw * fc)) ** 2)
+            with quiet():  # a very narrow band: the exponent overflows, S = 0 exactly
+                S = np.exp(-0.5 * ((f - fc) / (bw * fc)) ** 2)
         else:
             raise ValueError(f"spectrum must be one of {SPECTRA} or a callable, got {spectrum!r}")
         if not np.any(S > 0):

@@ -8,11 +8,11 @@ import math
 
 import numpy as np
 
-from mdslip_core.terrain.base import Terrain
+from mdslip_core.terrain.base import HEIGHT_RANGE, Terrain, positions
 from mdslip_core.validate import check_array, check_finite
 
-# Valid parameter ranges of the terrain constructors (issue 12), in r0.
-HEIGHT_RANGE = (-1e3, 1e3)   #: any height, amplitude, offset or base
+# Valid parameter ranges of the terrain constructors (issue 12), in r0 (and HEIGHT_RANGE).
+MIN_SPACING = 1e-9           #: smallest knot / sample spacing (finite slopes, resolution)
 LENGTH_RANGE = (1e-6, 1e6)   #: periods, widths, wavelengths
 HARMONIC_MAX = 10_000        #: largest MultiSine harmonic
 MAX_POINTS = 2**24           #: most knots / samples / mounds a terrain holds
@@ -21,8 +21,16 @@ TWO_PI = 2.0 * math.pi
 
 
 # --------------------------------------------------------------------------- helpers
-def _as_array(y):
-    return np.asarray(y, dtype=float)
+_as_array = positions  #: every height(y) validates y (see terrain.base)
+
+
+def check_knots(name: str, y: np.ndarray, source: str = "") -> None:
+    """ValueError unless ``y`` increases with steps >= :data:`MIN_SPACING`."""
+    steps = np.diff(y)
+    if np.any(steps < MIN_SPACING):
+        i = int(np.flatnonzero(steps < MIN_SPACING)[0]) + 1
+        raise ValueError(f"{source}{name} must increase by >= {MIN_SPACING} per point "
+                         f"(point {i}: {y[i]!r} after {y[i - 1]!r})")
 
 
 def pl_moments(y, z):
@@ -52,17 +60,17 @@ def pl_resolution(y, z, periodic=False):
     nz = np.flatnonzero(s)
     if nz.size == 0:
         return math.inf
-    turns = []  # y of each turning region: (start, end)
-    for i, j in zip(nz[:-1], nz[1:], strict=True):
-        if s[i] != s[j]:
-            turns.append((y[i + 1], y[j]))
-    if not turns:
+    i, j = nz[:-1], nz[1:]
+    turn = s[i] != s[j]  # y of each turning region: (start, end), vectorised
+    tb, te = y[i[turn] + 1], y[j[turn]]
+    if tb.size == 0:
         return float(y[-1] - y[0]) / (2.0 if periodic else 1.0)
-    widths = [e - b for b, e in turns if e > b]
-    widths += [b2 - e1 for (_, e1), (b2, _) in zip(turns[:-1], turns[1:], strict=True)]
-    widths += [turns[0][0] - y[0], y[-1] - turns[-1][1]] if not periodic else []
-    widths = [w for w in widths if w > 0]
-    return float(min(widths)) if widths else float(np.min(np.diff(y)))
+    widths = [(te - tb)[te > tb], tb[1:] - te[:-1]]
+    if not periodic:
+        widths.append(np.array([tb[0] - y[0], y[-1] - te[-1]]))
+    widths = np.concatenate(widths)
+    widths = widths[widths > 0]
+    return float(widths.min()) if widths.size else float(np.min(np.diff(y)))
 
 
 # --------------------------------------------------------------------------- base classes
@@ -249,7 +257,7 @@ class PiecewiseLinear(PeriodicTerrain):
     name = "piecewise-linear"
 
     def __init__(self, knots_y, knots_z):
-        """Valid: 2 to 2^24 knots, knots_y from 0 strictly increasing to a period in
+        """Valid: 2 to 2^24 knots, knots_y from 0 increasing (steps >= 1e-9) to a period in
         [1e-6, 1e6], knots_z in [-1e3, 1e3] (ValueError naming the field outside)."""
         y = check_array("knots_y", knots_y, 0.0, LENGTH_RANGE[1])
         z = check_array("knots_z", knots_z, *HEIGHT_RANGE)
@@ -258,8 +266,9 @@ class PiecewiseLinear(PeriodicTerrain):
                              f"[2, {MAX_POINTS}]")
         if not (np.all(np.isfinite(y)) and np.all(np.isfinite(z))):
             raise ValueError("knots must be finite")
-        if y[0] != 0.0 or np.any(np.diff(y) <= 0.0):
-            raise ValueError("knots_y must start at 0 and increase strictly")
+        if y[0] != 0.0:
+            raise ValueError(f"knots_y must start at 0, got {y[0]!r}")
+        check_knots("knots_y", y)
         if z[-1] != z[0]:
             raise ValueError("periodic profile needs knots_z[-1] == knots_z[0]")
         self.y, self.z = y, z
