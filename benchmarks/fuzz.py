@@ -117,6 +117,8 @@ from mdslip_core.terrain.shapes import MultiSine, Mounds, PiecewiseLinear
 from mdslip_core.terrain.sampled import TerrainFileError
 from mdslip_core.units import RobotParams, to_si, to_dimensionless
 from mdslip_core.campaigns.runner import run_chunked
+from mdslip_core.engine import mdslip_stride, batch_mdslip, run_strides, encode
+from mdslip_core.engine.ode import stance as engine_stance, batch_stance
 is_stable = lambda e, n: bool(spectral_measure(e, n) < 1.0)
 nan, inf = float('nan'), float('inf')
 """
@@ -138,6 +140,32 @@ TERRAIN_POOL = [
     "PiecewiseLinear([0.0, 1.0, 2.0], [0.0, 0.5, 0.0])",
     "PiecewiseLinear([0.0, 1e-300, 1.0], [0.0, 1e300, 0.0])",
 ]
+#: run once per process before any timed call: numba compiles (or loads from its cache)
+#: every engine kernel at first use, which can take > TIMEOUT on a loaded machine; a
+#: SIGALRM inside numba's compiler also leaves a half-built library behind ("no compiled
+#: object yet").  Compilation is a one-time cost, not a per-call hang.
+WARMUP = """
+for _m in (SLIP(36.0, 0.0), SLIP(36.0, 0.2), TDSLIP(36.0, 0.1), MDSLIP(36.0, 0.1)):
+    for _n in (1, 64):
+        for _t in _T:
+            if not isinstance(_t, BaseException):
+                batch_apex_map(_m, np.full(_n, 1.2), np.full(_n, 1.0), np.full(_n, 0.3),
+                               terrain=_t, work=_n == 1)
+    if _m.c == 0.0 or type(_m) is not SLIP:
+        fixed_point(_m, Apex(1.2, 1.0))
+for _n in (1, 4):
+    _a = np.full(_n, 0.3)
+    for _t in _T[:13]:
+        if not isinstance(_t, BaseException):
+            batch_mdslip(_a + 1.0, _a, _a, terrain=_t)
+            run_strides(_a + 1.0, _a, _a, 2, terrain=_t, record=_n == 1)
+    batch_stance(_a, -_a, -_a, alpha=_a)
+mdslip_stride(1.2, 1.0, 0.3)
+engine_stance(0.3, -1.0, -1.0, alpha=0.1)
+stability_at(SLIP(36.0, 0.0), Apex(1.2, 1.0))
+stability_map('MD-SLIP', [1.2], [1.0], k=36.0, c=0.1, workers=1)
+stability_map('TD-SLIP', [1.2], [1.0], k=36.0, c=0.1, workers=1)
+"""
 _NS_BASE: dict | None = None
 _POOL: list | None = None
 
@@ -157,6 +185,9 @@ def base_namespace() -> dict:
                 except Exception as exc:  # noqa: BLE001 - a pool terrain that does not build
                     pool.append(exc)
         ns["_T"] = pool
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            exec(WARMUP, dict(ns))  # noqa: S102 - fixed code
         _NS_BASE, _POOL = ns, pool
     return _NS_BASE
 
@@ -790,20 +821,50 @@ def gen_campaign(D) -> Spec:
     return S
 
 
+def _eng(S: Spec, D, name, n=None) -> str:
+    return S.slot(name, D.f(name)) if n is None else _array(S, D, name, n)
+
+
+def gen_engine(D) -> Spec:
+    """The compiled engine's validated wrappers (scalar, batch, multi-stride, stance)."""
+    S = Spec("engine")
+    fn = D.choice(["mdslip_stride", "batch_mdslip", "run_strides", "engine_stance",
+                   "batch_stance", "encode"])
+    S.meta["fn"] = fn
+    n = None if fn in ("mdslip_stride", "engine_stance") else D.int(1, 4)
+    if fn == "encode":
+        S.call = f"encode({terrain_ref(D.choice(usable_pool()))})"
+        return S
+    if fn in ("engine_stance", "batch_stance"):
+        a = ", ".join(_eng(S, D, nm, n) for nm in ("theta", "rdot", "thetadot"))
+        S.call = (f"{fn}({a}, k={_eng(S, D, 'k')}, c={_eng(S, D, 'c')}, "
+                  f"alpha={_eng(S, D, 'alpha', n)}, r={_eng(S, D, 'r')})")
+        return S
+    a = ", ".join(_eng(S, D, nm, n) for nm in ("z", "ydot", "theta"))
+    kw = (f"k={_eng(S, D, 'k')}, c={_eng(S, D, 'c')}, C0={_eng(S, D, 'C0', n)}, "
+          f"C1={_eng(S, D, 'C1', n)}, y={_eng(S, D, 'y', n)}, terrain={_terrain(S, D)}")
+    steps = f"{D.choice([1, 2, 5, 0, -1])}, " if fn == "run_strides" else ""
+    rec = ", record=True" if fn == "run_strides" and D.p(0.5) else ""
+    S.call = f"{fn}({a}, {steps}{kw}{rec})"
+    return S
+
+
 GENERATORS = {
     "apex_map": gen_apex_map, "batch_apex_map": gen_batch, "stance_law": gen_stance_law,
     "law_call": gen_law_call, "law_predict": gen_law_predict, "deadbeat": gen_deadbeat,
     "fixed_point": gen_fixed_point, "stability": gen_stability, "terrain": gen_terrain,
     "csv_file": gen_csv_file, "units": gen_units, "campaign": gen_campaign,
+    "engine": gen_engine,
 }
 #: share of worker time per entry in the random loop
 SHARES = {"apex_map": 0.22, "batch_apex_map": 0.14, "stance_law": 0.06, "law_call": 0.04,
           "law_predict": 0.04, "deadbeat": 0.10, "fixed_point": 0.08, "stability": 0.08,
-          "terrain": 0.09, "csv_file": 0.05, "units": 0.03, "campaign": 0.07}
+          "terrain": 0.09, "csv_file": 0.05, "units": 0.03, "campaign": 0.07,
+          "engine": 0.08}
 #: hypothesis examples per round and entry (the hypothesis worker cycles the entries)
 HYPO_ROUND = {"apex_map": 200, "batch_apex_map": 100, "stance_law": 100, "law_call": 100,
               "law_predict": 100, "deadbeat": 10, "fixed_point": 10, "stability": 20,
-              "terrain": 100, "csv_file": 30, "units": 200, "campaign": 50}
+              "terrain": 100, "csv_file": 30, "units": 200, "campaign": 50, "engine": 50}
 
 
 # ----------------------------------------------------------------------------- checks
@@ -975,12 +1036,34 @@ def check_campaign(out, S: Spec, ns):
     return "clean", []
 
 
+def check_engine(out, S: Spec, ns):
+    """ok entries (failure == 0) must be all finite (nan marks a failed hopper)."""
+    if S.meta["fn"] == "encode":  # params[2] = resolution, inf for a featureless terrain
+        return check_values((out[0], np.delete(out[1], 2)), S, ns)
+    fail = np.asarray(out.failure)
+    if not all(_failure_ok(c) for c in np.unique(fail)):
+        return "bad", [f"failure codes {np.unique(fail).tolist()}"]
+    good = fail == 0
+    bad = []
+    values = out._asdict() if hasattr(out, "_asdict") else dict(vars(out))
+    values.pop("apexes", None)  # documented: nan after a failure
+    for name, v in values.items():
+        v = np.asarray(v)
+        # documented: t_f is nan for a passive stance (tau0 == 0)
+        sel = good & (np.asarray(values["tau0"]) != 0.0) if name == "t_f" else good
+        if v.dtype.kind == "f" and v.shape == good.shape and np.any(~np.isfinite(v[sel])):
+            bad.append(f"out.{name}[ok]={v[sel][~np.isfinite(v[sel])].ravel()[0]!r}")
+    if bad:
+        return "nonfinite", bad
+    return ("clean", []) if np.all(good) else ("failure", [])
+
+
 CHECKS = {
     "apex_map": check_stride, "batch_apex_map": check_batch, "stance_law": check_law,
     "law_call": check_values, "law_predict": check_values, "deadbeat": check_plan,
     "fixed_point": check_fixed_point, "stability": check_stability, "terrain": check_terrain,
     "csv_file": check_csv, "units": check_values, "campaign": check_campaign,
-    "adhoc": check_values,
+    "engine": check_engine, "adhoc": check_values,
 }
 
 
@@ -1404,15 +1487,25 @@ def main(n_calls: int | None = 2000, *, minutes: float | None = None, workers: i
         global BENIGN_ONLY
         BENIGN_ONLY = box_only
         stats = Stats()
+        t0 = time.time()
+        meta = {"seed": seed, "n_calls": n_calls, "minutes": minutes, "box_only": box_only,
+                "started": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime(t0))}
+
+        def dump(partial=True):  # partial stats every few seconds: a long run can be cut
+            res = {**stats.to_json(), "meta": {**meta, "partial": partial,
+                                               "elapsed_s": round(time.time() - t0, 1)}}
+            tmp = os.path.join(out_dir, "merged.json.tmp")
+            with open(tmp, "w") as fh:
+                json.dump(res, fh, indent=1)
+            os.replace(tmp, os.path.join(out_dir, "merged.json"))
+            return res
+
         if not box_only:
             fixed_csv_cases(stats)
         dl = None if minutes is None else time.time() + 60 * minutes
-        random_loop(stats, n_calls, dl, random.Random(seed),
+        random_loop(stats, n_calls, dl, random.Random(seed), flush=dump,
                     mode_weights=(1.0, 0.0, 0.0) if box_only else None)
-        res = stats.to_json()
-        with open(os.path.join(out_dir, "merged.json"), "w") as fh:
-            json.dump(res, fh, indent=1)
-        return res
+        return dump(partial=False)
     import multiprocessing as mp
     ctx = mp.get_context("spawn")
     seconds = 60 * (minutes or 10)

@@ -48,7 +48,7 @@ def check_array(name: str, value, lo: float = -math.inf, hi: float = math.inf,
         if hi_open:
             bad |= a == hi
     if np.any(bad):
-        first = a[bad].ravel()[0]
+        first = a[bad].ravel()[0].item()
         raise ValueError(f"{name} must be in {rng} (finite), got {first!r}")
     return a
 

@@ -83,7 +83,12 @@ def _gauss_newton(fun, x0, lo, hi, max_iter=30, rel_step=1e-7, ftol=1e-14, max_n
         norm = float(np.linalg.norm(e))
         if norm < ftol or calls[0] >= max_nfev:
             break
-        step = np.linalg.lstsq(jac, -e, rcond=None)[0]
+        if not (np.all(np.isfinite(jac)) and np.all(np.isfinite(e))):
+            break  # a non-finite Jacobian (FAIL_RESIDUAL-sized differences): no step
+        try:
+            step = np.linalg.lstsq(jac, -e, rcond=None)[0]
+        except np.linalg.LinAlgError:  # SVD did not converge: stop at the best x so far
+            break
         for halving in range(9):
             xn = np.clip(x + 0.5**halving * step, lo, hi)
             en = fun(xn)

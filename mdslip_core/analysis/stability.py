@@ -24,7 +24,6 @@ Sect. 4.1); :func:`spectral_measure` drops the eigenvalue nearest 1 when ``neutr
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,10 +32,11 @@ from mdslip_core.analysis.fixed_points import FixedPoint, fixed_point
 from mdslip_core.models import paper_model
 from mdslip_core.models.hopper import check_apex, check_theta
 from mdslip_core.state import Apex, Failure
-from mdslip_core.validate import check_finite, quiet
+from mdslip_core.validate import check_array, check_finite, quiet
 
 METHODS = ("forward", "central", "richardson")
 PAPER_STEP = 1e-5
+EIG_MAX = 1e150  #: largest |Re|, |Im| of an eigenvalue spectral_measure accepts (no overflow)
 
 
 class StrideFailedError(ArithmeticError, ValueError):
@@ -117,11 +117,28 @@ class GaitStability:
 
 
 def spectral_measure(eigenvalues, neutral: bool) -> float:
-    """max|lambda|, leaving out the eigenvalue nearest 1 when ``neutral`` (a gait family)."""
-    lam = np.asarray(eigenvalues)
-    if neutral and lam.size:
+    """max|lambda|, leaving out the eigenvalue nearest 1 when ``neutral`` (a gait family).
+
+    Valid: a 1-D array of finite real or complex eigenvalues, at least one (two when
+    ``neutral``), ``|lambda| <= 1e150`` (ValueError naming ``eigenvalues`` otherwise).
+    """
+    lam = _eigenvalues(eigenvalues, 2 if neutral else 1)
+    if neutral:
         lam = np.delete(lam, np.argmin(np.abs(lam - 1.0)))
-    return float(np.max(np.abs(lam))) if lam.size else math.nan
+    return float(np.max(np.abs(lam)))
+
+
+def _eigenvalues(eigenvalues, n_min: int) -> np.ndarray:
+    try:
+        lam = np.asarray(eigenvalues, dtype=complex)
+    except (TypeError, ValueError):
+        raise ValueError(f"eigenvalues must be complex numbers, got {eigenvalues!r}") from None
+    if lam.ndim != 1 or lam.size < n_min:
+        raise ValueError(f"eigenvalues must be a 1-D array of >= {n_min} values, "
+                         f"got shape {lam.shape}")
+    check_array("eigenvalues (real parts)", lam.real, -EIG_MAX, EIG_MAX)
+    check_array("eigenvalues (imaginary parts)", lam.imag, -EIG_MAX, EIG_MAX)
+    return lam
 
 
 def gait_stability(model, fp: FixedPoint, method: str = "central",

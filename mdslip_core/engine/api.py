@@ -28,10 +28,14 @@ from . import hopper as _h
 from .flight import STANCE_HORIZON
 from .inputs import (
     ANGLE,
-    FINITE,
-    NONNEGATIVE,
+    APEX_Y,
+    APEX_YDOT,
+    APEX_Z,
+    C0_RANGE,
+    C1_RANGE,
+    DAMPING,
     OK,
-    POSITIVE,
+    STIFFNESS,
     broadcast,
     check_count,
     check_horizon,
@@ -98,9 +102,8 @@ class EngineRun:
 
 
 # --------------------------------------------------------------------------- validation
-_RANGES = {"z": FINITE, "ydot": (0.0, math.inf, False, "finite and in [0, inf)"),
-           "y": FINITE, "theta_td": ANGLE, "k": POSITIVE, "c": NONNEGATIVE, "C0": FINITE,
-           "C1": FINITE}
+_RANGES = {"z": APEX_Z, "ydot": APEX_YDOT, "y": APEX_Y, "theta_td": ANGLE, "k": STIFFNESS,
+           "c": DAMPING, "C0": C0_RANGE, "C1": C1_RANGE}
 
 
 def _scalar(name, value):

@@ -33,6 +33,7 @@ from numba import njit
 from .terrain import FLAT, height
 
 STANCE_HORIZON = 20.0  #: as ``hopper.STANCE_HORIZON``
+TAU0_MAX = 1e4  #: as ``hopper.TAU0_MAX``
 FLIGHT_HORIZON = 50.0  #: as ``flight.FLIGHT_HORIZON``
 CLEARANCE_SAMPLES = 129  #: as ``hopper._body_clearance``
 SKIP_MARGIN = 1e-9  #: a toe/body this far above ``zmax`` cannot touch the ground

@@ -117,7 +117,8 @@ def _body_hits_ode(k, c, rd_td, theta_td, thd_td, tau0, t_f, t_lo, horizon, y_to
 @njit(cache=True, error_model="numpy")
 def _ode_into(z, ydot, y, theta_td, alpha, k, c, kind, tp, horizon, row):
     """One SLIP / TD-SLIP stride into ``row``: ``TDSLIP(k, c).apex_map`` (alpha = 0:
-    ``SLIP(k, c).apex_map``); returns the failure code."""
+    ``SLIP(k, c).apex_map``; ``|alpha / thetadot_td| > TAU0_MAX``: INVALID_CONTROL);
+    returns the failure code."""
     fail, rd_td, thd_td, y_toe, z_toe = touchdown_into(z, ydot, y, theta_td, kind, tp, row)
     if fail != NONE:
         return fail

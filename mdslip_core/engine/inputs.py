@@ -19,6 +19,24 @@ POSITIVE = (0.0, math.inf, True, "finite and > 0")
 NONNEGATIVE = (0.0, math.inf, False, "finite and >= 0")
 ANGLE = (-math.pi / 2, math.pi / 2, False, f"finite and in [{-math.pi / 2}, {math.pi / 2}] rad")
 
+
+def _bounded(text, lo, hi):
+    return (lo, hi, False, f"{text} (valid: [{lo:g}, {hi:g}])")
+
+
+# The scalar models' documented ranges (``models.hopper``: APEX_*_RANGE, K_RANGE, C_RANGE,
+# TD_*_RANGE, control bounds), so the engine refuses what they refuse: outside them a
+# compiled stride can overflow or never end (z = 1e308 with k = 1e22 hung a kernel).
+APEX_Z = _bounded("finite", -1e3, 1e3)
+APEX_YDOT = _bounded("finite and in [0, inf)", 0.0, 100.0)
+APEX_Y = _bounded("finite", -1e6, 1e6)
+STIFFNESS = _bounded("finite and > 0", 1e-3, 1e5)
+DAMPING = _bounded("finite and >= 0", 0.0, 1e3)
+LEG_R = _bounded("finite and > 0", 1e-6, 10.0)
+RATE = _bounded("finite", -1e3, 1e3)
+C0_RANGE, C1_RANGE = _bounded("finite", -10.0, 10.0), _bounded("finite", -1.5, 1.5)
+ALPHA = _bounded("finite", -100.0, 100.0)
+
 #: ``ok`` of every result type: True where the failure code is 0 (``Failure.NONE``)
 OK = property(lambda self: self.failure == 0, doc="True where ``failure == 0``.")
 

@@ -11,7 +11,8 @@ Bit-identity contract: both entry points run the per-hopper kernel
 :func:`.ode_stance.stance_into`, so hopper ``i`` of a batch (parallel, serial, any thread
 count) gets exactly the bits :func:`stance` gives; against the scalar model
 ``TDSLIP(k, c).stance`` (``SLIP`` for ``alpha = 0``) passive stances agree to ~1e-14,
-TD-SLIP to the scalar model's kink error (see :mod:`.ode_stance`).
+TD-SLIP to the scalar model's kink error (see :mod:`.ode_stance`); a torque
+``|alpha / thetadot| > TAU0_MAX`` is INVALID_CONTROL in both.
 
 Usage::
 
@@ -30,11 +31,13 @@ import numpy as np
 
 from .api import launch
 from .inputs import (
+    ALPHA,
     ANGLE,
-    FINITE,
-    NONNEGATIVE,
+    DAMPING,
+    LEG_R,
     OK,
-    POSITIVE,
+    RATE,
+    STIFFNESS,
     broadcast,
     check_horizon,
     check_option,
@@ -128,8 +131,8 @@ class StanceBatch:
         return np.stack([self.r, self.theta, self.rdot, self.thetadot], axis=-1)
 
 
-_RANGES = {"theta": ANGLE, "rdot": FINITE, "thetadot": FINITE, "r": POSITIVE,
-           "k": POSITIVE, "c": NONNEGATIVE, "alpha": FINITE}
+_RANGES = {"theta": ANGLE, "rdot": RATE, "thetadot": RATE, "r": LEG_R, "k": STIFFNESS,
+           "c": DAMPING, "alpha": ALPHA}
 
 
 def _options(horizon, rtol, atol, tf_tol, max_iter):

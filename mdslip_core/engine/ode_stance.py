@@ -71,6 +71,7 @@ from .flight import (
     NO_LIFTOFF,
     NONE,
     STANCE_HORIZON,
+    TAU0_MAX,
     brent_iter,
     brent_set,
     brent_start,
@@ -253,7 +254,7 @@ def stance_into(k, c, r0, th0, rd0, thd0, alpha, horizon, rtol, atol, n, tf_tol,
     t_lo = math.nan
     tau0 = 0.0
     t_f = math.inf
-    if alpha != 0.0 and thd0 == 0.0:
+    if alpha != 0.0 and not abs(alpha) <= TAU0_MAX * abs(thd0):  # |tau0| > TAU0_MAX
         fail = INVALID_CONTROL
     else:
         if alpha != 0.0:
@@ -279,6 +280,8 @@ def stance_into(k, c, r0, th0, rd0, thd0, alpha, horizon, rtol, atol, n, tf_tol,
             fail = NO_LIFTOFF
             t_lo = math.nan
             for it in range(max_iter):
+                if x1 <= 0.0:  # no ramp with t_f <= 0 (TDSLIP._consistent_tf)
+                    break
                 codes[2] = it + 1
                 f1, tl1, st = integrate(k, c, r0, th0, rd0, thd0, tau0, x1, horizon, rtol,
                                          atol, n, W, res, ts0, xs0)
@@ -300,8 +303,6 @@ def stance_into(k, c, r0, th0, rd0, thd0, alpha, horizon, rtol, atol, n, tf_tol,
                 x0 = x1
                 gg0 = gg1
                 x1 = nxt
-                if x1 <= 0.0:
-                    break
     out[O_STEPS] = float(steps)
     out[O_TAU0] = tau0
     out[O_TF] = t_f if tau0 != 0.0 else math.nan

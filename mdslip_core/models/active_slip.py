@@ -37,6 +37,8 @@ class ActiveSLIP(HopperModel):
             return StanceOutcome(Failure.INVALID_CONTROL)
         A = 2.0 * rd0 / math.sin(th0) - 1.0 / w0
         c1 = w0 - A * math.cos(th0)
+        if not (math.isfinite(A) and math.isfinite(c1)):  # theta_td ~ 0: no such law
+            return StanceOutcome(Failure.INVALID_CONTROL)
         v_at = lambda th: -(A * np.cos(th) + c1)  # noqa: E731
         if np.any(v_at(np.linspace(-th0, th0, 65)) <= 0.0):
             return StanceOutcome(Failure.FORWARD_REVERSAL)
@@ -54,7 +56,7 @@ class ActiveSLIP(HopperModel):
 
         # stance time: th(t_s) = -th0 by symmetry; solve on the closed-form flow
         t_hi = 1e-3
-        while float(sample(t_hi)[1]) > -th0:
+        while not float(sample(t_hi)[1]) <= -th0:  # NaN: the flow left its domain
             t_hi *= 1.5
             if t_hi > 50:
                 return StanceOutcome(Failure.NO_LIFTOFF, sample=sample)

@@ -17,6 +17,7 @@ from mdslip_core.terrain import FLAT, Flat, Terrain
 from mdslip_core.validate import all_finite, check_finite, quiet
 
 STANCE_HORIZON = 20.0  #: longest stance searched [sqrt(r0/g)]
+TAU0_MAX = 1e4  #: largest TD-SLIP torque |tau0| = |alpha / thetadot_td| (INVALID_CONTROL above)
 
 # Valid input ranges of every public entry (issue 12), dimensionless (Table 1).  Wide
 # enough for every paper box and test, tight enough that no float overflows.
@@ -26,7 +27,7 @@ APEX_Z_RANGE = (-1e3, 1e3)     #: apex height z (absolute, world frame) [r0]
 APEX_YDOT_RANGE = (0.0, 100.0)  #: apex forward speed [sqrt(g r0)]
 APEX_Y_RANGE = (-1e6, 1e6)     #: apex position y [r0]
 THETA_RANGE = (-math.pi / 2, math.pi / 2)  #: touchdown / leg angle, open interval [rad]
-TD_R_RANGE = (0.0, 10.0)       #: measured leg length r (> 0) [r0]
+TD_R_RANGE = (1e-6, 10.0)      #: measured leg length r [r0] (below: 1/r overflows)
 TD_RATE_RANGE = (-1e3, 1e3)    #: measured rdot, thetadot [sqrt(g/r0)]
 LAW_T_RANGE = (0.0, 1e6)       #: stance time t >= 0 of a law's call / predict
 
@@ -50,13 +51,13 @@ def check_theta(name: str, theta) -> float:
 
 
 def check_touchdown(td, name: str = "touchdown") -> PolarState:
-    """A measured polar leg state: r in (0, 10], theta in (-pi/2, pi/2), rdot and
+    """A measured polar leg state: r in [1e-6, 10], theta in (-pi/2, pi/2), rdot and
     thetadot in [-1e3, 1e3]; ValueError naming the field."""
     for f in ("r", "theta", "rdot", "thetadot"):
         if not hasattr(td, f):
             raise ValueError(f"{name} must be a PolarState(r, theta, rdot, thetadot), "
                              f"got {td!r}")
-    return PolarState(check_finite(f"{name}.r", td.r, *TD_R_RANGE, lo_open=True),
+    return PolarState(check_finite(f"{name}.r", td.r, *TD_R_RANGE),
                       check_theta(f"{name}.theta", td.theta),
                       check_finite(f"{name}.rdot", td.rdot, *TD_RATE_RANGE),
                       check_finite(f"{name}.thetadot", td.thetadot, *TD_RATE_RANGE))
@@ -64,12 +65,12 @@ def check_touchdown(td, name: str = "touchdown") -> PolarState:
 
 def check_state(x, name: str = "x") -> tuple:
     """A measured leg state (r, theta, rdot, thetadot) for a law's call: four finite
-    reals, r in (0, 10], |theta| <= pi, rates in [-1e3, 1e3]."""
+    reals, r in [1e-6, 10], |theta| <= pi, rates in [-1e3, 1e3]."""
     try:
         r, th, rd, thd = x
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be (r, theta, rdot, thetadot), got {x!r}") from None
-    return (check_finite(f"{name}.r", r, *TD_R_RANGE, lo_open=True),
+    return (check_finite(f"{name}.r", r, *TD_R_RANGE),
             check_finite(f"{name}.theta", th, -math.pi, math.pi),
             check_finite(f"{name}.rdot", rd, *TD_RATE_RANGE),
             check_finite(f"{name}.thetadot", thd, *TD_RATE_RANGE))

@@ -111,7 +111,7 @@ class StanceLaw:
     ``law.t_liftoff`` the predicted liftoff time (nan if none within the horizon).
 
     Valid inputs (ValueError naming the field outside): k in [1e-3, 1e5], c in [0, 1e3],
-    ``touchdown`` r in (0, 10], theta in (-pi/2, pi/2), rates in [-1e3, 1e3], C0 in
+    ``touchdown`` r in [1e-6, 10], theta in (-pi/2, pi/2), rates in [-1e3, 1e3], C0 in
     [-10, 10], C1 in [-1.5, 1.5]; the law must be defined (thetadot_td != 0,
     sin(theta_td + C1) != 0, finite coefficients).
     """
@@ -138,7 +138,7 @@ class StanceLaw:
 
     def __call__(self, t, x):
         """(dr_act, tau) for measured leg state x = (r, theta, rdot, thetadot) at time t:
-        t in [0, 1e6], r in (0, 10], |theta| <= pi, rates in [-1e3, 1e3] (ValueError
+        t in [0, 1e6], r in [1e-6, 10], |theta| <= pi, rates in [-1e3, 1e3] (ValueError
         outside); the commands are finite.
 
         Floats in range take a ``math`` path (the ROS controller's per-sample path, no numpy

@@ -19,6 +19,7 @@ from scipy.integrate import solve_ivp
 
 from mdslip_core.models.hopper import (
     STANCE_HORIZON,
+    TAU0_MAX,
     HopperModel,
     StanceOutcome,
     check_law_time,
@@ -92,7 +93,7 @@ class SLIP(HopperModel):
     def stance_law(self, touchdown: PolarState, **controls) -> "TorqueProfileLaw":
         """Passive stance: zero commands, integrated prediction.
 
-        ``touchdown``: r in (0, 10], theta in (-pi/2, pi/2), rdot and thetadot in
+        ``touchdown``: r in [1e-6, 10], theta in (-pi/2, pi/2), rdot and thetadot in
         [-1e3, 1e3] (ValueError naming the field outside); a stance that cannot
         complete gives ``law.failure`` != 0."""
         self._controls(controls)
@@ -118,15 +119,16 @@ class TDSLIP(HopperModel):
         """Self-consistent torque profile tau0 (1 - t/t_f) from the touchdown state (eq 10).
 
         ``touchdown`` as :meth:`SLIP.stance_law`; ``alpha`` in [-100, 100] (ValueError
-        naming the field outside); a stance that cannot complete gives ``law.failure``."""
+        naming the field outside); a stance that cannot complete gives ``law.failure``
+        (``INVALID_CONTROL`` when ``|tau0| = |alpha / thetadot_td| > TAU0_MAX = 1e4``)."""
         alpha = self._controls({"alpha": alpha, **controls})["alpha"]
         touchdown = check_touchdown(touchdown)
         with quiet():
             return self._stance_law(touchdown, alpha)
 
     def _stance_law(self, touchdown: PolarState, alpha: float) -> "TorqueProfileLaw":
-        if alpha != 0.0 and touchdown.thetadot == 0.0:
-            return TorqueProfileLaw.invalid(touchdown)
+        if alpha != 0.0 and not abs(alpha) <= TAU0_MAX * abs(touchdown.thetadot):
+            return TorqueProfileLaw.invalid(touchdown)  # |tau0| = |alpha / thetadot| too big
         tau0 = alpha / touchdown.thetadot if alpha != 0.0 else 0.0
         t_f = self._consistent_tf(touchdown, tau0)
         if t_f is None:
@@ -147,14 +149,14 @@ class TDSLIP(HopperModel):
         x0, g0 = t_lo, self._g(td, tau0, t_lo)
         x1 = x0 + g0 if math.isfinite(g0) else 0.9 * x0
         for _ in range(self.max_iter):
+            if x1 <= 0.0:  # no ramp tau0 (1 - t/t_f) with t_f <= 0
+                return None
             g1 = self._g(td, tau0, x1)
             if not math.isfinite(g1):
                 return None
             if abs(g1) < 1e-12:
                 return x1
             x0, g0, x1 = x1, g1, x1 - g1 * (x1 - x0) / (g1 - g0) if g1 != g0 else x1 + g1
-            if x1 <= 0.0:
-                return None
         return None
 
     def _g(self, td, tau0, t_f):
@@ -194,7 +196,7 @@ class TorqueProfileLaw:
 
     def __call__(self, t, x):
         """(dr_act, tau) = (0, tau(t)); ``t`` in [0, 1e6], ``x`` a finite leg state
-        (r in (0, 10], |theta| <= pi, rates in [-1e3, 1e3]); ValueError outside."""
+        (r in [1e-6, 10], |theta| <= pi, rates in [-1e3, 1e3]); ValueError outside."""
         t = check_law_time(t)
         check_state(x)
         return 0.0, self.torque(t)

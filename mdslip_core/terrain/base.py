@@ -49,7 +49,7 @@ class Flat(Terrain):
     resolution = np.inf
 
     def __init__(self, h: float = 0.0):
-        self.h = check_finite("h", h, *HEIGHT_RANGE)
+        self.h = check_finite("flat terrain height h", h, *HEIGHT_RANGE)
         self.zmin = self.zmax = self.h
 
     def height(self, y):

@@ -55,7 +55,8 @@ def test_flat_height_range_refused_not_overflowing():
     """Was: Flat(-1e308) accepted, then apex_map's descent speed overflowed inside scipy
     (accidental ValueError).  Contract: h in [-1e3, 1e3], ValueError naming h."""
     for h in (-1e308, 1e308, -1000.5, math.nan):
-        with pytest.raises(ValueError, match=r"^h must be"):
+        with pytest.raises(ValueError, match=r"^flat terrain height h must be finite and "
+                                             r"in \[-1000.0, 1000.0\]"):
             Flat(h)
     for h in (-1e3, 1e3, -5e-324):
         res = SLIP(k=36.0, c=0.0).apex_map(Apex(z=1.01, ydot=1.0), theta_td=0.2,
