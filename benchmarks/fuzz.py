@@ -538,8 +538,10 @@ def gen_stability(D) -> Spec:
         S.call = f"map_model({nm!r}, {S.slot('k', D.f('k'))}, {S.slot('c', D.f('c'))})"
     else:
         nm = D.choice(["SLIP", "TD-SLIP", "MD-SLIP", "MD-SLIP", "MD-SLIP"])
-        zs = ", ".join(S.slot("z", D.f("z")) for _ in range(D.int(0, 2)))
-        ys = ", ".join(S.slot("ydot", D.f("ydot")) for _ in range(D.int(0, 2)))
+        nz, ny = D.int(0, 2), D.int(0, 2)
+        zs = ", ".join(S.slot("z", D.f("z")) for _ in range(nz))
+        ys = ", ".join(S.slot("ydot", D.f("ydot")) for _ in range(ny))
+        S.meta["budget"] = max(nz * ny, 1)  # one fixed point + Jacobian per grid cell
         S.call = (f"stability_map({nm!r}, [{zs}], [{ys}], k={S.slot('k', D.f('k'))}, "
                   f"c={S.slot('c', D.f('c'))}, workers=1)")
     return S
@@ -1141,6 +1143,7 @@ def execute(S: Spec, timeout: float = TIMEOUT) -> Record:
             loc = f"{filename}:{lineno}"
         warns.append((category.__name__, loc, str(message)[:160]))
 
+    timeout *= S.meta.get("budget", 1)  # calls that do several cells of work get more time
     setup = S.render(S.setup, False)
     call = S.render(S.call, False)
     code = S.code()

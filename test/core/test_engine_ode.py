@@ -399,7 +399,8 @@ def test_invalid_inputs_name_field_and_range(kwargs, match):
 
 
 def test_batch_validation_names_index_shapes_and_threads():
-    with pytest.raises(ValueError, match=r"c must be finite and >= 0, got -1.0 \(at index \[2\]\)"):
+    with pytest.raises(ValueError, match=r"c must be finite and >= 0 \(valid: \[0, 1000\]\), "
+                                         r"got -1.0 \(at index \[2\]\)"):
         batch_stance(np.full(3, 0.3), -1.0, -2.0, c=np.array([0.0, 1.0, -1.0]))
     with pytest.raises(ValueError, match="do not broadcast"):
         batch_stance(np.full(3, 0.3), np.full(2, -1.0), -2.0)

@@ -87,3 +87,21 @@ def test_deadbeat_singular_jacobian_is_a_failed_plan():
     plan = DeadbeatPlanner(MDSLIP(k=16.56, c=0.1723), Apex(z=5e-324, ydot=3.038, y=-8.0),
                            terrain=None, mode="blind").plan(Apex(z=1.389, ydot=2.136, y=1.86))
     assert not plan.ok and all_finite(plan.predicted)
+
+
+@pytest.mark.parametrize("kw, field", [
+    (dict(z=1e308), "z"), (dict(y=-1e308), "y"), (dict(k=9.3e21), "k"), (dict(ydot=101.0), "ydot"),
+    (dict(C1=1.5707963267948966), "C1"), (dict(c=1e4), "c"),
+])
+def test_engine_wrappers_take_the_model_ranges(kw, field):
+    """Was: batch_mdslip(z=1e308, y=-1e308, k=9e21, ...) never returned (a compiled loop,
+    beyond the reach of any alarm); the engine accepted any finite value.  Now its
+    wrappers refuse what the scalar models refuse, naming the field."""
+    from mdslip_core.engine import batch_mdslip, mdslip_stride, run_strides
+
+    args = dict(z=1.2, ydot=1.0, theta_td=0.3, k=36.0, c=0.1, C0=0.0, C1=0.0, y=0.0) | kw
+    for fn in (mdslip_stride, batch_mdslip):
+        with pytest.raises(ValueError, match=f"^{field} must be"):
+            fn(**args)
+    with pytest.raises(ValueError, match=f"^{field} must be"):
+        run_strides(n_strides=2, **args)
