@@ -1379,16 +1379,17 @@ def random_loop(stats: Stats, n_calls: int | None, deadline: float | None, rng,
 
 
 def hypothesis_test(entry: str, stats: Stats | None = None, max_examples: int = 100,
-                    raise_on_crash: bool = False, heartbeat=None):
+                    raise_on_crash: bool = False, heartbeat=None, derandomize: bool = False):
     """A ``hypothesis`` test function for ``entry`` (call it to run).  With
-    ``raise_on_crash`` (the pytest form) a crash fails the test, so hypothesis shrinks it."""
+    ``raise_on_crash`` (the pytest form) a crash, or a RuntimeWarning escaping a call that
+    returned normally, fails the test, so hypothesis shrinks it."""
     from hypothesis import HealthCheck, Phase, given, settings
     from hypothesis import strategies as st
 
     phases = [Phase.explicit, Phase.generate] + ([Phase.shrink] if raise_on_crash else [])
 
-    @settings(max_examples=max_examples, deadline=None, derandomize=False, database=None,
-              suppress_health_check=list(HealthCheck), phases=phases)
+    @settings(max_examples=max_examples, deadline=None, derandomize=derandomize,
+              database=None, suppress_health_check=list(HealthCheck), phases=phases)
     @given(st.data())
     def test(data):
         S = GENERATORS[entry](HypoDraw(data))
@@ -1399,6 +1400,9 @@ def hypothesis_test(entry: str, stats: Stats | None = None, max_examples: int = 
             stats.add(r, "hypothesis")
         if raise_on_crash and r.kind == "crash":
             raise AssertionError(f"{r.sig}\n{r.detail}\nreproducer:\n{r.code}")
+        leaked = [w for w in r.warns if w[0] == "RuntimeWarning"]
+        if raise_on_crash and r.kind in ("clean", "failure") and leaked:
+            raise AssertionError(f"warning from a normal return: {leaked[0]}\n{r.code}")
 
     test.__name__ = f"test_fuzz_{entry}"
     return test

@@ -8,7 +8,9 @@ non-finite number, no RuntimeWarning from a call that returns normally.
 from __future__ import annotations
 
 import math
+import sys
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -279,3 +281,29 @@ def test_malformed_csv_names_file_and_line(tmp_path, case):
     assert path.name in msg, msg
     if line is not None:
         assert f"{path.name}:{line}:" in msg or f"line {line}" in msg, msg
+
+
+# --------------------------------------------------------------------------- every entry
+# The campaign's generators (benchmarks/fuzz.py), bounded: every public entry of the
+# issue (apex_map / batch_apex_map of every model incl. ActiveSLIP, stance_law and the
+# law's call / predict, DeadbeatPlanner, fixed_point, jacobian, stability_at,
+# gait_stability, spectral_measure / is_stable, stability_map, terrain constructors and
+# height, CsvTerrain.from_file, units, run_chunked, the engine's wrappers), floats drawn
+# from the box mixed with +-0, subnormals, +-1e308, NaN, +-inf and any float.
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+import fuzz  # noqa: E402
+
+ENTRY_EXAMPLES = {"apex_map": 80, "batch_apex_map": 50, "stance_law": 40, "law_call": 50,
+                  "law_predict": 50, "deadbeat": 15, "fixed_point": 10, "stability": 15,
+                  "terrain": 100, "csv_file": 30, "units": 100, "campaign": 30, "engine": 50}
+
+
+def test_every_entry_is_in_the_ci_subset():
+    assert set(ENTRY_EXAMPLES) == set(fuzz.GENERATORS)
+
+
+@pytest.mark.parametrize("entry", sorted(ENTRY_EXAMPLES))
+def test_fuzz_entry(entry):
+    """No crash (the harness's classification) and no RuntimeWarning from a normal return."""
+    fuzz.hypothesis_test(entry, max_examples=ENTRY_EXAMPLES[entry], raise_on_crash=True,
+                         derandomize=True)()
