@@ -30,7 +30,7 @@ import numpy as np
 
 from mdslip_core.analysis.fixed_points import FixedPoint, fixed_point
 from mdslip_core.models import paper_model
-from mdslip_core.models.hopper import check_apex, check_theta
+from mdslip_core.models.hopper import APEX_YDOT_RANGE, APEX_Z_RANGE, check_apex, check_theta
 from mdslip_core.state import Apex, Failure
 from mdslip_core.validate import check_array, check_finite, quiet
 
@@ -190,13 +190,15 @@ def stability_map(name: str, z_values, ydot_values, k: float = 36.0, c: float = 
     """Stability measure ``rho`` (non-neutral max|lambda|) and gait ``theta_td`` on a grid.
 
     Arrays have shape (len(z_values), len(ydot_values)); stable where rho < 1.
-    Rows run on a ProcessPoolExecutor when ``workers > 1``.  ``progress``: a bar factory
-    as in :func:`mdslip_core.campaigns.runner.run_chunked` (None = silent).
+    Valid: 1-D ``z_values`` in [0, 1e3], ``ydot_values`` in [0, 100] (ValueError naming
+    the field).  Rows run on a ProcessPoolExecutor when ``workers > 1``.  ``progress``: a
+    bar factory as in :func:`mdslip_core.campaigns.runner.run_chunked` (None = silent).
     """
     from concurrent.futures import ProcessPoolExecutor
 
     paper_model(name, k, c)  # validates the name and parameters early
-    ydots = [float(v) for v in ydot_values]
+    z_values = _grid("z_values", z_values, (0.0, APEX_Z_RANGE[1]))
+    ydots = _grid("ydot_values", ydot_values, APEX_YDOT_RANGE).tolist()
     jobs = [(name, k, c, float(z), ydots, method) for z in z_values]
     bar = progress(total=len(jobs), initial=0, desc=f"{name} k={k:g}") if progress else None
     rows = []
@@ -209,6 +211,13 @@ def stability_map(name: str, z_values, ydot_values, k: float = 36.0, c: float = 
         bar.close()
     return {"z": np.asarray(z_values, float), "ydot": np.asarray(ydots),
             "rho": np.array([r[0] for r in rows]), "theta_td": np.array([r[1] for r in rows])}
+
+
+def _grid(name, values, rng) -> np.ndarray:
+    a = check_array(name, values, *rng)
+    if a.ndim != 1:
+        raise ValueError(f"{name} must be a 1-D sequence, got shape {a.shape}")
+    return a
 
 
 class _InProcess:

@@ -105,3 +105,15 @@ def test_engine_wrappers_take_the_model_ranges(kw, field):
             fn(**args)
     with pytest.raises(ValueError, match=f"^{field} must be"):
         run_strides(n_strides=2, **args)
+
+
+@pytest.mark.parametrize("zs, ydots, field", [
+    ([], [math.nan, 1.4], "ydot_values"), ([1e308], [1.0], "z_values"),
+    ([1.2], [[1.0]], "ydot_values"), ([math.inf], [], "z_values"),
+])
+def test_stability_map_refuses_bad_grids(zs, ydots, field):
+    """Was: the grid was echoed unvalidated (a returned map with ydot = nan)."""
+    from mdslip_core.analysis.stability import stability_map
+
+    with pytest.raises(ValueError, match=f"^{field} must be"):
+        stability_map("MD-SLIP", zs, ydots, workers=1)
