@@ -180,6 +180,10 @@ class TorqueProfileLaw:
         torque = _ramp(tau0, t_f) if (t_f is not None and tau0 != 0.0) else None
         self.outcome = integrate_stance(k, c, touchdown, torque, horizon=horizon)
         self.failure, self.t_liftoff = self.outcome.failure, self.outcome.t_lo
+        if self.failure == Failure.NONE and not self.t_liftoff > 0.0:
+            # the leg force never builds up (lifts at t = 0): no stance to control, the
+            # stride's NO_FLIGHT ("no compression"), as apex_map reports it
+            self.failure = Failure.NO_FLIGHT
 
     @classmethod
     def invalid(cls, touchdown, failure=Failure.INVALID_CONTROL):

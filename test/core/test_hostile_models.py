@@ -117,3 +117,12 @@ def test_stability_map_refuses_bad_grids(zs, ydots, field):
 
     with pytest.raises(ValueError, match=f"^{field} must be"):
         stability_map("MD-SLIP", zs, ydots, workers=1)
+
+
+def test_law_with_zero_stance_is_no_flight():
+    """Was: a SLIP law with failure NONE and t_liftoff = 0 (the leg extends at once: no
+    compression); apex_map calls that stride NO_FLIGHT, and so does the law now."""
+    m = SLIP(k=43.08, c=0.0)
+    td = PolarState(1.0, -0.8480653119331892, -0.01147478696345472, -1.875723478904454)
+    assert m.stance(td).t_lo == 0.0
+    assert m.stance_law(td).failure == Failure.NO_FLIGHT
