@@ -189,6 +189,7 @@ def base_namespace() -> dict:
             warnings.simplefilter("ignore")
             exec(WARMUP, dict(ns))  # noqa: S102 - fixed code
         _NS_BASE, _POOL = ns, pool
+        snapshot_sources()
     return _NS_BASE
 
 
@@ -1107,8 +1108,27 @@ def _deliberate_valueerror(exc, tb) -> bool:
     last = frames[-1]
     if not _core_loc(last.filename):
         return False
-    src = linecache.getline(last.filename, last.lineno).strip()
-    return src.startswith("raise")
+    return _source_line(last.filename, last.lineno).startswith("raise")
+
+
+_SOURCE: dict = {}
+
+
+def _source_line(filename: str, lineno: int) -> str:
+    """Line ``lineno`` of ``filename`` as the file was when first read (editing the tree
+    during a long run must not shift the lines the classifier looks at)."""
+    if filename not in _SOURCE:
+        _SOURCE[filename] = linecache.getlines(filename)
+    lines = _SOURCE[filename]
+    return lines[lineno - 1].strip() if 0 < lineno <= len(lines) else ""
+
+
+def snapshot_sources():
+    """Read every loaded mdslip_core module's source now (see :func:`_source_line`)."""
+    for mod in list(sys.modules.values()):
+        fn = getattr(mod, "__file__", None) or ""
+        if _core_loc(fn) and fn.endswith(".py"):
+            _source_line(fn, 1)
 
 
 @dataclass
