@@ -73,7 +73,8 @@ def _solve(prob, free, kind, tp, x0, lo, hi):
     fails; the step is the minimum-norm least-squares solution (``lstsq``: square,
     under- and over-determined systems).  Steps are halved until |e| decreases (a step
     into a failing stride, FAIL_RESIDUAL, is so rejected).  Stops at |e| < FTOL, after
-    about MAX_NFEV residuals, or when a fresh Jacobian's step fails.
+    about MAX_NFEV residuals, when a fresh Jacobian's step fails, or at a non-finite
+    Jacobian or residual.
     """
     n = x0.size
     x = x0.copy()
@@ -94,6 +95,8 @@ def _solve(prob, free, kind, tp, x0, lo, hi):
                 jac[:, i] = (_error(prob, free, kind, tp, xp) - e) / h
             nfev += n
             stale, fresh = False, True
+        if not (np.all(np.isfinite(jac)) and np.all(np.isfinite(e))):
+            break  # no least-squares step from non-finite numbers (lstsq would raise)
         step = np.linalg.lstsq(jac, -e, -1.0)[0]  # rcond < 0: machine precision
         xn = x.copy()
         en = e

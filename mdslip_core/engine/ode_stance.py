@@ -88,6 +88,7 @@ from .flight import (
     NO_LIFTOFF,
     NONE,
     STANCE_HORIZON,
+    TAU0_MAX,
     brent_iter,
     brent_set,
     brent_start,
@@ -409,6 +410,8 @@ def _secant_tf(k, c, r0, th0, rd0, thd0, tau0, horizon, rtol, atol, n, tf_tol, m
     g0 = tl - x0
     x1 = x0 + g0 if math.isfinite(g0) else 0.9 * x0
     for it in range(max_iter):
+        if x1 <= 0.0:  # no ramp with t_f <= 0 (TDSLIP._consistent_tf)
+            return NO_LIFTOFF, math.nan, math.nan, steps, it
         tl, _, st = _t_lo(k, c, r0, th0, rd0, thd0, tau0, x1, horizon, rtol, atol, n, n, W,
                           res, tape)
         steps += st
@@ -421,8 +424,6 @@ def _secant_tf(k, c, r0, th0, rd0, thd0, tau0, horizon, rtol, atol, n, tf_tol, m
         x0 = x1
         g0 = g1
         x1 = nxt
-        if x1 <= 0.0:
-            return NO_LIFTOFF, math.nan, math.nan, steps, it + 1
     return NO_LIFTOFF, math.nan, math.nan, steps, max_iter
 
 
@@ -464,7 +465,7 @@ def stance_into(k, c, r0, th0, rd0, thd0, alpha, horizon, rtol, atol, n, tf_tol,
     t_lo = math.nan
     tau0 = 0.0
     t_f = math.inf
-    if alpha != 0.0 and thd0 == 0.0:
+    if alpha != 0.0 and not abs(alpha) <= TAU0_MAX * abs(thd0):  # |tau0| > TAU0_MAX
         fail = INVALID_CONTROL
     elif alpha == 0.0:  # passive: one stance (torque None); c = 0: the work terms are 0
         m = NSTATE if c == 0.0 else n
