@@ -156,6 +156,18 @@ def _record(tape, s, t, h, t_new, W):
     tape[s, T_TH, 2] = t_new
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _dense_samples(W, t, h, t_new, ts, xs, js):
+    """Leg states at the sample times ts[js:] <= t_new into xs, from the prepared dense
+    output of the step [t, t + h]; returns the next sample index."""
+    while js < ts.size and ts[js] <= t_new:
+        x = (ts[js] - t) / h
+        for i in range(4):
+            xs[js, i] = dense(W, i, x)
+        js += 1
+    return js
+
+
 @njit(cache=True, error_model="numpy")
 def sample_tape(tape, k, c, tau0, t_f, ts, xs):
     """``xs[j, :4]`` = (r, th, r', th') at ``ts[j]`` (ascending, within the recorded
@@ -178,11 +190,7 @@ def sample_tape(tape, k, c, tau0, t_f, ts, xs):
                 for j in range(NS + 1):
                     W[j, i] = tape[s, T_K + j, i]
             dense_prepare(t, h, k, c, tau0, t_f, NSTATE, NSTATE, W)
-            while js < ts.size and ts[js] <= t_new:
-                x = (ts[js] - t) / h
-                for i in range(4):
-                    xs[js, i] = dense(W, i, x)
-                js += 1
+            js = _dense_samples(W, t, h, t_new, ts, xs, js)
     return js == ts.size
 
 
@@ -258,11 +266,7 @@ def integrate(k, c, r0, th0, rd0, thd0, tau0, t_f, horizon, rtol, atol, n, m, W,
         steps += 1
         if js < ts.size and ts[js] <= t_new:  # samples on this step's dense output
             dense_prepare(t, h, k, c, tau0, t_f, n, m, W)
-            while js < ts.size and ts[js] <= t_new:
-                x = (ts[js] - t) / h
-                for i in range(4):
-                    xs[js, i] = dense(W, i, x)
-                js += 1
+            js = _dense_samples(W, t, h, t_new, ts, xs, js)
         n0 = k * (1.0 - W[W_YN, 0]) - c * W[W_YN, 2]
         n1 = math.cos(W[W_YN, 1])
         n2 = W[W_YN, 0]
