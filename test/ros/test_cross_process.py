@@ -110,6 +110,9 @@ def test_planner_killed_and_restarted(hopping):
 def test_controller_killed_and_restarted(hopping):
     executor, probe, procs, start, logdir = hopping
     nodes = start(0.05)
+    # its heartbeat has been heard before the kill (under load the first may come late)
+    assert spin_until(executor, lambda: any(d[0] == "stance_controller: status"
+                                            for d in probe.diagnostics), WAIT), logs(nodes)
     nodes["stance_controller"].kill()
     # the simulator keeps advancing, one held-command sample per timeout, each reported
     assert spin_until(executor, lambda: len(held(probe, "no command")) >= 10, WAIT), logs(nodes)
