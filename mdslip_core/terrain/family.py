@@ -42,8 +42,9 @@ from functools import lru_cache
 
 import numpy as np
 
-from mdslip_core.terrain.base import Terrain, positions
+from mdslip_core.terrain.base import Terrain
 from mdslip_core.terrain.paper import _BASE, PAPER_PERIOD
+from mdslip_core.terrain.sampled import grid_height
 from mdslip_core.terrain.shapes import (
     Mounds,
     MultiSine,
@@ -322,13 +323,7 @@ class WindowedTerrain(PeriodicTerrain):
         self.resolution = grid_resolution(kz)
 
     def height(self, y):
-        y = positions(y)
-        n = self._kz.size - 1
-        u = np.mod(y, self.period) * (n / self.period)
-        i = np.minimum(u.astype(np.intp), n - 1)
-        u -= i
-        z0 = self._kz[i]
-        return z0 + u * (self._kz[i + 1] - z0)
+        return grid_height(self._kz, self.period, y)
 
     def window_moments(self):
         """Exact (mean of z, mean of z**2) of every 8 r0 window, arrays of length W."""

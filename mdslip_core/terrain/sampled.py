@@ -26,6 +26,19 @@ from mdslip_core.terrain.shapes import (
 from mdslip_core.validate import check_finite, quiet
 
 
+def grid_height(kz, period: float, y):
+    """Periodic linear interpolation of the heights ``kz`` on a uniform grid over one
+    ``period`` (kz[-1] = kz[0]) at validated positions ``y``: direct indexing instead of
+    np.interp's binary search (the engine's RANDOM kind repeats it bit for bit)."""
+    y = _as_array(y)
+    n = kz.size - 1
+    u = np.mod(y, period) * (n / period)
+    i = np.minimum(u.astype(np.intp), n - 1)
+    u -= i
+    z0 = kz[i]
+    return z0 + u * (kz[i + 1] - z0)
+
+
 # --------------------------------------------------------------------------- CSV terrains
 class TerrainFileError(ValueError):
     """A malformed terrain file; the message names the file and the line."""
@@ -366,14 +379,7 @@ class RandomTerrain(PeriodicTerrain):
         self.design_wavelengths = (lc,) if spectrum == "bandpass" else ()
 
     def height(self, y):
-        # uniform grid: direct indexing instead of np.interp's binary search
-        y = _as_array(y)
-        n = self._kz.size - 1
-        u = np.mod(y, self.period) * (n / self.period)
-        i = np.minimum(u.astype(np.intp), n - 1)
-        u -= i
-        z0 = self._kz[i]
-        return z0 + u * (self._kz[i + 1] - z0)
+        return grid_height(self._kz, self.period, y)
 
     def moments(self):
         i1, i2 = pl_moments(self._ky, self._kz)
