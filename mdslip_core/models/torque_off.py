@@ -42,7 +42,10 @@ class MDSLIPTorqueOff(MDSLIP):
             law = self.stance_law(td, C0, C1)
         except ValueError:
             return StanceOutcome(Failure.INVALID_CONTROL)
-        sol = _integrate(law, self.k, self.c, self.stance_horizon)
+        try:
+            sol = _integrate(law, self.k, self.c, self.stance_horizon)
+        except ValueError:  # the state left the law's valid range mid-stance (StanceLaw)
+            return StanceOutcome(Failure.NO_LIFTOFF)
         return _outcome(sol, law, self.k, self.c)
 
 
