@@ -53,7 +53,7 @@ from mdslip_core.validate import check_finite, quiet
 
 MODES = ("blind", "terrain")
 SPARE_RULES = ("symmetric", "C0=0", "C1=0", "min-change")
-SPARE_ITERS = 8  #: toe-ground iterations of the terrain-aware symmetric spare rule
+SPARE_ITERS = 12  #: secant rounds on the toe's ground (terrain-aware spare rule)
 TOL = 1e-8            #: residual below which a plan counts as exact (ok=True)
 
 
@@ -165,11 +165,14 @@ class DeadbeatPlanner:
             start = {**start, **{n: 0.0 for n in self.model.controls}, **fixed}
         best = self.solve(apex, start, free, fixed)
         note = ""
-        if best[1] > self.tol and len(free) < len(self.names):
-            alt = self.solve(apex, best[0], self.names, {})
-            if alt[1] < best[1]:
-                best = alt
-                note = f" (fallback: spare rule {self.spare!r} failed, all unknowns solved)"
+        if best[1] > self.tol and len(free) < len(self.names):  # free every unknown, from
+            for begin in (best[0], self._scan(apex)):  # the spare rule's plan, then the scan
+                alt = self.solve(apex, begin, self.names, {}) if begin else (None, math.inf)
+                if alt[1] < best[1]:
+                    best = alt
+                    note = f" (fallback: spare rule {self.spare!r} failed, all unknowns solved)"
+                if best[1] <= self.tol:
+                    break
         values, resid = best
         res = self.predict(apex, values, work=False)
         ok = res.ok and resid <= self.tol
@@ -198,26 +201,49 @@ class DeadbeatPlanner:
         return ("C0", "C1"), {"theta_td": th}
 
     def _symmetric_angle(self, apex: Apex) -> float:
-        """Symmetric-gait touchdown angle of ``apex`` above the ground where the toe lands
-        (terrain mode: iterated toe position -> ground height -> angle, issue 8 D2); nan
-        if there is none or the iteration does not settle (the caller then frees
-        theta_td)."""
-        sym = self._symmetric.symmetric_theta_td
+        """The spare rule's angle (:meth:`spare_angle`), nan where there is none."""
+        return self.spare_angle(apex)[0]
+
+    def spare_angle(self, apex: Apex) -> tuple[float, float]:
+        """(theta_td, h): the symmetric-gait touchdown angle of ``apex`` (eqs 34-36) above
+        the ground height ``h`` where the toe lands (blind mode: flat ground, h = 0).
+
+        Terrain mode solves h = ground(toe(h)) by the secant on h (a plain iteration
+        oscillates on mound slopes), the toe landing after the ballistic fall from z to
+        h + cos theta (issue 8 D2).  (nan, nan) if there is no symmetric angle or the
+        toe's ground does not settle to 1e-9 in :data:`SPARE_ITERS` rounds: the caller
+        then frees theta_td."""
         if self.mode == "blind":
-            return sym(Apex(apex.z, apex.ydot), n_scan=120)
-        h = float(self.terrain.height(apex.y))
-        for _ in range(SPARE_ITERS):
-            if not apex.z - h > 0.0:
-                return math.nan
-            th = sym(Apex(apex.z - h, apex.ydot), n_scan=120)
+            return self._symmetric_over(apex, 0.0), 0.0
+
+        def residual(h):
+            th = self._symmetric_over(apex, h)
             if not math.isfinite(th):
-                return math.nan
+                return math.nan, th
             t_fall = math.sqrt(2.0 * max(apex.z - h - math.cos(th), 0.0))
-            h_new = float(self.terrain.height(apex.y + apex.ydot * t_fall + math.sin(th)))
-            if abs(h_new - h) <= 1e-9:
-                return th
-            h = h_new
-        return math.nan
+            g = float(self.terrain.height(apex.y + apex.ydot * t_fall + math.sin(th)))
+            return g - h, th
+
+        h0 = float(self.terrain.height(apex.y))
+        f0, th = residual(h0)
+        h1 = h0 + f0
+        for _ in range(SPARE_ITERS):
+            if not math.isfinite(h1):
+                break
+            f1, th = residual(h1)
+            if not math.isfinite(f1):
+                break
+            if abs(f1) <= 1e-9:
+                return th, h1
+            df = f1 - f0
+            h0, f0, h1 = h1, f1, (h1 - f1 * (h1 - h0) / df if abs(df) > 1e-15 else h1 + f1)
+        return math.nan, math.nan
+
+    def _symmetric_over(self, apex: Apex, h: float) -> float:
+        """Symmetric angle of ``apex`` at height z - h above flat ground (nan: none)."""
+        if not apex.z - h > 0.0:
+            return math.nan
+        return self._symmetric.symmetric_theta_td(Apex(apex.z - h, apex.ydot), n_scan=120)
 
     def _initial_guess(self, apex: Apex) -> dict | None:
         """Warm start if its stride is feasible, else the symmetric angle, else a scan."""
@@ -231,6 +257,12 @@ class DeadbeatPlanner:
             cand = {**cand, "theta_td": float(np.clip(cand["theta_td"], *self.bounds["theta_td"]))}
             if self.error(apex, cand) is not None:
                 return cand
+        return self._scan(apex)
+
+    def _scan(self, apex: Apex) -> dict | None:
+        """The best of 25 touchdown angles across the box with the controls at 0 (None:
+        every stride fails)."""
+        zero = {n: 0.0 for n in self.model.controls}
         best, cost = None, math.inf
         for th in np.linspace(*self.bounds["theta_td"], 25):
             cand = {"theta_td": float(th), **zero}

@@ -1,37 +1,27 @@
-"""Batched deadbeat inverse for the campaigns: the planner's unknowns per model and a
-vectorised damped Gauss-Newton over many hoppers at once."""
+"""Batched inverse of the apex map for the campaigns' fixed-point solves (``gaits``): a
+vectorised damped Gauss-Newton over many hoppers at once.  (Table 7's deadbeat plans
+use :class:`mdslip_core.analysis.deadbeat.DeadbeatPlanner` itself.)"""
 from __future__ import annotations
 
 import numpy as np
 
 from mdslip_core.campaigns.common import apex_step
-from mdslip_core.models import MDSLIP
 from mdslip_core.terrain import FLAT
 
 
-def planner_unknowns(model) -> tuple[str, ...]:
-    """Unknowns of the deadbeat inverse: SLIP theta_td, TD-SLIP (theta_td, alpha),
-    MD-SLIP (C0, C1) with theta_td the symmetric-gait angle of the current apex (the
-    spare-DoF rule "symmetric", default of
-    :class:`mdslip_core.analysis.deadbeat.DeadbeatPlanner`)."""
-    if isinstance(model, MDSLIP):
-        return ("C0", "C1")
-    return ("theta_td",) + tuple(model.controls)
-
-
-def batch_plan(model, z, ydot, y, target, guess: dict, pred_terrain=FLAT, iters: int = 10,
-               tol: float = 1e-12, fd_step: float = 1e-7, names=None, fixed=None):
+def batch_plan(model, z, ydot, y, target, guess: dict, names, pred_terrain=FLAT,
+               iters: int = 10, tol: float = 1e-12, fd_step: float = 1e-7, fixed=None):
     """Vectorised deadbeat inverse of the apex map: Gauss-Newton with a forward-difference
     Jacobian and per-row step halving, started from ``guess`` (dict of arrays).
 
     ``target`` = (z_d, ydot_d) arrays.  Minimises |e|,
     e = ((z1 - z_d)/z_d, (ydot1 - ydot_d)/ydot_d), as :class:`deadbeat.DeadbeatPlanner`
-    does, over the unknowns ``names`` (default :func:`planner_unknowns`) boxed by
+    does, over the unknowns ``names`` boxed by
     ``inverse.DEFAULT_BOUNDS``; ``fixed`` holds the other controls (default 0).
     Returns (unknowns dict of arrays, residual |e|; inf where the guess stride fails).
     """
     from mdslip_core.analysis.inverse import DEFAULT_BOUNDS
-    names = tuple(names or planner_unknowns(model))
+    names = tuple(names)
     zd, ydd = (np.asarray(a, float) for a in target)
     lo = np.array([DEFAULT_BOUNDS[n][0] for n in names])
     hi = np.array([DEFAULT_BOUNDS[n][1] for n in names])

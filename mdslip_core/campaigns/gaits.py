@@ -37,11 +37,10 @@ def spectral_radius(jac):
     return out
 
 
-def _best_scan(model, z, ydot, fixed: dict, target=None, y=None, terr=FLAT):
-    """Per row, the scan angle whose stride lands closest (|e|) to ``target``
-    (default: its own apex) with the other controls ``fixed`` (default 0)."""
-    zd, ydd = (z, ydot) if target is None else target
-    y = 0 * z if y is None else y
+def _best_scan(model, z, ydot, fixed: dict):
+    """Per row, the scan angle whose flat-ground stride lands closest (|e|) to its own
+    apex with the other controls ``fixed`` (default 0)."""
+    zd, ydd, y, terr = z, ydot, 0 * z, FLAT
     best, cost = np.full(len(z), np.nan), np.full(len(z), np.inf)
     ctrl = {n: _full(fixed.get(n, 0.0), len(z)) for n in model.controls}
     for th in THETA_SCAN:
@@ -60,8 +59,8 @@ def _full(v, n):
 def solve_gait(model, z, ydot, names, guess: dict, fixed: dict | None = None):
     """Fixed points F(w) = w on flat ground for every row: unknowns ``names`` from
     ``guess``; returns (unknowns, relative residual |e|)."""
-    return batch_plan(model, z, ydot, 0 * z, (z, ydot), guess, FLAT, iters=30,
-                      names=names, fixed=fixed)
+    return batch_plan(model, z, ydot, 0 * z, (z, ydot), guess, names, FLAT, iters=30,
+                      fixed=fixed)
 
 
 def _alpha_guess(model, z, ydot, theta):

@@ -12,18 +12,13 @@ Failure codes are :class:`mdslip_core.state.Failure` values, plus
 :data:`NO_FIXED_POINT` (-1) for an initial condition whose model has no
 fixed-point controls (counted as a failure in Tables 4-6).
 """
-from mdslip_core.campaigns.batch_inverse import (  # noqa: F401
-    batch_plan,
-    planner_unknowns,
-)
+from mdslip_core.campaigns.batch_inverse import batch_plan  # noqa: F401
 from mdslip_core.campaigns.closed_loop import (  # noqa: F401
     PLANNER_MODES,
     closed_loop,
     deadbeat_summary,
     deadbeat_table,
     deadbeat_task,
-    plan_stride,
-    symmetric_angle,
     tracking_errors_rows,
 )
 from mdslip_core.campaigns.common import (  # noqa: F401

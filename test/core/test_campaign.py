@@ -15,6 +15,7 @@ from mdslip_core.campaigns.runner import run_chunked, split
 from mdslip_core.cli import main
 from mdslip_core.cli.report import PAPER_OPEN_LOOP, write_report
 from mdslip_core.state import Apex
+from mdslip_core.terrain import FLAT
 
 
 @pytest.fixture(scope="module")
@@ -173,18 +174,25 @@ def test_tracking_errors_match_a_hand_computed_case_and_the_scalar_formula():
         assert e[k][0] == pytest.approx(scalar[k], rel=1e-12)
 
 
-def test_batch_deadbeat_plan_agrees_with_the_scalar_planner():
-    model = cp.paper_model("MD-SLIP")
+def test_campaign_loop_reaches_the_target_then_holds_the_symmetric_gait():
+    """Table 7's loop is the documented planner: on flat ground the first plan puts the
+    next apex on the target, and from then on MD-SLIP's plan is the target's symmetric
+    periodic gait (C0 = C1 = 0, theta_td its symmetric angle); TD-SLIP stays on target."""
     start, target = Apex(1.4, 2.0), Apex(1.45, 2.1)
-    plan = DeadbeatPlanner(model, target).plan(start)  # spare rule "symmetric"
     one = np.array([1.0])
-    u, res = cp.plan_stride(model, start.z * one, start.ydot * one, 0 * one,
-                            (target.z * one, target.ydot * one))
-    assert plan.ok and res[0] < 1e-9
-    assert u["theta_td"][0] == pytest.approx(model.symmetric_theta_td(start), abs=1e-9)
-    assert u["theta_td"][0] == pytest.approx(plan.theta_td, abs=1e-9)
-    for name in ("C0", "C1"):
-        assert u[name][0] == pytest.approx(plan.controls[name], abs=1e-7)
+    for name in ("MD-SLIP", "TD-SLIP"):
+        model = cp.paper_model(name)
+        run = cp.closed_loop(model, FLAT, start.z * one, start.ydot * one,
+                             (target.z * one, target.ydot * one), 3)
+        assert run["failure"][0] == 0 and run["unconverged"][0] == 0
+        assert run["plan_residual"][0] < 1e-8
+        np.testing.assert_allclose(run["z"][0, 1:], target.z, rtol=1e-8)
+        np.testing.assert_allclose(run["ydot"][0, 1:], target.ydot, rtol=1e-8)
+        if name == "MD-SLIP":
+            np.testing.assert_allclose(run["u_theta_td"][0, 1:],
+                                       model.symmetric_theta_td(target), atol=1e-7)
+            np.testing.assert_allclose(run["u_C0"][0, 1:], 0.0, atol=1e-6)
+            np.testing.assert_allclose(run["u_C1"][0, 1:], 0.0, atol=1e-6)
 
 
 def test_terrain_aware_md_slip_planner_tracks_exactly_where_blind_does_not():
@@ -297,25 +305,21 @@ def test_terrain_spare_rule_uses_the_ground_at_the_toe():
     scalar root at that height."""
     from mdslip_core.terrain import paper_terrain
     model, T = cp.paper_model("MD-SLIP"), paper_terrain(5)
-    z, yd, y = np.array([1.6, 1.3]), np.array([2.0, 1.0]), np.array([0.7, 3.1])
-    th, ok, h = cp.symmetric_angle(model, z, yd, None, T, y, return_ground=True)
-    assert np.all(ok)
-    for i in range(2):
+    planner = DeadbeatPlanner(model, Apex(1.5, 2.0), terrain=T, mode="terrain")
+    for apex in (Apex(1.6, 2.0, 0.7), Apex(1.3, 1.0, 3.1)):
+        th, h = planner.spare_angle(apex)
         # the toe of a ballistic fall onto ground h with angle theta lands where z_g = h
-        t_fall = math.sqrt(2 * (z[i] - h[i] - math.cos(th[i])))
-        assert float(T.height(y[i] + yd[i] * t_fall + math.sin(th[i]))) == pytest.approx(
-            h[i], abs=1e-9)
-        assert h[i] != pytest.approx(float(T.height(y[i])), abs=1e-3)  # not the apex ground
-        h_i = h[i]
+        t_fall = math.sqrt(2 * (apex.z - h - math.cos(th)))
+        assert float(T.height(apex.y + apex.ydot * t_fall + math.sin(th))) == pytest.approx(
+            h, abs=1e-9)
+        assert h != pytest.approx(float(T.height(apex.y)), abs=1e-3)  # not the apex ground
         # theta is the symmetric gait over that ground: a flat-ground fixed point there
-        out = model.apex_map(Apex(z[i] - h_i, yd[i]), th[i], C0=0.0, C1=0.0)
-        assert math.hypot(out.apex.z / (z[i] - h_i) - 1, out.apex.ydot / yd[i] - 1) <= 1e-8
-        assert th[i] == pytest.approx(model.symmetric_theta_td(Apex(z[i] - h_i, yd[i])),
-                                      abs=1e-5)
+        rel = Apex(apex.z - h, apex.ydot)
+        out = model.apex_map(rel, th, C0=0.0, C1=0.0)
+        assert math.hypot(out.apex.z / rel.z - 1, out.apex.ydot / rel.ydot - 1) <= 1e-8
+        assert th == pytest.approx(model.symmetric_theta_td(rel), abs=1e-5)
     # an apex below the ground cannot have a symmetric angle: reported, not guessed
-    th, ok = cp.symmetric_angle(model, np.array([0.2]), np.array([1.0]), None, T,
-                                np.array([0.0]))
-    assert not ok[0]
+    assert all(math.isnan(v) for v in planner.spare_angle(Apex(0.2, 1.0, 0.0)))
 
 
 def test_terrain_planner_now_tracks_a_case_that_failed_apex_below_touchdown():

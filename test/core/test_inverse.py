@@ -40,16 +40,18 @@ def python_strides(monkeypatch):
     return calls
 
 
-@pytest.mark.parametrize("model, spare, target", [
-    (MD, "min-change", TARGET),           # all three unknowns
-    (MD, "symmetric", Apex(500.0, 0.5)),  # unreachable: the all-unknowns fallback
-    (TD, "symmetric", TARGET),            # (theta_td, alpha)
+@pytest.mark.parametrize("model, spare, target, checks", [
+    (MD, "min-change", TARGET, 3),                # all three unknowns
+    (MD, "symmetric", Apex(500.0, 0.5), 3 + 25),  # unreachable: the all-unknowns fallbacks
+    (TD, "symmetric", TARGET, 3),                 # (theta_td, alpha)
 ])
-def test_gauss_newton_evaluates_no_residual_in_python(python_strides, model, spare, target):
+def test_gauss_newton_evaluates_no_residual_in_python(python_strides, model, spare, target,
+                                                      checks):
     plan = DeadbeatPlanner(model, target, spare=spare).plan(START)
     assert plan.ok == (target is TARGET) and math.isfinite(plan.theta_td)
-    # the planner's own checks only (warm start / feasibility), not ~20-80 solver residuals
-    assert python_strides[0] <= 3
+    # the planner's own checks only (warm start / feasibility; for an unreachable target
+    # also the 25-angle scan that restarts the fallback), not ~20-80 solver residuals
+    assert python_strides[0] <= checks
 
 
 @pytest.mark.parametrize("model, free", [(MD, ("theta_td", "C0", "C1")), (MD, ("C0", "C1")),
