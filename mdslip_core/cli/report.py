@@ -268,16 +268,20 @@ def _header(out: Path, ol, db) -> list[str]:
               "||w_f - w_i|| < 1e-4 with w = (z_a, ydot_a) at the end.",
               "* Table 7 (Sect. 5.2): every IC is both the start and the desired apex (w_d = "
               "w_0: the controller should hold the gait the IC defines against the terrain). "
-              "The planner is a numeric inverse of the apex map (batched Gauss-Newton, "
-              "forward-difference Jacobian, step halving) on the relative errors of eqs 44-45. "
+              "Each run has its own `DeadbeatPlanner` (`mdslip_core.analysis.deadbeat`, the "
+              "planner the ROS planner node runs), warm-started from its previous plan: a "
+              "numeric inverse of the apex map (compiled damped Gauss-Newton, forward-"
+              "difference Jacobian, step halving) on the relative errors of eqs 44-45. "
               "Unknowns: SLIP theta_td (least squares, 1 unknown for 2 targets), TD-SLIP "
               "(theta_td, alpha), MD-SLIP (C0, C1) with theta_td the symmetric-gait angle "
-              "of the current apex (eqs 34-36; the spare degree of freedom, rule "
-              "'symmetric' of `mdslip_core.analysis.deadbeat`). The blind planner predicts from "
-              "(z_a, ydot_a) on flat ground at height 0 as the paper; the terrain-aware one "
-              "predicts on the true terrain at the true position. P_z, P_ydot, P_a are eqs "
-              "44-46 over apexes 1..n of a run; mean ± std are over the runs that complete all "
-              "n strides, and the failed runs are listed separately.", ""]
+              "over the ground where the toe lands (eqs 34-36; the spare degree of freedom, "
+              "rule 'symmetric'; all three unknowns where that rule has no exact plan). The "
+              "blind planner predicts from (z_a, ydot_a) on flat ground at height 0 as the "
+              "paper; the terrain-aware one predicts on the true terrain at the true "
+              "position. P_z, P_ydot, P_a are eqs 44-46 over apexes 1..n of a run; mean ± std "
+              "are over the runs that complete all n strides with every plan converged "
+              "(|e| <= 1e-6); failed runs and runs with an unconverged plan are counted "
+              "separately.", ""]
     return lines
 
 
