@@ -15,6 +15,7 @@ from mdslip_core.engine.inverse import FAIL_RESIDUAL, gauss_newton, gauss_newton
 from mdslip_core.state import Apex
 from mdslip_core.terrain import FLAT, Terrain
 
+EXACT = 1e-10  #: |e| of a solve that needs no second search (one unknown)
 #: default search box per unknown (dimensionless; theta_td in rad)
 DEFAULT_BOUNDS = {"theta_td": (1e-3, 1.35), "alpha": (-5.0, 5.0), "C0": (-3.0, 3.0),
                   "C1": (-0.8, 0.8)}
@@ -68,10 +69,11 @@ class ApexError:
 
 def solve_inverse(error, start: dict, free, fixed: dict, bounds: dict = DEFAULT_BOUNDS):
     """Minimise |error(values)| over the unknowns named in ``free`` (others from ``fixed``,
-    then ``start``) inside ``bounds``, from ``start``; returns (values, |e|).  One unknown:
-    bounded scalar minimisation; more: the damped Gauss-Newton of
-    :mod:`mdslip_core.engine.inverse`, one compiled call when ``error`` is an
-    :class:`ApexError` the engine can run, else its Python binding on ``error``."""
+    then ``start``) inside ``bounds``, from ``start``; returns (values, |e|).  The damped
+    Gauss-Newton of :mod:`mdslip_core.engine.inverse`: one compiled call when ``error`` is
+    an :class:`ApexError` the engine can run, else its Python binding on ``error``.  With
+    one unknown (SLIP's theta_td for two targets) a result above :data:`EXACT` is
+    compared with a bounded scalar minimisation over the box, and the lower kept."""
     free = tuple(free)
 
     def values_of(x):
@@ -84,16 +86,16 @@ def solve_inverse(error, start: dict, free, fixed: dict, bounds: dict = DEFAULT_
     lo = np.array([bounds[n][0] for n in free], np.float64)
     hi = np.array([bounds[n][1] for n in free], np.float64)
     x0 = np.clip([start[n] for n in free], lo + 1e-12, hi - 1e-12)
-    if len(free) == 1:
-        sol = minimize_scalar(lambda x: float(fun([x]) @ fun([x])), bounds=(lo[0], hi[0]),
+    packed = error.compiled(values_of(x0), free, lo, hi) \
+        if isinstance(error, ApexError) else None
+    x, e = (gauss_newton(*packed, x0, lo, hi) if packed is not None
+            else gauss_newton_py(fun, None, 0, None, x0, lo, hi))
+    if len(free) == 1 and not np.linalg.norm(e) <= EXACT:
+        # one unknown, two targets: Gauss-Newton stops at the nearest stationary point;
+        # the bounded scalar search over the whole box may find a lower least squares
+        sol = minimize_scalar(lambda v: float(fun([v]) @ fun([v])), bounds=(lo[0], hi[0]),
                               method="bounded", options={"xatol": 1e-12})
-        x = np.array([sol.x])
-        if float(fun(x) @ fun(x)) > float(fun(x0) @ fun(x0)):
-            x = x0
-        e = fun(x)
-    else:
-        packed = error.compiled(values_of(x0), free, lo, hi) \
-            if isinstance(error, ApexError) else None
-        x, e = (gauss_newton(*packed, x0, lo, hi) if packed is not None
-                else gauss_newton_py(fun, None, 0, None, x0, lo, hi))
+        e2 = fun(np.array([sol.x]))
+        if float(e2 @ e2) < float(e @ e):
+            x, e = np.array([sol.x]), e2
     return values_of(x), float(np.linalg.norm(e))
