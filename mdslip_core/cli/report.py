@@ -199,7 +199,8 @@ def write_report(out: Path, doc: Path, figures: Path) -> Path:
 
 def _family_from(out: Path, doc: Path, figures: Path) -> list[str]:
     """The issue 9 section from the newest ``family_*_open_loop.json`` in ``out`` (if any),
-    with its Table 7 counterpart and figure (copied into ``figures``)."""
+    with its Table 7 counterpart and figure (copied into ``figures``); the authored
+    reading of those numbers, ``<doc stem>-family.md`` beside ``doc`` (if any), opens it."""
     import shutil
     found = sorted(out.glob("family_K*_open_loop.json"))
     if not found:
@@ -214,8 +215,10 @@ def _family_from(out: Path, doc: Path, figures: Path) -> list[str]:
         dst = figures / "family_failure_vs_shape.png"
         shutil.copyfile(src, dst)
         fig = _relpath(dst, doc.parent)
+    notes = doc.with_name(f"{doc.stem}-family.md")
+    authored = [notes.read_text().rstrip("\n"), ""] if notes.exists() else []
     return (["## Do the conclusions survive other Table 3 terrains? (issue 9)", ""]
-            + family_section(ol, db, fig))
+            + family_section(ol, db, fig, authored))
 
 
 def _relpath(path: Path, start: Path) -> str:
@@ -455,9 +458,11 @@ def _deviations(ol, db) -> list[str]:
 
 
 # -- issue 9: the terrain family ------------------------------------------------------
-def family_section(ol: dict, db: dict | None = None, figure: str | None = None) -> list[str]:
+def family_section(ol: dict, db: dict | None = None, figure: str | None = None,
+                   authored: list[str] = ()) -> list[str]:
     """Tables 4-6 (and 7) over the terrain family: paper | ours on the fixed terrain |
-    family median [10 %, 90 %] | paper inside the band; claim shares per terrain."""
+    family median [10 %, 90 %] | paper inside the band; claim shares per terrain.
+    ``authored`` lines (the reading of the numbers) follow the run-size note."""
     s = ol["settings"]
     size = (f"{s['grid'][0]} x {s['grid'][1]} ICs, {s['strides']} terrain + "
             f"{s['flat_strides']} flat strides, K = {ol['K']} realizations (seed {ol['seed']}) "
@@ -466,7 +471,7 @@ def family_section(ol: dict, db: dict | None = None, figure: str | None = None) 
     lines = [f"> **REDUCED RUN** ({size}), not the paper's 100 x 100 ICs and 1000 + 1000 "
              "strides. The longest distance covered on a terrain was "
              f"{ol.get('longest_run_r0', float('nan')):.0f} r0, so the non-periodic "
-             "realizations (period 16384 r0) never repeat within a run.", ""]
+             "realizations (period 16384 r0) never repeat within a run.", "", *authored]
     n_in, n_all = 0, 0
     for key, title in (("4", "failures on the terrain"), ("5", "failures, terrain + flat"),
                        ("6", "accepted as fixed-point gaits")):
