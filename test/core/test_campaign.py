@@ -413,3 +413,11 @@ def test_cli_family_campaign_is_resumable(tmp_path, capsys):
     again = json.loads((tmp_path / "family_K1_seed0_open_loop.json").read_text())
     assert again["chunks"]["family_K1_seed0_open_loop"]["computed"] == 0
     assert again["entries"] == first["entries"]
+    # the report opens the family section with the authored reading beside the doc
+    doc = tmp_path / "doc" / "reproduction.md"
+    doc.parent.mkdir()
+    (tmp_path / "doc" / "reproduction-family.md").write_text("**Answer.** It survives.\n")
+    text = write_report(tmp_path, doc, tmp_path / "figs").read_text()
+    section = text.split("(issue 9)")[1]
+    assert section.index("REDUCED RUN") < section.index("**Answer.** It survives.") \
+        < section.index("**Table 4**")
