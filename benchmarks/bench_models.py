@@ -9,7 +9,8 @@ For each model (k = 36; c = 0 for SLIP, c = 0.96 otherwise) one set of random
 apexes and controls (z in [1.01, 2], ydot in [0.032, 3.2], near-gait touchdown
 angles) is run through
 
-(a) ``model.apex_map`` (the exact scalar map),
+(a) ``model.apex_map_reference`` (the exact scalar map's Python path; ``model.apex_map``
+    itself runs the engine's kernel of (c)),
 (b) a plain per-stride baseline: closed-form flat-ground flight and one
     ``scipy.integrate.solve_ivp`` stance with a terminal liftoff event, integrating
     eqs 5-6 (SLIP), eqs 5-6 with the eq 10 torque ramp and a secant on t_f (TD-SLIP),
@@ -226,7 +227,7 @@ def bench(name: str, model, n_batch: int, seconds: float, repeats: int) -> dict:
 
     def scalar(i):
         apex, ctrl = row(inp, i)
-        return model.apex_map(apex, **ctrl)
+        return model.apex_map_reference(apex, **ctrl)
 
     out["scalar"] = _loop(scalar, n_batch, seconds, 20, f"{name} scalar")
     if name == "active SLIP":
@@ -279,7 +280,7 @@ def reference_stride(name, model, apex, ctrl):
     """The accuracy reference (z, ydot), or None: MD-SLIP its closed form (the scalar map,
     exact to rounding), SLIP / TD-SLIP the baseline at the tight :data:`REF` settings."""
     if name == "MD-SLIP":
-        r = model.apex_map(apex, **ctrl)
+        r = model.apex_map_reference(apex, **ctrl)
         return (r.apex.z, r.apex.ydot) if r.ok else None
     return baseline_stride(name, model, apex, ctrl, tol=REF)
 
@@ -325,8 +326,8 @@ GOAL = {"SLIP": 200, "TD-SLIP": 200, "MD-SLIP": 2000}  #: batch / baseline at ma
 
 
 def table(rows: list[dict], n_batch: int) -> str:
-    lines = [f"| model | scalar apex_map | batch N={n_batch:,} | batch err | baseline rtol "
-             f"{RTOL:g} | its err | batch / it | matched baseline (rtol) | its err | "
+    lines = [f"| model | scalar apex_map_reference | batch N={n_batch:,} | batch err | "
+             f"baseline rtol {RTOL:g} | its err | batch / it | matched baseline (rtol) | its err | "
              "**batch / matched** (goal) | baseline err at rtol " +
              ", ".join(f"{r:g}" for r in MATCH_RTOLS) + " | reference self-error |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]

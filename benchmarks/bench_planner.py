@@ -15,10 +15,11 @@ counts the plans whose wall time exceeds their CPU time by more than 1 ms; ``--p
 sleeps before each plan, as a planner node idles between apexes, instead of running the
 plans back to back), the
 share of plans that reach the target (``ok``) and the largest relative error of the
-predicted next apex to the target over those, checked again against the *scalar* map
-``model.apex_map`` with the planned controls.  Then the failure path: a quarter as many
-plans from the same kind of apexes toward the unreachable target :data:`UNREACHABLE`
-(every plan must come back flagged, ``ok`` 0 %).  Single-threaded (plans are serial).
+predicted next apex to the target over those, checked again against the *scalar* map's
+Python path ``model.apex_map_reference`` with the planned controls.  Then the failure
+path: a quarter as many plans from the same kind of apexes toward the unreachable
+target :data:`UNREACHABLE` (every plan must come back flagged, ``ok`` 0 %).
+Single-threaded (plans are serial).
 """
 from __future__ import annotations
 
@@ -66,7 +67,7 @@ def bench(name, n_plans, rng, unreachable=False, pace=0.0):
             total += 1
             if plan.ok:
                 oks += 1
-                r = model.apex_map(apex, plan.theta_td, **plan.controls)  # scalar check
+                r = model.apex_map_reference(apex, plan.theta_td, **plan.controls)  # Python check
                 rel.append(max(abs(r.apex.z / target.z - 1), abs(r.apex.ydot / target.ydot - 1)))
     t, c = np.array(times) * 1e3, np.array(cpu) * 1e3
     return {"model": name + (" (unreachable)" if unreachable else ""), "n": total,

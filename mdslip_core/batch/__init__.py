@@ -7,8 +7,8 @@ broadcast here, every hopper runs the engine's per-hopper kernel in a ``prange``
 so hopper ``i`` gets exactly the bits of a one-hopper call with its inputs.
 
 Terrains the engine cannot encode (a user's own :class:`Terrain` subclass) and
-subclasses of the models (which may override the stance) fall back to
-``model.apex_map`` hopper by hopper (same results, Python speed).
+subclasses of the models (which may override the stance) fall back to the Python
+reference ``model.apex_map_reference`` hopper by hopper (same results, Python speed).
 
 All arrays broadcast; every output has the broadcast shape.
 """
@@ -165,13 +165,15 @@ def _ok_finite(rec, fail, work):
 
 
 def _scalar_fallback(model, a, terrain, work):
-    """Records and failure codes from ``model.apex_map`` per hopper (unencodable terrain)."""
+    """Records and failure codes from the Python reference per hopper (unencodable
+    terrain or a model subclass)."""
     n = a["z"].size
     rec = np.full((n, _h.NFIELD), np.nan)
     fail = np.empty(n, np.int64)
     for i in range(n):
-        r = model.apex_map(Apex(a["z"][i], a["ydot"][i], a["y"][i]), a["theta_td"][i],
-                           terrain=terrain, **{k: a[k][i] for k in model.controls})
+        r = model.apex_map_reference(Apex(a["z"][i], a["ydot"][i], a["y"][i]),
+                                     a["theta_td"][i], terrain=terrain,
+                                     **{k: a[k][i] for k in model.controls})
         fail[i] = int(r.failure)
         row = rec[i]
         row[_h.F_TD] = r.t_flight_down

@@ -1,4 +1,4 @@
-"""Compare the compiled stride with the scalar map ``model.apex_map``.
+"""Compare the compiled stride with the Python reference ``model.apex_map_reference``.
 
 ``python -m mdslip_core.engine.agreement [n_per_terrain] [seed] [terrains] [model]``
 draws inputs in the paper's box (z in [1.01, 2], ydot in [0.032, 3.2], k in [15, 100],
@@ -67,7 +67,7 @@ def _model(name, k, c):
 
 
 def scalar_map(inp, terrain, model="MD-SLIP"):
-    """The scalar map's (z, ydot, y, t_stance) rows and failure codes."""
+    """The Python reference map's (z, ydot, y, t_stance) rows and failure codes."""
     from mdslip_core import Apex
 
     n = inp["z"].size
@@ -75,9 +75,9 @@ def scalar_map(inp, terrain, model="MD-SLIP"):
     fail = np.empty(n, np.int64)
     for i in range(n):
         m = _model(model, inp["k"][i], inp["c"][i])
-        r = m.apex_map(Apex(inp["z"][i], inp["ydot"][i], inp["y"][i]),
-                       theta_td=inp["theta_td"][i], terrain=terrain,
-                       **{key: inp[key][i] for key in m.controls})
+        r = m.apex_map_reference(Apex(inp["z"][i], inp["ydot"][i], inp["y"][i]),
+                                 theta_td=inp["theta_td"][i], terrain=terrain,
+                                 **{key: inp[key][i] for key in m.controls})
         fail[i] = int(r.failure)
         vals[3, i] = r.t_stance
         if r.apex is not None:

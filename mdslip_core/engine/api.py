@@ -360,11 +360,12 @@ def _supported(model):
 
 
 def _scalar_map(model, apex, theta_td, terrain, controls):
-    """``model.apex_map`` itself (terrain None: flat ground), which validates."""
+    """The Python reference ``model.apex_map_reference`` (terrain None: flat ground),
+    which validates."""
     from mdslip_core.terrain import FLAT
 
-    return model.apex_map(apex, theta_td, terrain=FLAT if terrain is None else terrain,
-                          **controls)
+    return model.apex_map_reference(
+        apex, theta_td, terrain=FLAT if terrain is None else terrain, **controls)
 
 
 def next_apex(model, apex, theta_td, terrain=None, **controls):

@@ -135,6 +135,16 @@ class HopperModel:
         cannot complete returns ``ok=False`` with a :class:`Failure` code; an ``ok``
         result has only finite numbers, and no RuntimeWarning escapes.
         """
+        return self._map(apex, theta_td, terrain, trajectory, controls)
+
+    def apex_map_reference(self, apex: Apex, theta_td: float, terrain: Terrain = FLAT,
+                           trajectory: bool = False, **controls) -> StrideResult:
+        """:meth:`apex_map` on the Python path (scipy / closed form), never the engine:
+        the independent reference the engine is tested against.  Same inputs, checks
+        and result fields."""
+        return self._map(apex, theta_td, terrain, trajectory, controls)
+
+    def _map(self, apex, theta_td, terrain, trajectory, controls) -> StrideResult:
         apex = check_apex(apex)
         theta_td = check_theta("theta_td", theta_td)
         ctrl = self._controls(controls)

@@ -61,9 +61,9 @@ def compare(model, s, terrain, tol, work=False):
                        work=work, **ctrl)
     codes = []
     for i in range(s["z"].size):
-        r = model.apex_map(Apex(s["z"][i], s["ydot"][i], s["y"][i]),
-                           theta_td=s["theta_td"][i], terrain=terrain,
-                           **{k: v[i] for k, v in ctrl.items()})
+        r = model.apex_map_reference(Apex(s["z"][i], s["ydot"][i], s["y"][i]),
+                                     theta_td=s["theta_td"][i], terrain=terrain,
+                                     **{k: v[i] for k, v in ctrl.items()})
         codes.append(int(r.failure))
         assert b.failure[i] == int(r.failure), (i, r.failure, Failure(b.failure[i]))
         if r.ok:
@@ -178,8 +178,8 @@ def test_tdslip_tf_guess_converges_to_the_scalar_gait():
     """A warm start of the t_f secant (campaign use) reaches the scalar map's t_f."""
     model = TDSLIP(36.0, 0.96)
     s = sample(model, 20, seed=6, wide=False)
-    refs = [model.apex_map(Apex(s["z"][i], s["ydot"][i]), theta_td=s["theta_td"][i],
-                           alpha=s["alpha"][i]) for i in range(20)]
+    refs = [model.apex_map_reference(Apex(s["z"][i], s["ydot"][i]), theta_td=s["theta_td"][i],
+                                     alpha=s["alpha"][i]) for i in range(20)]
     ok = np.array([r.ok for r in refs])
     assert ok.sum() >= 10
     guess = np.array([r.t_stance * 1.002 if r.ok else np.nan for r in refs])

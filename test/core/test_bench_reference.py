@@ -31,7 +31,7 @@ def test_reference_agrees_with_the_model(bm, name, tol):
         apex, c = bm.row(inp, i)
         ref = bm.baseline_stride(name, model, apex, c, tol=bm.REF)  # the integrated ODE
         if name == "MD-SLIP":
-            exact = model.apex_map(apex, **c)  # closed form
+            exact = model.apex_map_reference(apex, **c)  # closed form
             want = (exact.apex.z, exact.apex.ydot) if exact.ok else None
         else:
             want = None if eng.failure[i] else (eng.z[i], eng.ydot[i])

@@ -115,7 +115,8 @@ def test_campaign_gaits_are_fixed_points_of_the_scalar_map(md_gaits):
     ok = np.flatnonzero(np.isfinite(g["theta_td"]))
     assert ok.size >= 12
     for i in ok:
-        res = model.apex_map(Apex(z[i], yd[i]), g["theta_td"][i], C0=g["C0"][i], C1=g["C1"][i])
+        res = model.apex_map_reference(Apex(z[i], yd[i]), g["theta_td"][i], C0=g["C0"][i],
+                                       C1=g["C1"][i])
         assert res.ok
         assert abs(res.apex.z - z[i]) < 1e-8 and abs(res.apex.ydot - yd[i]) < 1e-8
     # eq 43 is never worse than the symmetric gait it starts from.  The symmetric gait has
@@ -142,7 +143,7 @@ def test_slow_symmetric_gaits_are_exact_fixed_points(apex):
     th, res = symmetric_gait(model, z, yd)
     assert np.isfinite(th[0]) and res[0] <= 1e-12
     assert th[0] == model.symmetric_theta_td(Apex(*apex))
-    out = model.apex_map(Apex(*apex), th[0], C0=0.0, C1=0.0)
+    out = model.apex_map_reference(Apex(*apex), th[0], C0=0.0, C1=0.0)
     assert out.ok
     assert math.hypot(out.apex.z / apex[0] - 1, out.apex.ydot / apex[1] - 1) <= 1e-12
     g = cp.gait_controls("MD-SLIP", z, yd)  # the campaign's gait stage now keeps it
@@ -308,7 +309,7 @@ def test_terrain_spare_rule_uses_the_ground_at_the_toe():
         assert h[i] != pytest.approx(float(T.height(y[i])), abs=1e-3)  # not the apex ground
         h_i = h[i]
         # theta is the symmetric gait over that ground: a flat-ground fixed point there
-        out = model.apex_map(Apex(z[i] - h_i, yd[i]), th[i], C0=0.0, C1=0.0)
+        out = model.apex_map_reference(Apex(z[i] - h_i, yd[i]), th[i], C0=0.0, C1=0.0)
         assert math.hypot(out.apex.z / (z[i] - h_i) - 1, out.apex.ydot / yd[i] - 1) <= 1e-8
         assert th[i] == pytest.approx(model.symmetric_theta_td(Apex(z[i] - h_i, yd[i])),
                                       abs=1e-5)

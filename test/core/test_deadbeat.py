@@ -27,7 +27,7 @@ def test_mdslip_reaches_target_in_one_stride(spare):
     planner = DeadbeatPlanner(MD, TARGET, spare=spare)
     plan = planner.plan(START)
     assert plan.ok and plan.residual < 1e-9
-    res = MD.apex_map(START, plan.theta_td, **plan.controls)  # the true stride
+    res = MD.apex_map_reference(START, plan.theta_td, **plan.controls)  # the true stride
     assert res.ok and _rel_error(res.apex, TARGET) < 1e-9
     if spare == "C1=0":  # ill-conditioned rule: either honoured or the fallback is reported
         assert plan.controls["C1"] == 0.0 or "fallback" in plan.message
@@ -52,14 +52,14 @@ def test_terrain_aware_is_exact_and_blind_is_off_by_the_height_shift():
     h = 0.05
     ground = Flat(h)
     aware = DeadbeatPlanner(MD, TARGET, terrain=ground, mode="terrain").plan(START)
-    true = MD.apex_map(START, aware.theta_td, terrain=ground, **aware.controls)
+    true = MD.apex_map_reference(START, aware.theta_td, terrain=ground, **aware.controls)
     assert aware.ok and _rel_error(true.apex, TARGET) < 1e-9
 
     blind = DeadbeatPlanner(MD, TARGET, terrain=ground, mode="blind").plan(START)
     assert blind.ok and _rel_error(blind.predicted, TARGET) < 1e-9
-    true = MD.apex_map(START, blind.theta_td, terrain=ground, **blind.controls)
+    true = MD.apex_map_reference(START, blind.theta_td, terrain=ground, **blind.controls)
     # a stride on Flat(h) is the stride on Flat(0) from an apex h lower, lifted by h
-    shifted = MD.apex_map(Apex(START.z - h, START.ydot), blind.theta_td, **blind.controls)
+    shifted = MD.apex_map_reference(Apex(START.z - h, START.ydot), blind.theta_td, **blind.controls)
     assert true.apex.z == pytest.approx(shifted.apex.z + h, abs=1e-9)
     assert true.apex.ydot == pytest.approx(shifted.apex.ydot, abs=1e-9)
     assert _rel_error(true.apex, TARGET) > 1e-3  # the blind planner misses
@@ -69,7 +69,7 @@ def test_tdslip_reaches_target():
     model = TDSLIP(36.0, 0.96)
     plan = DeadbeatPlanner(model, TARGET).plan(START)
     assert plan.ok and set(plan.controls) == {"alpha"}
-    res = model.apex_map(START, plan.theta_td, **plan.controls)
+    res = model.apex_map_reference(START, plan.theta_td, **plan.controls)
     assert _rel_error(res.apex, TARGET) < 1e-9
 
 

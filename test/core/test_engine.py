@@ -85,8 +85,8 @@ def _scalar(inp, i, terrain, horizon=None):
     m = MDSLIP(inp["k"][i], inp["c"][i])
     if horizon is not None:
         m.stance_horizon = horizon
-    return m.apex_map(Apex(inp["z"][i], inp["ydot"][i], inp["y"][i]), inp["theta_td"][i],
-                      terrain=terrain, C0=inp["C0"][i], C1=inp["C1"][i])
+    return m.apex_map_reference(Apex(inp["z"][i], inp["ydot"][i], inp["y"][i]), inp["theta_td"][i],
+                                terrain=terrain, C0=inp["C0"][i], C1=inp["C1"][i])
 
 
 def _assert_agree(inp, terrain, horizon=20.0):
@@ -154,7 +154,7 @@ def test_touchdown_time_bit_identical(name):
     b = batch_mdslip(z, yd, th, 36.0, 0.5, 0.0, 0.0, y, terrain=terrain)
     found = 0
     for i in range(n):
-        r = MDSLIP(36.0, 0.5).apex_map(Apex(z[i], yd[i], y[i]), th[i], terrain=terrain)
+        r = MDSLIP(36.0, 0.5).apex_map_reference(Apex(z[i], yd[i], y[i]), th[i], terrain=terrain)
         if r.failure in (Failure.APEX_BELOW_TOUCHDOWN, Failure.NO_TOUCHDOWN):
             assert b.failure[i] == int(r.failure) and np.isnan(b.t_flight_down[i])
         else:

@@ -1,6 +1,6 @@
 """One compiled stride engine for every paper model (mdslip_core.engine.hopper).
 
-References: the scalar maps ``model.apex_map`` (scipy ``solve_ivp`` for SLIP / TD-SLIP,
+References: the scalar maps ``model.apex_map_reference`` (scipy ``solve_ivp`` for SLIP / TD-SLIP,
 the closed form for MD-SLIP); failure codes must be identical, values agree to 1e-9.
 Scalar and batch kernels must give the same bits; a multi-stride run the bits of
 iterated single strides; the flat-ground cycle shortcut the bits of the full run.
@@ -48,8 +48,8 @@ def test_integrated_strides_equal_the_scalar_map(name, terrain):
                        work=True, **ctrl)
     codes = set()
     for i in range(n):
-        r = model.apex_map(Apex(s["z"][i], s["ydot"][i], s["y"][i]), s["theta_td"][i],
-                           terrain=terrain, **{k: v[i] for k, v in ctrl.items()})
+        r = model.apex_map_reference(Apex(s["z"][i], s["ydot"][i], s["y"][i]), s["theta_td"][i],
+                                     terrain=terrain, **{k: v[i] for k, v in ctrl.items()})
         codes.add(int(r.failure))
         assert b.failure[i] == int(r.failure), (i, Failure(b.failure[i]), r.failure)
         if r.ok:
@@ -81,9 +81,9 @@ def test_body_clearance_of_integrated_stances_on_rough_ground():
         ctrl = {k: s[k] for k in model.controls}
         b = batch_apex_map(model, s["z"], s["ydot"], s["theta_td"], terrain=terrain,
                            y=s["y"], **ctrl)
-        ref = np.array([int(model.apex_map(Apex(s["z"][i], s["ydot"][i], s["y"][i]),
-                                           s["theta_td"][i], terrain=terrain,
-                                           **{k: v[i] for k, v in ctrl.items()}).failure)
+        ref = np.array([int(model.apex_map_reference(Apex(s["z"][i], s["ydot"][i], s["y"][i]),
+                                                     s["theta_td"][i], terrain=terrain,
+                                                     **{k: v[i] for k, v in ctrl.items()}).failure)
                         for i in range(n)])
         np.testing.assert_array_equal(b.failure, ref)
         assert np.any(ref == Failure.BODY_HIT_GROUND) and np.any(ref == 0)

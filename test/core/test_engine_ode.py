@@ -1,11 +1,12 @@
 """The compiled SLIP / TD-SLIP stance kernel (mdslip_core.engine.ode) against the scalar models.
 
-The reference is the stable top-level API only: ``SLIP(k, c).apex_map``,
-``TDSLIP(k, c).apex_map`` / ``.stance`` on flat ground, composed here with exact
-ballistic flight.  Random touchdowns come from the paper's box (k in [15, 100],
-c in [0, 2], apex z in [1.01, 2], ydot in [0.032, 3.2], theta_td = the symmetric angle
-+- 0.15, alpha in [-1, 1]).  ``MDSLIP_ODE_SAMPLES=<factor>`` scales the sample counts
-(default 1: about 1,300 apex-map comparisons; the scalar TD-SLIP map costs ~20 ms each).
+The reference is the stable top-level API only: ``SLIP(k, c).apex_map_reference``,
+``TDSLIP(k, c).apex_map_reference`` / ``.stance`` (the Python paths) on flat ground,
+composed here with exact ballistic flight.  Random touchdowns come from the paper's box
+(k in [15, 100], c in [0, 2], apex z in [1.01, 2], ydot in [0.032, 3.2], theta_td = the
+symmetric angle +- 0.15, alpha in [-1, 1]).  ``MDSLIP_ODE_SAMPLES=<factor>`` scales the
+sample counts (default 1: about 1,300 apex-map comparisons; the scalar TD-SLIP map costs
+~20 ms each).
 """
 import math
 import os
@@ -69,7 +70,7 @@ def paper_box(n, seed, td):
 
 
 def compare_with_apex_map(n, seed, td):
-    """Kernel + exact flight vs ``model.apex_map`` hopper by hopper.
+    """Kernel + exact flight vs ``model.apex_map_reference`` hopper by hopper.
 
     Returns (errors (m, 11) on the hoppers both call successful, success indices, kernel batch,
     inputs) after asserting equal failure codes everywhere."""
@@ -82,7 +83,7 @@ def compare_with_apex_map(n, seed, td):
     for i in range(n):
         model = TDSLIP(k[i], c[i]) if td else SLIP(k[i], c[i])
         ctrl = {"alpha": alpha[i]} if td else {}
-        res = model.apex_map(Apex(z[i], yd[i]), th[i], **ctrl)
+        res = model.apex_map_reference(Apex(z[i], yd[i]), th[i], **ctrl)
         if tds[i] is None:
             assert res.failure == Failure.APEX_BELOW_TOUCHDOWN
             continue
@@ -285,7 +286,7 @@ def test_map_failure_adds_the_liftoff_checks_of_apex_map():
             found[s.map_failure] = (k, c, z, yd, th, s)
     assert set(found) == {4, 6}
     for code, (k, c, z, yd, th, s) in found.items():
-        assert SLIP(k, c).apex_map(Apex(z, yd), th).failure == code
+        assert SLIP(k, c).apex_map_reference(Apex(z, yd), th).failure == code
         assert math.isfinite(s.t_lo) and ascent(s.r, s.theta, s.rdot, s.thetadot) is None
 
 

@@ -14,7 +14,7 @@ MD = MDSLIP(36.0, 0.96)
 
 
 def _energy_change(model, fp):
-    res = model.apex_map(fp.apex, fp.theta_td, **fp.controls)
+    res = model.apex_map_reference(fp.apex, fp.theta_td, **fp.controls)
     w = res.work
     return res, w.get("leg", 0.0) + w["hip"] - w["damping"] - w["unload"]
 
@@ -34,7 +34,7 @@ def test_slip_fixed_point_needs_c_zero():
 def test_symmetric_mdslip_gait_is_periodic_and_symmetric():
     fp = mdslip_symmetric_fixed_point(MD, Apex(1.3, 1.8))
     assert fp.ok and fp.controls == {"C0": 0.0, "C1": 0.0}
-    res = MD.apex_map(fp.apex, fp.theta_td)
+    res = MD.apex_map_reference(fp.apex, fp.theta_td)
     assert res.liftoff.theta == pytest.approx(-fp.theta_td, abs=1e-9)  # odd theta(t)
     assert res.liftoff.r == pytest.approx(1.0, abs=1e-9)                # even r(t)
 
@@ -94,7 +94,7 @@ def test_tdslip_has_an_unstable_fixed_point_at_low_speed():
                         {"theta_td": 0.7 * one, "alpha": -2.5 * one})
     th, alpha = float(u["theta_td"][0]), float(u["alpha"][0])
     assert res[0] <= 1e-12
-    r = m.apex_map(Apex(z0, y0), th, alpha=alpha)
+    r = m.apex_map_reference(Apex(z0, y0), th, alpha=alpha)
     assert r.ok and math.hypot(r.apex.z / z0 - 1, r.apex.ydot / y0 - 1) <= 1e-9
     zd = -math.sqrt(2 * (z0 - math.cos(th)))
     assert -y0 * math.cos(th) - zd * math.sin(th) > 0.4   # theta_dot at touchdown > 0

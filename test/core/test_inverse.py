@@ -69,7 +69,7 @@ def test_python_binding_plans_on_a_terrain_the_engine_cannot_encode(python_strid
     plan = DeadbeatPlanner(MD, TARGET, terrain=ground, mode="terrain",
                            spare="min-change").plan(START)
     assert plan.ok and python_strides[0] > 3  # residuals through model.apex_map
-    res = MD.apex_map(START, plan.theta_td, terrain=ground, **plan.controls)
+    res = MD.apex_map_reference(START, plan.theta_td, terrain=ground, **plan.controls)
     assert math.hypot(res.apex.z / TARGET.z - 1, res.apex.ydot / TARGET.ydot - 1) < 1e-9
 
 
