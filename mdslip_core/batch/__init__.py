@@ -4,11 +4,13 @@
 failure codes, terrain contact rule and body-clearance check.  It is a thin wrapper of
 the compiled stride engine (:mod:`mdslip_core.engine.hopper`): inputs are validated and
 broadcast here, every hopper runs the engine's per-hopper kernel in a ``prange`` loop,
-so hopper ``i`` gets exactly the bits of a one-hopper call with its inputs.
+so hopper ``i`` gets exactly the bits of a one-hopper call with its inputs, and of
+``model.apex_map`` (which runs the same kernel).
 
 Terrains the engine cannot encode (a user's own :class:`Terrain` subclass) and
 subclasses of the models (which may override the stance) fall back to the Python
-reference ``model.apex_map_reference`` hopper by hopper (same results, Python speed).
+reference ``model.apex_map_reference`` hopper by hopper (what ``model.apex_map`` runs
+for them too; Python speed).
 
 All arrays broadcast; every output has the broadcast shape.
 """
@@ -109,9 +111,10 @@ def batch_apex_map(model: HopperModel, z, ydot, theta_td, terrain: Terrain = FLA
 
     ``controls`` are the model's (``C0``, ``C1`` for MD-SLIP, ``alpha`` for TD-SLIP,
     none for SLIP), arrays or scalars, default 0.  ``work=True`` also returns the
-    stance energy terms.  Matches ``model.apex_map`` hopper by hopper (to ~1e-14 for
-    MD-SLIP and the passive SLIP, ~1e-12 for TD-SLIP: the engine's steps end at the
-    torque ramp's kink, see :mod:`mdslip_core.engine.ode`).
+    stance energy terms.  Hopper by hopper the bits of ``model.apex_map``; the Python
+    reference ``model.apex_map_reference`` to ~1e-14 for MD-SLIP, ~1e-12 for SLIP and
+    ~1e-8 for TD-SLIP (the engine solves t_f by Newton, the reference by a secant; see
+    :mod:`mdslip_core.engine.ode`).
 
     Valid inputs (ValueError naming the field outside): the ranges of
     ``model.apex_map`` (z in [-1e3, 1e3], ydot in [0, 100], y in [-1e6, 1e6], theta_td

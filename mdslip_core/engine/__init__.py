@@ -1,8 +1,9 @@
 """Compiled stride engine (numba): apex -> apex strides of SLIP, TD-SLIP and MD-SLIP.
 
-Every stride runs the scalar map's algorithm (``model.apex_map``) in compiled code, per
-hopper, so one kernel serves a single stride, a ``prange`` batch and a multi-stride run,
-bit for bit::
+Every stride runs the scalar map's algorithm (the Python reference
+``model.apex_map_reference``) in compiled code, per hopper, so one kernel serves a single
+stride (``model.apex_map`` itself), a ``prange`` batch and a multi-stride run, bit for
+bit::
 
     from mdslip_core.engine import mdslip_stride, batch_mdslip, run_strides, encode
     r = mdslip_stride(z=1.3, ydot=1.0, theta_td=0.25, k=36.0, c=0.5, C0=0.0, C1=0.0)
@@ -11,8 +12,9 @@ bit for bit::
 
 Units: dimensionless (paper Table 1).  Bit-identity contract: terrain heights
 (:func:`height`) and touchdown times are the Python maps' bits; stance values agree
-with the scalar maps to rounding (MD-SLIP ~1e-14, SLIP/TD-SLIP ~1e-12); a hopper gets the
-same bits from a single stride, a batch (parallel or serial) or a run.  Failure codes are
+with the Python reference ``model.apex_map_reference`` to rounding (MD-SLIP ~1e-14,
+SLIP ~1e-12, TD-SLIP ~1e-8); a hopper gets the same bits from ``model.apex_map``, a
+single stride, a batch (parallel or serial) or a run.  Failure codes are
 those of :class:`mdslip_core.Failure`.  Kernels are cached on disk (``cache=True``) in a
 folder keyed by a hash of the engine's sources (:func:`_use_keyed_cache`): the first call
 in a fresh environment compiles (tens of seconds), later processes load it.
@@ -31,7 +33,7 @@ Modules, bottom up:
 * :mod:`.api` validated wrappers, every-model entry points, parallel-or-serial launch;
 * :mod:`.ode` stance wrappers (:func:`.ode.stance`, :func:`.ode.batch_stance`);
 * :mod:`.inverse` the apex-map inverse's Gauss-Newton solve with its stride residual;
-* :mod:`.agreement` comparison harness against the scalar maps.
+* :mod:`.agreement` comparison harness against the Python reference maps.
 """
 import hashlib
 import os

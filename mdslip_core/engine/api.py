@@ -10,8 +10,10 @@ twin (:func:`parallel_ok`).
 Units: dimensionless (paper Table 1).  Bit-identity contract: every entry point runs
 the per-hopper kernel :func:`.hopper.stride_into`, so a hopper gets the same bits from
 a single stride, a batch (parallel or serial, any thread count) or a run; terrain heights
-and touchdown times are the scalar map's bits, stance values agree with
-``model.apex_map`` to rounding (MD-SLIP ~1e-14, SLIP/TD-SLIP ~1e-12).
+and touchdown times are the scalar map's bits, stance values agree with the Python
+reference ``model.apex_map_reference`` to rounding (MD-SLIP ~1e-14, SLIP ~1e-12,
+TD-SLIP ~1e-8).  ``model.apex_map`` itself runs :func:`stride_result` (this engine)
+wherever the engine can run the stride, so it gives a batch's bits.
 """
 from __future__ import annotations
 
@@ -167,8 +169,9 @@ def mdslip_stride(z, ydot, theta_td, k=36.0, c=0.0, C0=0.0, C1=0.0, y=0.0, terra
     """One MD-SLIP stride from apex ``(z, ydot, y)``: plain floats and an int failure code.
 
     Same result as ``MDSLIP(k, c).apex_map(Apex(z, ydot, y), theta_td, terrain, C0=C0,
-    C1=C1)`` to rounding.  ``terrain``: a terrain object (default flat ground) or an
-    encoded ``(kind, params)`` pair from :func:`mdslip_core.engine.encode`.
+    C1=C1)`` (bit for bit; the Python reference ``apex_map_reference`` to rounding).
+    ``terrain``: a terrain object (default flat ground) or an encoded ``(kind, params)``
+    pair from :func:`mdslip_core.engine.encode`.
     """
     z = _scalar("z", z)
     ydot = _scalar("ydot", ydot)
@@ -303,9 +306,10 @@ def model_stride(model, z, ydot, theta_td, terrain=None, y=0.0, work=False, **co
     """One stride of ``model`` from apex (z, ydot, y) with the compiled kernel: the full
     record (``hopper.FIELDS``, a float64 array) and the failure code.
 
-    The fast scalar path of the planner and the inverse solvers: same result as
-    ``model.apex_map`` to rounding (MD-SLIP ~1e-14, SLIP/TD-SLIP ~1e-12); inputs are
-    not validated here beyond what the kernels need (callers validate).
+    The kernel call behind ``model.apex_map``, the planner and the inverse solvers: same
+    result as ``model.apex_map_reference`` to rounding (MD-SLIP ~1e-14, SLIP ~1e-12,
+    TD-SLIP ~1e-8); inputs are not validated here beyond what the kernels need (callers
+    validate).
     """
     code, names = model_code(model)
     kind, params = _flat() if terrain is None else as_encoded(terrain)
@@ -336,8 +340,9 @@ def model_run(model, z, ydot, theta_td, n_strides, terrain=None, y=0.0, shortcut
 
 
 def _fast_inputs(model, apex, theta_td, terrain, controls):
-    """The encoded terrain if the kernel can run this stride as ``model.apex_map`` would,
-    else None (unsupported model or terrain, or inputs apex_map rejects or validates)."""
+    """The encoded terrain if the kernel can run this stride as the reference
+    ``model.apex_map_reference`` would, else None (unsupported model or terrain, or
+    inputs the scalar map rejects or validates)."""
     code = encode_or_none(terrain) if not isinstance(terrain, tuple) else terrain
     if code is None or type(model) not in _CODES and not _supported(model):
         return None
@@ -361,7 +366,7 @@ def _supported(model):
 
 def _scalar_map(model, apex, theta_td, terrain, controls):
     """The Python reference ``model.apex_map_reference`` (terrain None: flat ground),
-    which validates."""
+    which validates; never ``model.apex_map``, which calls :func:`stride_result`."""
     from mdslip_core.terrain import FLAT
 
     return model.apex_map_reference(
@@ -385,7 +390,9 @@ def stride_result(model, apex, theta_td, terrain=None, work=True, **controls):
     """``model.apex_map(apex, theta_td, terrain, **controls)`` on the compiled kernel: a
     :class:`mdslip_core.state.StrideResult` (no trajectory).  ``terrain``: an object or
     an encoded pair.  Models or terrains the engine does not support, and inputs the
-    scalar map would reject, go to ``model.apex_map`` itself (which validates)."""
+    scalar map would reject, go to the Python reference ``model.apex_map_reference``
+    (which validates).  ``model.apex_map`` (no trajectory) is this function after its
+    validation; ``work=False`` leaves ``work`` empty."""
     from mdslip_core.state import Apex, Failure, PolarState, StrideResult
 
     code = _fast_inputs(model, apex, theta_td, terrain, controls)

@@ -1,8 +1,8 @@
 """Compiled MD-SLIP apex -> apex stride: liftoff search, body clearance, work, stride.
 
-One stride repeats the algorithm of the scalar map ``MDSLIP(k, c).apex_map`` (descent,
-stance law, liftoff search, failure checks, ascent), so failure codes and values agree
-with it hopper by hopper:
+One stride repeats the algorithm of the Python scalar map
+``MDSLIP(k, c).apex_map_reference`` (descent, stance law, liftoff search, failure checks,
+ascent), so failure codes and values agree with it hopper by hopper:
 
 * descent and ascent: :mod:`.flight` (touchdown times are the scalar map's bits);
 * stance: the closed form of eqs 13-27 (corrected eq 21; :mod:`.closed_form`) with the

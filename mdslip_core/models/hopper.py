@@ -2,6 +2,16 @@
 
 Every model supplies only its stance phase (:meth:`HopperModel.stance`); flight,
 coordinate changes, terrain contact and failure bookkeeping live here once.
+
+Two paths, one validation: :meth:`HopperModel.apex_map` runs the stride on the compiled
+engine (``mdslip_core.engine.api.stride_result``) whenever the engine can run it (models
+SLIP, TDSLIP, MDSLIP themselves, not subclasses; terrains ``engine.encode`` accepts; no
+``trajectory``), so a scalar stride has exactly a batch's bits.  Otherwise, and always in
+:meth:`HopperModel.apex_map_reference`, the Python path here runs (scipy ``solve_ivp`` /
+the closed form): the engine's independent reference, which tests compare it against.
+Both fill the same StrideResult fields (``trajectory`` only on the Python path).  The
+first engine stride of a process imports the engine (loads its cached kernels, or
+compiles them in a fresh environment).
 """
 from __future__ import annotations
 
@@ -134,22 +144,31 @@ class HopperModel:
         in (-pi/2, pi/2), each control in ``control_bounds``.  Inside them a stride that
         cannot complete returns ``ok=False`` with a :class:`Failure` code; an ``ok``
         result has only finite numbers, and no RuntimeWarning escapes.
+
+        Runs on the compiled engine when it can (module doc): the bits of
+        ``batch_apex_map``; the fields of :meth:`apex_map_reference`, which it matches
+        to rounding (MD-SLIP ~1e-14, SLIP ~1e-12, TD-SLIP ~1e-8 relative).
         """
-        return self._map(apex, theta_td, terrain, trajectory, controls)
+        return self._map(apex, theta_td, terrain, trajectory, controls, not trajectory)
 
     def apex_map_reference(self, apex: Apex, theta_td: float, terrain: Terrain = FLAT,
                            trajectory: bool = False, **controls) -> StrideResult:
         """:meth:`apex_map` on the Python path (scipy / closed form), never the engine:
         the independent reference the engine is tested against.  Same inputs, checks
         and result fields."""
-        return self._map(apex, theta_td, terrain, trajectory, controls)
+        return self._map(apex, theta_td, terrain, trajectory, controls, False)
 
-    def _map(self, apex, theta_td, terrain, trajectory, controls) -> StrideResult:
+    def _map(self, apex, theta_td, terrain, trajectory, controls, engine) -> StrideResult:
         apex = check_apex(apex)
         theta_td = check_theta("theta_td", theta_td)
         ctrl = self._controls(controls)
         with quiet():
-            res = self._apex_map(apex, theta_td, terrain, trajectory, ctrl)
+            if engine:
+                from mdslip_core.engine.api import stride_result  # engine is the layer above
+
+                res = stride_result(self, apex, theta_td, terrain, **ctrl)
+            else:
+                res = self._apex_map(apex, theta_td, terrain, trajectory, ctrl)
         if res.ok and not all_finite(res.apex, res.liftoff, res.touchdown, res.toe,
                                      res.t_flight_down, res.t_stance, res.t_flight_up,
                                      res.work):
