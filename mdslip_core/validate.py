@@ -59,7 +59,10 @@ def all_finite(*values) -> bool:
     for v in values:
         if v is None:
             continue
-        if isinstance(v, dict):
+        if isinstance(v, float):  # the common case, without a numpy round trip
+            if not math.isfinite(v):
+                return False
+        elif isinstance(v, dict):
             if not all_finite(*v.values()):
                 return False
         elif dataclasses.is_dataclass(v) and not isinstance(v, type):
