@@ -144,9 +144,16 @@ def deadbeat_section(summary: dict | None) -> list[str]:
             lines.append(f"| {m} | completed, unconverged plan [%] | {unc} |")
         lines += ["", "Means are over the clean runs only (every stride completed and every "
                   f"plan converged to |e| <= {PLAN_TOL:g} of its own prediction). Runs that "
-                  "completed with an unconverged plan (e.g. TD-SLIP plans with theta_dot_td ~ 0, "
-                  "where tau0 = alpha / theta_dot_td is singular) are counted in the "
+                  "completed with an unconverged plan (the best plan the solver found is "
+                  "applied: a target that no control in the box reaches from that apex, such "
+                  "as a slow TD-SLIP target after an energy loss) are counted in the "
                   "'unconverged' row and kept out of the means (issue 8 D3)."]
+        codes = summary.get("failure_codes", {}).get(mode)
+        if codes:
+            lines += ["", "Share of runs by outcome (all terrains pooled; INVALID_CONTROL: "
+                      "no control in the box gives a predicted stride that completes, so "
+                      "the run stops before stepping) [%]:", ""]
+            lines += failure_breakdown({"failure_codes": codes})
         lines.append("")
     return lines
 
@@ -396,6 +403,17 @@ def _basin_vs_rho(doa) -> list[str]:
             "optimises the local contraction rate, not the size of the basin."]
 
 
+def _stride_count_note(ol) -> str:
+    """How the run's stride count compares with the paper's 1000 + 1000."""
+    s = (ol or {}).get("settings", {})
+    n = s.get("strides", 1000) + s.get("flat_strides", 1000)
+    if n >= 2000:
+        return ("This run has the paper's 1000 + 1000 strides, so such slow divergences "
+                "count as in the paper.")
+    return (f"With {n} strides instead of the paper's 2000, terrain-1 failures are "
+            "under-counted and Table 6 over-counts weakly unstable gaits.")
+
+
 def _deviations(ol, db) -> list[str]:
     lines = ["## Deviations from the paper and why", "",
              "* **Terrain shapes.** Table 3 fixes only the mean, variance and average power of "
@@ -414,11 +432,11 @@ def _deviations(ol, db) -> list[str]:
              "* **Table 7 target.** The paper does not state the desired apex of its 10,000 "
              "runs; we use each IC itself (see above). The stride count per run is ours too. "
              "Our IC box includes very slow targets (ydot_d down to 0.032), where eq 45 divides "
-             "by a small speed. The largest TD-SLIP errors were not slow targets as such but "
-             "runs whose plans did not converge (theta_dot_td ~ 0.01 makes tau0 = "
-             "alpha/theta_dot_td singular); those runs are now flagged and counted apart, not "
-             "averaged in. If the paper used one moderate target for all runs, its errors "
-             "would be smaller and more uniform.",
+             "by a small speed. Runs in which a plan did not reach its own prediction's "
+             "target (most are TD-SLIP runs toward slow targets, where a damped leg with a "
+             "hip torque ramp cannot return the energy a rough stride took) are flagged and "
+             "counted apart, not averaged in. If the paper used one moderate target for all "
+             "runs, its errors would be smaller and more uniform.",
              "* **Planner.** Our inverse solves its own prediction to |e| < 1e-12 where the "
              "target is reachable (TD-SLIP, MD-SLIP; SLIP's single unknown gives a least-squares "
              "plan), so the blind planner's error comes from the unseen terrain, and the "
@@ -427,9 +445,8 @@ def _deviations(ol, db) -> list[str]:
              "* **Roundoff and stride count.** On terrain 1 each IC starts exactly on its "
              "fixed point, so only rounding perturbs it: an unstable gait with |lambda| = 1.05 "
              "needs about 700 strides to grow a 1e-16 error to 1e-4, and neutral SLIP gaits "
-             "drift along their energy level. With fewer strides than the paper's 2000, "
-             "terrain-1 failures are under-counted and Table 6 over-counts weakly unstable "
-             "gaits; the exact numbers also depend on the integrator's rounding.",
+             "drift along their energy level. " + _stride_count_note(ol) + " The exact "
+             "numbers also depend on the integrator's rounding.",
              "* **TD-SLIP in Table 6.** The paper's TD-SLIP returns to its IC in 15-18 % of "
              "the ICs on every terrain, flat ground included, although on flat ground 64.7 % "
              "of its runs survive all 2000 strides (Table 4: 35.29 % fail). On flat ground "

@@ -258,11 +258,15 @@ def test_report_table7_beside_the_paper_and_tracking_claim(tmp_path):
     worse = json.loads(json.dumps(tab))
     worse["MD-SLIP"]["5"]["P_a"] = [9.0, 1.0]
     s = _summary(True)["settings"]
+    codes = {m: {"0": 3, "7": 1} for m in cp.MODELS}  # 3 completed, 1 without any plan
     (tmp_path / "deadbeat.json").write_text(json.dumps(
         {"tables": {"blind": tab, "terrain": worse}, "settings": s, "seconds": 2.0,
-         "workers": 1}))
+         "workers": 1, "failure_codes": {"blind": codes}}))
     text = write_report(tmp_path, tmp_path / "r.md", tmp_path / "figs").read_text()
     assert "| MD-SLIP | P_a | 0.215 ± 0.122 | 0.215 ± 0.122 |" in text
+    blind_part = text.split("terrain-aware planner")[0]
+    assert "| model | survived | INVALID_CONTROL |" in blind_part
+    assert "| TD-SLIP | 75.0 | 25.0 |" in blind_part
     blind = text.split("blind planner: **")[1].split("**")[0]
     aware = text.split("terrain planner: **")[1].split("**")[0]
     assert blind == "holds on every terrain" and aware == "does not hold"

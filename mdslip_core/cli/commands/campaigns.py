@@ -319,7 +319,7 @@ def _open_loop(args, s, ex, g) -> dict:
 
 
 def _codes(table, fail) -> dict:
-    """Counts of each failure code per model (phase 1), for the report."""
+    """Counts of each failure code per model (open loop: phase 1), for the report."""
     out = {}
     for m, name in enumerate(cp.MODELS):
         vals, counts = np.unique(fail[table["model"] == m], return_counts=True)
@@ -330,7 +330,7 @@ def _codes(table, fail) -> dict:
 def _deadbeat(args, s, ex) -> dict:
     z, yd = cp.ic_grid(*s["grid"])
     table = cp.deadbeat_table(z, yd)
-    summary = {"tables": {}, "deadbeat_seconds": {}}
+    summary = {"tables": {}, "deadbeat_seconds": {}, "failure_codes": {}}
     modes = cp.PLANNER_MODES if args.planner == "both" else (args.planner,)
     for mode in modes:
         cfg = {"stage": f"deadbeat_{mode}", **{k: s[k] for k in ("k", "c", "grid",
@@ -342,6 +342,7 @@ def _deadbeat(args, s, ex) -> dict:
         summary["deadbeat_seconds"][mode] = time.perf_counter() - t0
         np.savez_compressed(out_dir(args) / f"deadbeat_{mode}.npz", **table, **res)
         summary["tables"][mode] = cp.deadbeat_summary(table, res)
+        summary["failure_codes"][mode] = _codes(table, res["failure"])
     np.savez_compressed(out_dir(args) / "fig14.npz", **cp.fig14_paths(s["k"], s["c"]))
     return summary
 
