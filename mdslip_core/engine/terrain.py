@@ -46,8 +46,24 @@ def encode(terrain) -> tuple[int, np.ndarray]:
     """``(kind, params)`` of a terrain (see module doc); ValueError for unknown classes.
 
     Classes are matched exactly (a subclass may override ``height``, so it is refused
-    rather than silently evaluated as its parent).
+    rather than silently evaluated as its parent).  Terrain objects do not change after
+    construction, so the pair is built once per object and kept on it (a sampled terrain
+    of 1.6 million knots takes ~0.2 s to encode; every stride on it asks again).  Callers
+    must not write into ``params``.
     """
+    code = getattr(terrain, "__dict__", {}).get(_CACHED)
+    if code is None:
+        code = _encode(terrain)
+        if hasattr(terrain, "__dict__"):
+            terrain.__dict__[_CACHED] = code
+    return code
+
+
+_CACHED = "_engine_code"  #: attribute holding a terrain object's encoding
+
+
+def _encode(terrain) -> tuple[int, np.ndarray]:
+    """:func:`encode` without the per-object cache."""
     Flat, MultiSine, Mounds, PiecewiseLinear, CsvTerrain, RandomTerrain, ScaledTerrain = \
         _classes()
     factors = []

@@ -54,6 +54,18 @@ def test_height_bit_identical(name):
         assert bits(height(kind, params, v)) == bits(terrain.height(v))
 
 
+@pytest.mark.parametrize("name", ["random", "scaled-windowed", "csv-closed"])
+def test_encoding_is_built_once_per_terrain_object(name):
+    """A terrain object's pair is kept on it: asking again returns the same arrays, with
+    the bits a fresh encoding of an equal object gives (strides ask once each)."""
+    terrain = TERRAINS[name]()
+    first = encode(terrain)
+    assert encode(terrain) is first
+    fresh = encode(TERRAINS[name]())
+    assert fresh is not first and fresh[0] == first[0]
+    assert np.array_equal(bits(fresh[1]), bits(first[1]))
+
+
 def test_unknown_terrain_class_is_refused():
     class Ramp(Flat):  # a subclass may override height: refused, not treated as Flat
         def height(self, y):
