@@ -205,18 +205,19 @@ def write_report(out: Path, doc: Path, figures: Path) -> Path:
 
 
 def _family_from(out: Path, doc: Path, figures: Path) -> list[str]:
-    """The issue 9 section from the newest ``family_*_open_loop.json`` in ``out`` (if any),
+    """The issue 9 section from the newest ``family_*_open_loop.json`` in ``out`` or
+    ``out/family`` (if any),
     with its Table 7 counterpart and figure (copied into ``figures``); the authored
     reading of those numbers, ``<doc stem>-family.md`` beside ``doc`` (if any), opens it."""
     import shutil
-    found = sorted(out.glob("family_K*_open_loop.json"))
+    found = sorted(p for d in (out, out / "family") for p in d.glob("family_K*_open_loop.json"))
     if not found:
         return []
     ol = json.loads(found[-1].read_text())
-    tag = found[-1].name[:-len("_open_loop.json")]
-    db = _load(out, f"{tag}_deadbeat.json")
+    tag, where = found[-1].name[:-len("_open_loop.json")], found[-1].parent
+    db = _load(where, f"{tag}_deadbeat.json")
     fig = None
-    src = out / f"{tag}_failure_vs_shape.png"
+    src = where / f"{tag}_failure_vs_shape.png"
     if src.exists():
         figures.mkdir(parents=True, exist_ok=True)
         dst = figures / "family_failure_vs_shape.png"
