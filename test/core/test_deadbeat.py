@@ -113,3 +113,17 @@ def test_tracking_errors_eqs_44_to_46():
     assert err["P_z"] == pytest.approx(10.0)
     assert err["P_ydot"] == pytest.approx(100 * math.sqrt(0.02))
     assert err["P_a"] == pytest.approx(math.hypot(err["P_z"], err["P_ydot"]))
+
+
+def test_terrain_planner_for_a_model_off_the_engine_predicts_on_the_terrain_object():
+    """ActiveSLIP is not on the compiled engine: its terrain-aware planner predicts with
+    the Python map on the terrain itself (it raised AttributeError on the engine's
+    encoded pair), and its plan is exact on the true map."""
+    from mdslip_core import ActiveSLIP, paper_terrain
+    model, ground = ActiveSLIP(36.0, 0.96), paper_terrain(3)
+    start, target = Apex(1.3, 1.5, 0.5), Apex(1.3, 1.5)
+    plan = DeadbeatPlanner(model, target, terrain=ground, mode="terrain").plan(start)
+    assert plan.ok
+    true = model.apex_map(start, plan.theta_td, terrain=ground, **plan.controls)
+    assert true.ok and true.apex.z == pytest.approx(target.z, rel=1e-8)
+    assert true.apex.ydot == pytest.approx(target.ydot, rel=1e-8)
