@@ -44,7 +44,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mdslip_core.analysis.inverse import DEFAULT_BOUNDS, ApexError, solve_inverse
-from mdslip_core.engine.api import encode_or_none, model_code, stride_result
+from mdslip_core.engine.api import encode_or_none, stride_result, supports
 from mdslip_core.models.hopper import HopperModel, check_apex
 from mdslip_core.models.mdslip import MDSLIP
 from mdslip_core.state import Apex, Failure
@@ -69,16 +69,6 @@ class Plan:
     ok: bool
     residual: float
     message: str = ""
-
-
-def _on_engine(model) -> bool:
-    """True if the compiled engine runs ``model``'s strides (else predictions take the
-    terrain object itself: the Python map cannot read an encoded pair)."""
-    try:
-        model_code(model)
-    except ValueError:
-        return False
-    return True
 
 
 def _check_apex(name: str, apex: Apex, need_speed: bool) -> Apex:
@@ -137,7 +127,7 @@ class DeadbeatPlanner:
         blind planner's plans do not depend on when a terrain arrives."""
         self.terrain = terrain if terrain is not None else FLAT
         self.predict_terrain = self.terrain if self.mode == "terrain" else FLAT
-        code = encode_or_none(self.predict_terrain) if _on_engine(self.model) else None
+        code = encode_or_none(self.predict_terrain) if supports(self.model) else None
         self._predict_on = code if code is not None else self.predict_terrain  # engine pair
 
     # -- prediction ----------------------------------------------------------

@@ -49,7 +49,8 @@ from .terrain import as_encoded, encode_or_none
 from .terrain import flat_code as _flat
 
 __all__ = ["EngineStride", "EngineBatch", "EngineRun", "mdslip_stride", "batch_mdslip",
-           "run_strides", "as_encoded", "encode_or_none", "launch", "parallel_ok"]
+           "run_strides", "as_encoded", "encode_or_none", "launch", "parallel_ok",
+           "supports"]
 
 
 class EngineStride(NamedTuple):
@@ -344,7 +345,7 @@ def _fast_inputs(model, apex, theta_td, terrain, controls):
     ``model.apex_map_reference`` would, else None (unsupported model or terrain, or
     inputs the scalar map rejects or validates)."""
     code = encode_or_none(terrain) if not isinstance(terrain, tuple) else terrain
-    if code is None or type(model) not in _CODES and not _supported(model):
+    if code is None or type(model) not in _CODES and not supports(model):
         return None
     try:
         ok = all(math.isfinite(v) for v in (apex.z, apex.ydot, apex.y, theta_td,
@@ -356,7 +357,9 @@ def _fast_inputs(model, apex, theta_td, terrain, controls):
     return code if ok else None
 
 
-def _supported(model):
+def supports(model) -> bool:
+    """True if the kernels run ``model`` (SLIP, TDSLIP, MDSLIP themselves, not
+    subclasses); other models take the Python map, with terrain objects, not pairs."""
     try:
         model_code(model)
     except ValueError:

@@ -41,6 +41,9 @@ KIND_NAMES = {FLAT: "flat", MULTISINE: "multi-sine", MOUNDS: "mounds",
 HEADER = 5  #: zmin, zmax, resolution, n_scale, slope bound
 
 
+_CACHED = "_engine_code"  #: attribute holding a terrain object's encoding
+
+
 # --------------------------------------------------------------------------- encoding
 def encode(terrain) -> tuple[int, np.ndarray]:
     """``(kind, params)`` of a terrain (see module doc); ValueError for unknown classes.
@@ -51,15 +54,10 @@ def encode(terrain) -> tuple[int, np.ndarray]:
     of 1.6 million knots takes ~0.2 s to encode; every stride on it asks again).  Callers
     must not write into ``params``.
     """
-    code = getattr(terrain, "__dict__", {}).get(_CACHED)
-    if code is None:
-        code = _encode(terrain)
-        if hasattr(terrain, "__dict__"):
-            terrain.__dict__[_CACHED] = code
-    return code
-
-
-_CACHED = "_engine_code"  #: attribute holding a terrain object's encoding
+    store = getattr(terrain, "__dict__", {})  # objects without one are encoded each time
+    if _CACHED not in store:
+        store[_CACHED] = _encode(terrain)
+    return store[_CACHED]
 
 
 def _encode(terrain) -> tuple[int, np.ndarray]:
