@@ -21,6 +21,8 @@ import numpy as np
 from scipy.optimize import brentq
 
 from mdslip_core.analysis.inverse import DEFAULT_BOUNDS, ApexError, solve_inverse
+from mdslip_core.engine.api import next_apex
+from mdslip_core.engine.inverse import FIXED_POINT_LIMITS
 from mdslip_core.models.hopper import APEX_Z_RANGE, check_apex
 from mdslip_core.models.mdslip import MDSLIP
 from mdslip_core.models.slip import SLIP, TDSLIP
@@ -96,17 +98,23 @@ def slip_fixed_point(model: SLIP, apex: Apex, guess: float | None = None) -> Fix
     return _finish(model, apex, th, {}, True)
 
 
-def _bracket(f, x0, lo, hi, step=0.01):
-    """Search outward from ``x0`` for a sign change of ``f`` within [lo, hi]."""
+def _bracket(f, x0, lo, hi, step=0.01, shrink=8):
+    """Search outward from ``x0`` for a sign change of ``f`` within [lo, hi].  Where the
+    next point fails (nan) after a finite one, the step is halved up to ``shrink`` times
+    first: a root can sit just below a failing range (slow SLIP gaits, theta ~ 0.008)."""
     x0 = min(max(x0, lo), hi)
     f0 = f(x0)
     for direction in (1.0, -1.0):
-        a, fa = x0, f0
+        a, fa, h = x0, f0, step
         while lo <= a <= hi:
-            b = min(max(a + direction * step, lo), hi)
+            b = min(max(a + direction * h, lo), hi)
             fb = f(b)
             if math.isfinite(fa) and math.isfinite(fb) and fa * fb <= 0.0:
                 return (a, b) if a < b else (b, a)
+            if math.isfinite(fa) and not math.isfinite(fb) and h > step / 2**shrink:
+                h *= 0.5
+                continue
+            h = step
             if b in (lo, hi):
                 break
             a, fa = b, fb
@@ -120,8 +128,18 @@ def mdslip_symmetric_fixed_point(model: MDSLIP, apex: Apex) -> FixedPoint:
     return _finish(model, apex, th, {"C0": 0.0, "C1": 0.0}, True)
 
 
-def _solve_fixed(model, apex: Apex, start: dict, free) -> FixedPoint:
-    values, _ = solve_inverse(ApexError(model, apex, apex), start, free, {})
+def _solve_fixed(model, apex: Apex, start: dict, free, restarts: int = 2) -> FixedPoint:
+    """F(w) = w for the unknowns ``free`` from ``start``; a solve that ends short of
+    FP_TOL but 10x lower than it began is restarted from its end (a fresh budget)."""
+    error = ApexError(model, apex, apex)
+    values, res = solve_inverse(error, start, free, {}, limits=FIXED_POINT_LIMITS)
+    for _ in range(restarts):
+        if res <= FP_TOL * 1e-3:
+            break
+        again, res2 = solve_inverse(error, values, free, {}, limits=FIXED_POINT_LIMITS)
+        if not res2 < 0.1 * res:
+            break
+        values, res = again, res2
     ctrl = {n: values[n] for n in model.controls}
     return _finish(model, apex, values["theta_td"], ctrl, False)
 
@@ -153,9 +171,36 @@ def tdslip_fixed_point(model: TDSLIP, apex: Apex, guess: dict | None = None) -> 
     start.update(guess or {})
     if not math.isfinite(start["theta_td"]):
         start["theta_td"] = 0.5 * sum(_theta_range(apex))
-    if guess is None:
-        start["alpha"] = _alpha_guess(model, apex, start["theta_td"])
-    return _solve_fixed(model, apex, start, ("theta_td", "alpha"))
+    if guess is not None:
+        return _solve_fixed(model, apex, start, ("theta_td", "alpha"))
+    start["alpha"] = _alpha_guess(model, apex, start["theta_td"])
+    fp = _solve_fixed(model, apex, start, ("theta_td", "alpha"))
+    th = math.nan if fp.ok else _scan_start(model, apex, {"alpha": 0.0})
+    if math.isfinite(th):  # the symmetric-angle start missed: restart from the scan
+        alt = _solve_fixed(model, apex, {"theta_td": th,
+                                         "alpha": _alpha_guess(model, apex, th)},
+                           ("theta_td", "alpha"))
+        if alt.ok or (math.isfinite(alt.residual) and not fp.residual <= alt.residual):
+            return alt
+    return fp
+
+
+#: start-angle scan of the fixed-point solves [rad] (fine at small angles: slow gaits)
+THETA_SCAN = np.concatenate([[0.004, 0.008, 0.015, 0.025, 0.035], np.linspace(0.05, 1.3, 26)])
+
+
+def _scan_start(model, apex: Apex, fixed: dict) -> float:
+    """The :data:`THETA_SCAN` angle whose flat stride (controls ``fixed``) lands nearest
+    to ``apex`` itself, |e| relative as the inverse solver's; nan if every stride fails."""
+    best, cost = math.nan, math.inf
+    for th in THETA_SCAN:
+        nxt = next_apex(model, apex, float(th), **fixed)
+        if nxt is None:
+            continue
+        e = math.hypot((nxt[0] - apex.z) / apex.z, (nxt[1] - apex.ydot) / apex.ydot)
+        if e < cost:
+            best, cost = float(th), e
+    return best
 
 
 def _alpha_guess(model: TDSLIP, apex: Apex, theta_td: float) -> float:

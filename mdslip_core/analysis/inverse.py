@@ -11,7 +11,13 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from mdslip_core.engine.api import _fast_inputs, model_code, next_apex
-from mdslip_core.engine.inverse import FAIL_RESIDUAL, gauss_newton, gauss_newton_py, problem
+from mdslip_core.engine.inverse import (
+    FAIL_RESIDUAL,
+    PLAN_LIMITS,
+    gauss_newton,
+    gauss_newton_py,
+    problem,
+)
 from mdslip_core.state import Apex
 from mdslip_core.terrain import FLAT, Terrain
 
@@ -67,13 +73,15 @@ class ApexError:
         return prob, np.array([slots[n] for n in free], np.int64), code[0], code[1]
 
 
-def solve_inverse(error, start: dict, free, fixed: dict, bounds: dict = DEFAULT_BOUNDS):
+def solve_inverse(error, start: dict, free, fixed: dict, bounds: dict = DEFAULT_BOUNDS,
+                  limits=PLAN_LIMITS):
     """Minimise |error(values)| over the unknowns named in ``free`` (others from ``fixed``,
     then ``start``) inside ``bounds``, from ``start``; returns (values, |e|).  The damped
     Gauss-Newton of :mod:`mdslip_core.engine.inverse`: one compiled call when ``error`` is
     an :class:`ApexError` the engine can run, else its Python binding on ``error``.  With
     one unknown (SLIP's theta_td for two targets) a result above :data:`EXACT` is
-    compared with a bounded scalar minimisation over the box, and the lower kept."""
+    compared with a bounded scalar minimisation over the box, and the lower kept.
+    ``limits``: the solver's (iterations, residuals, refresh) budget."""
     free = tuple(free)
 
     def values_of(x):
@@ -88,8 +96,8 @@ def solve_inverse(error, start: dict, free, fixed: dict, bounds: dict = DEFAULT_
     x0 = np.clip([start[n] for n in free], lo + 1e-12, hi - 1e-12)
     packed = error.compiled(values_of(x0), free, lo, hi) \
         if isinstance(error, ApexError) else None
-    x, e = (gauss_newton(*packed, x0, lo, hi) if packed is not None
-            else gauss_newton_py(fun, None, 0, None, x0, lo, hi))
+    x, e = (gauss_newton(*packed, x0, lo, hi, *limits) if packed is not None
+            else gauss_newton_py(fun, None, 0, None, x0, lo, hi, *limits))
     if len(free) == 1 and not np.linalg.norm(e) <= EXACT:
         # one unknown, two targets: Gauss-Newton stops at the nearest stationary point;
         # the bounded scalar search over the whole box may find a lower least squares

@@ -24,6 +24,7 @@ from scipy.optimize import brentq, minimize_scalar
 from mdslip_core.analysis.fixed_points import mdslip_fixed_point, mdslip_symmetric_fixed_point
 from mdslip_core.analysis.stability import GaitStability, gait_stability
 from mdslip_core.state import Apex
+from mdslip_core.validate import quiet
 
 SPAN = 0.35    #: theta_td range searched above theta_sym [rad]
 N_SCAN = 24    #: continuation steps over SPAN
@@ -58,7 +59,13 @@ class FamilyGait:
 def family_gait(model, apex: Apex, theta_td: float, guess: dict | None = None,
                 method: str = "central") -> FamilyGait | None:
     """The family member at ``theta_td`` (None if no fixed point or a stride fails)."""
-    fp = mdslip_fixed_point(model, apex, theta_td=theta_td, guess=guess)
+    return _member(model, mdslip_fixed_point(model, apex, theta_td=theta_td, guess=guess),
+                   method)
+
+
+def _member(model, fp, method: str = "central") -> FamilyGait | None:
+    """The fixed point ``fp`` as a family member: both eigenvalues count (None if it is
+    not converged or a perturbed stride fails)."""
     if not fp.ok:
         return None
     try:
@@ -66,7 +73,7 @@ def family_gait(model, apex: Apex, theta_td: float, guess: dict | None = None,
     except ArithmeticError:
         return None
     st.neutral = False
-    lo = model.apex_map(apex, fp.theta_td, **fp.controls).liftoff
+    lo = model.apex_map(fp.apex, fp.theta_td, **fp.controls).liftoff
     return FamilyGait(st, lo.theta)
 
 
@@ -92,7 +99,8 @@ def mdslip_family(model, apex: Apex, thetas, method: str = "central", seed=None)
 
 
 def _march(model, apex: Apex, span: float, n: int):
-    """Family members above theta_sym on an even grid, until the family is lost."""
+    """Family members on theta_sym + span * (1..n) / n (below 1.35), each continued from
+    the last member found; None where the solve fails (the family can reappear beyond)."""
     sym = mdslip_symmetric_fixed_point(model, apex)
     if not sym.ok:
         return sym, []
@@ -101,21 +109,28 @@ def _march(model, apex: Apex, span: float, n: int):
         if th >= 1.35:
             break
         g = family_gait(model, apex, float(th), guess)
-        if g is None:
-            break
         members.append(g)
-        guess = dict(g.controls)
+        if g is not None:
+            guess = dict(g.controls)
     return sym, members
 
 
 def optimise_gait(model, apex: Apex, span: float = SPAN, n: int = N_SCAN) -> FamilyGait | None:
-    """eq 43: the family member with the smallest max|lambda| (None if no family)."""
+    """eq 43: the gait through ``apex`` with the smallest max|lambda| (None if there is no
+    symmetric gait).
+
+    The best member of the :func:`_march` grid is refined by a bounded scalar search
+    between its grid neighbours (``xatol`` 1e-7 rad).  The symmetric gait itself
+    (max|lambda| >= 1: one eigenvalue is 1) is the answer where no member beats it."""
     sym, members = _march(model, apex, span, n)
-    if not members:
-        return None
-    i = int(np.argmin([m.rho for m in members]))
-    lo = members[i - 1].theta_td if i > 0 else sym.theta_td + 1e-6
-    hi = members[i + 1].theta_td if i + 1 < len(members) else members[i].theta_td
+    found = [i for i, m in enumerate(members) if m is not None]
+    base = _member(model, sym)
+    if not found:
+        return base
+    i = min(found, key=lambda j: members[j].rho)
+    grid = sym.theta_td + span * np.arange(1, len(members) + 1) / n
+    lo = grid[i - 1] if i > 0 else sym.theta_td + 1e-6
+    hi = grid[i + 1] if i + 1 < len(members) else grid[i]
     guess = dict(members[i].controls)
 
     def rho(th):
@@ -123,11 +138,13 @@ def optimise_gait(model, apex: Apex, span: float = SPAN, n: int = N_SCAN) -> Fam
         return g.rho if g is not None else math.inf
 
     if hi > lo:
-        res = minimize_scalar(rho, bounds=(lo, hi), method="bounded", options={"xatol": 1e-7})
+        with quiet():  # lost members (inf) leave Brent's parabola undefined: golden steps
+            res = minimize_scalar(rho, bounds=(lo, hi), method="bounded",
+                                  options={"xatol": 1e-7})
         best = family_gait(model, apex, float(res.x), guess)
         if best is not None and best.rho < members[i].rho:
-            return best
-    return members[i]
+            members[i] = best
+    return base if base is not None and base.rho <= members[i].rho else members[i]
 
 
 def max_stable_theta(model, apex: Apex, span: float = SPAN, n: int = N_SCAN):
@@ -138,15 +155,15 @@ def max_stable_theta(model, apex: Apex, span: float = SPAN, n: int = N_SCAN):
     (or the scan ends) while still stable, the last stable member is returned.
     """
     _, members = _march(model, apex, span, n)
-    stable = [m.rho < 1.0 for m in members]
+    stable = [m is not None and m.rho < 1.0 for m in members]
     if not any(stable):
         return None
     first = stable.index(True)
     last = first
     while last + 1 < len(members) and stable[last + 1]:
         last += 1
-    if last + 1 == len(members):
-        return members[last]
+    if last + 1 == len(members) or members[last + 1] is None:
+        return members[last]  # the scan ends or the family is lost while still stable
     inside, outside = members[last], members[last + 1]
     guess = dict(inside.controls)
 

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mdslip_core.analysis.fixed_points import FixedPoint, fixed_point
+from mdslip_core.engine.api import next_apex
 from mdslip_core.models import paper_model
 from mdslip_core.models.hopper import APEX_YDOT_RANGE, APEX_Z_RANGE, check_apex, check_theta
 from mdslip_core.state import Apex, Failure
@@ -48,8 +49,12 @@ class StrideFailedError(ArithmeticError, ValueError):
 
 
 def _next(model, z, ydot, theta_td, controls):
+    """Next apex (z, ydot) of ``model.apex_map`` on flat ground (its kernel, its bits)."""
     try:
-        res = model.apex_map(Apex(z, ydot), theta_td, **controls)
+        nxt = next_apex(model, Apex(z, ydot), theta_td, **controls)
+        if nxt is not None:
+            return np.array(nxt)
+        res = model.apex_map(Apex(z, ydot), theta_td, **controls)  # for the failure code
     except ValueError as e:  # a perturbed apex left the valid range
         raise StrideFailedError(f"stride refused at z={z}, ydot={ydot}: {e}",
                                 Failure.NO_TOUCHDOWN) from None

@@ -5,14 +5,13 @@ c = 0, as the paper's SLIP), ``TD-SLIP`` and ``MD-SLIP`` (both k = 36, c = 0.96)
 Each campaign is a picklable *task* on a chunk of an initial-condition table,
 run by :func:`mdslip_core.campaigns.runner.run_chunked`.  This module is the index of
 the tasks, the tables they run on and the reductions into the paper's tables; they
-live in ``common``, ``open_loop``, ``gaits``, ``batch_inverse``, ``closed_loop``,
+live in ``common``, ``open_loop``, ``gaits``, ``closed_loop``,
 ``doa_energy`` and ``fig14``.
 
 Failure codes are :class:`mdslip_core.state.Failure` values, plus
 :data:`NO_FIXED_POINT` (-1) for an initial condition whose model has no
 fixed-point controls (counted as a failure in Tables 4-6).
 """
-from mdslip_core.campaigns.batch_inverse import batch_plan  # noqa: F401
 from mdslip_core.campaigns.closed_loop import (  # noqa: F401
     PLANNER_MODES,
     closed_loop,
@@ -44,15 +43,10 @@ from mdslip_core.campaigns.fig14 import (  # noqa: F401
     fig14_paths,
 )
 from mdslip_core.campaigns.gaits import (  # noqa: F401
-    EQ43_OFFSETS,
-    FP_RTOL,
-    THETA_SCAN,
-    apex_jacobian,
+    GAIT_KEYS,
+    gait,
     gait_controls,
     gait_controls_task,
-    mdslip_eq43,
-    solve_gait,
-    spectral_radius,
 )
 from mdslip_core.campaigns.open_loop import (  # noqa: F401
     open_loop_table,

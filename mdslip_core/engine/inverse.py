@@ -27,6 +27,11 @@ from .hopper import stride_into
 FAIL_RESIDUAL = 10.0  #: residual component used when a predicted stride fails
 MAX_ITER = 30  #: Gauss-Newton iterations (a Jacobian refresh counts as one)
 MAX_NFEV = 80  #: about this many residual evaluations at most
+#: the planner's limits (real time): (iterations, residuals, refresh after a damped step)
+PLAN_LIMITS = (MAX_ITER, MAX_NFEV, False)
+#: the fixed-point solves' limits (offline): a damped step refreshes the Jacobian, since
+#: Broyden's update from a short step crawls along curved valleys (TD-SLIP gaits)
+FIXED_POINT_LIMITS = (100, 240, True)
 REL_STEP = 1e-7  #: forward-difference step, relative to max(1, |x|)
 FTOL = 1e-14  #: |e| accepted as converged (the noise floor of the integrated maps)
 HALVINGS = 9  #: step lengths 1, 1/2, ..., 1/256 tried before a step is rejected
@@ -66,15 +71,17 @@ def _norm(e):
     return math.sqrt(e[0] * e[0] + e[1] * e[1])
 
 
-def _solve(prob, free, kind, tp, x0, lo, hi):
+def _solve(prob, free, kind, tp, x0, lo, hi, max_iter, max_nfev, refresh):
     """Damped Gauss-Newton/Broyden from ``x0`` inside [lo, hi]: returns (x, e(x)).
 
     The Jacobian is a forward difference, refreshed only when a Broyden-updated step
     fails; the step is the minimum-norm least-squares solution (``lstsq``: square,
     under- and over-determined systems).  Steps are halved until |e| decreases (a step
-    into a failing stride, FAIL_RESIDUAL, is so rejected).  Stops at |e| < FTOL, after
-    about MAX_NFEV residuals, when a fresh Jacobian's step fails, or at a non-finite
-    Jacobian or residual.
+    into a failing stride, FAIL_RESIDUAL, is so rejected); with ``refresh`` a damped step
+    (halved at least once) is followed by a fresh Jacobian.  Stops at |e| < FTOL, after
+    ``max_iter`` iterations or about ``max_nfev`` residuals, when a fresh Jacobian's step
+    fails, or at a non-finite Jacobian or residual (limits: :data:`PLAN_LIMITS`,
+    :data:`FIXED_POINT_LIMITS`).
     """
     n = x0.size
     x = x0.copy()
@@ -82,9 +89,9 @@ def _solve(prob, free, kind, tp, x0, lo, hi):
     nfev = 1
     jac = np.empty((2, n))
     stale, fresh = True, False
-    for _ in range(MAX_ITER):
+    for _ in range(max_iter):
         norm = _norm(e)
-        if norm < FTOL or nfev >= MAX_NFEV:
+        if norm < FTOL or nfev >= max_nfev:
             break
         if stale:  # forward differences, stepping inward at the upper bound
             for i in range(n):
@@ -116,6 +123,7 @@ def _solve(prob, free, kind, tp, x0, lo, hi):
             continue
         _broyden(jac, xn - x, en - e)
         x, e, fresh = xn, en, False
+        stale = refresh and halving > 0
     return x, e
 
 
@@ -145,6 +153,6 @@ _norm = njit(cache=True, error_model="numpy")(_norm)
 gauss_newton = njit(cache=True, error_model="numpy")(_solve)
 gauss_newton.__doc__ = "Compiled :func:`_solve` on the stride residual (:func:`stride_error`)."
 #: :func:`_solve` as plain Python on ``fun(x)``: ``gauss_newton_py(fun, None, 0, None, x0,
-#: lo, hi)`` (same code object, only the residual differs)
+#: lo, hi, *limits)`` (same code object, only the residual differs)
 gauss_newton_py = types.FunctionType(_solve.__code__, {**globals(), "_error": _python_error},
                                      "gauss_newton_py")

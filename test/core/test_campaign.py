@@ -120,46 +120,54 @@ def test_campaign_gaits_are_fixed_points_of_the_scalar_map(md_gaits):
                                        C1=g["C1"][i])
         assert res.ok
         assert abs(res.apex.z - z[i]) < 1e-8 and abs(res.apex.ydot - yd[i]) < 1e-8
-    # eq 43 is never worse than the symmetric gait it starts from.  The symmetric gait has
-    # the neutral eigenvalue 1 and usually |lambda_2| <= 1, but not always: at the slow
-    # corner (1.01, 0.032), found since issue 8 D1, lambda = (1, 1.227) and no family
-    # point does better.
-    from mdslip_core.campaigns.gaits import apex_jacobian, spectral_radius, symmetric_gait
-    sym, _ = symmetric_gait(model, z[ok], yd[ok])
-    zero = {"C0": 0 * sym, "C1": 0 * sym}
-    lam = np.linalg.eigvals(apex_jacobian(model, z[ok], yd[ok], sym, zero))
-    assert np.all(np.min(np.abs(np.abs(lam) - 1.0), axis=1) < 1e-5)  # neutral direction
-    assert np.all(g["rho"][ok] <= spectral_radius(apex_jacobian(model, z[ok], yd[ok], sym,
-                                                                zero)) + 1e-6)
+    # eq 43 is never worse than the symmetric gait it starts from (a feasible point of
+    # eq 43 with the neutral eigenvalue 1; at the slow corner (1.01, 0.032) its other
+    # eigenvalue is 1.227 and no family member does better).
+    from mdslip_core.analysis.stability import jacobian
+    for i in ok:
+        apex = Apex(z[i], yd[i])
+        lam = np.abs(np.linalg.eigvals(jacobian(model, apex, model.symmetric_theta_td(apex),
+                                                {"C0": 0.0, "C1": 0.0})))
+        assert np.min(np.abs(lam - 1.0)) < 1e-5  # the neutral direction
+        assert g["rho"][i] <= lam.max() + 1e-6
 
 
 @pytest.mark.parametrize("apex", [(1.1, 0.1415), (1.19, 0.251), (1.01, 0.032)])
 def test_slow_symmetric_gaits_are_exact_fixed_points(apex):
-    """Issue 8 D1: the scan + least-squares solve alone stalled at |e| ~ 1e-4..1e-2 for
+    """Issue 8 D1: a scan + least-squares solve alone stalled at |e| ~ 1e-4..1e-2 for
     these slow apexes (ydot <= 0.47); the exact symmetric root (eqs 34-36) is a fixed
-    point of the stride map, checked here on the independent scalar map."""
-    from mdslip_core.campaigns.gaits import symmetric_gait
+    point of the independent scalar map, and the campaign's gait stage finds a gait."""
     model = cp.paper_model("MD-SLIP")
-    z, yd = np.array([apex[0]]), np.array([apex[1]])
-    th, res = symmetric_gait(model, z, yd)
-    assert np.isfinite(th[0]) and res[0] <= 1e-12
-    assert th[0] == model.symmetric_theta_td(Apex(*apex))
-    out = model.apex_map_reference(Apex(*apex), th[0], C0=0.0, C1=0.0)
+    th = model.symmetric_theta_td(Apex(*apex))
+    out = model.apex_map_reference(Apex(*apex), th, C0=0.0, C1=0.0)
     assert out.ok
     assert math.hypot(out.apex.z / apex[0] - 1, out.apex.ydot / apex[1] - 1) <= 1e-12
-    g = cp.gait_controls("MD-SLIP", z, yd)  # the campaign's gait stage now keeps it
-    assert np.isfinite(g["theta_td"][0]) and g["residual"][0] <= cp.FP_RTOL
+    g = cp.gait_controls("MD-SLIP", [apex[0]], [apex[1]])
+    assert np.isfinite(g["theta_td"][0]) and g["residual"][0] <= 1e-9
 
 
-def test_batch_eq43_agrees_with_the_scalar_optimiser():
-    from mdslip_core.analysis.optimize import optimise_gait
+def test_campaign_eq43_gait_is_a_local_minimum_of_max_lambda():
+    """The campaign's MD-SLIP gait is eq 43's optimum: no family member next to it
+    (theta_td +- 1e-4, +- 1e-3) is more stable."""
+    from mdslip_core.analysis.optimize import family_gait
     model = cp.paper_model("MD-SLIP")
     apex = Apex(1.02, 2.3)  # the paper's Fig 8 apex
-    batch = cp.mdslip_eq43(model, np.array([apex.z]), np.array([apex.ydot]))
-    scalar = optimise_gait(model, apex)
-    assert batch["rho"][0] < 1.0
-    assert scalar.rho - 1e-6 <= batch["rho"][0] <= scalar.rho + 5e-3
-    assert abs(batch["theta_td"][0] - scalar.theta_td) < 0.02
+    g = cp.gait_controls("MD-SLIP", [apex.z], [apex.ydot])
+    assert g["rho"][0] < 1.0
+    for d in (-1e-3, -1e-4, 1e-4, 1e-3):
+        near = family_gait(model, apex, g["theta_td"][0] + d,
+                           {"C0": g["C0"][0], "C1": g["C1"][0]})
+        assert near is None or near.rho >= g["rho"][0] - 1e-9
+
+
+def test_eq43_keeps_the_symmetric_gait_where_every_family_member_is_less_stable():
+    """At (1.2184, 0.032) the family members next to theta_sym have max|lambda| >= 33: the
+    eq 43 minimum over the feasible set is the symmetric gait itself (max|lambda| = 1)."""
+    model = cp.paper_model("MD-SLIP")
+    g = cp.gait_controls("MD-SLIP", [1.2184210526315788], [0.032])
+    assert g["C0"][0] == 0.0 and g["C1"][0] == 0.0
+    assert abs(g["rho"][0] - 1.0) < 1e-6
+    assert g["theta_td"][0] == model.symmetric_theta_td(Apex(1.2184210526315788, 0.032))
 
 
 # -- deadbeat -----------------------------------------------------------------------

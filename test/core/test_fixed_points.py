@@ -82,23 +82,36 @@ def test_tdslip_has_an_unstable_fixed_point_at_low_speed():
     Gauss-Newton and confirmed on the independent scalar (ODE) map."""
     import math
 
-    import numpy as np
-
-    from mdslip_core.campaigns.gaits import apex_jacobian, solve_gait, spectral_radius
+    from mdslip_core.analysis.stability import gait_stability
     from mdslip_core.models import paper_model
     from mdslip_core.state import Apex
     m = paper_model("TD-SLIP")
     z0, y0 = 1.2, 0.141
-    one = np.ones(1)
-    u, res = solve_gait(m, z0 * one, y0 * one, ("theta_td", "alpha"),
-                        {"theta_td": 0.7 * one, "alpha": -2.5 * one})
-    th, alpha = float(u["theta_td"][0]), float(u["alpha"][0])
-    assert res[0] <= 1e-12
+    fp = fixed_point(m, Apex(z0, y0), guess={"theta_td": 0.7, "alpha": -2.5})
+    th, alpha = fp.theta_td, fp.controls["alpha"]
+    assert fp.ok
     r = m.apex_map_reference(Apex(z0, y0), th, alpha=alpha)
     assert r.ok and math.hypot(r.apex.z / z0 - 1, r.apex.ydot / y0 - 1) <= 1e-9
     zd = -math.sqrt(2 * (z0 - math.cos(th)))
     assert -y0 * math.cos(th) - zd * math.sin(th) > 0.4   # theta_dot at touchdown > 0
     assert alpha < -2.0
-    rho = spectral_radius(apex_jacobian(m, z0 * one, y0 * one, u["theta_td"],
-                                        {"alpha": u["alpha"]}))
-    assert rho[0] > 1.5  # unstable
+    assert gait_stability(m, fp).rho > 1.5  # unstable
+
+
+@pytest.mark.parametrize("name, apex", [
+    ("SLIP", (1.6, 0.032)),          # root at theta 0.0085, FORWARD_REVERSAL from 0.02 on
+    ("TD-SLIP", (1.3226315789473684, 0.3654736842105263)),  # Broyden crawled here
+    ("TD-SLIP", (1.5831578947368420, 0.5322105263157895)),
+])
+def test_hard_campaign_gaits_are_found_and_hold_on_the_reference_map(name, apex):
+    """ICs of the paper's grid where an earlier solver missed the fixed point: the SLIP
+    bracket stepped over a root next to a failing range; the TD-SLIP Gauss-Newton's
+    Broyden updates from damped steps crawled along a curved valley (now a damped step
+    refreshes the Jacobian).  Each gait is checked on the independent ODE map."""
+    from mdslip_core.models import paper_model
+    from mdslip_core.state import Apex
+    m = paper_model(name)
+    fp = fixed_point(m, Apex(*apex))
+    assert fp.ok
+    r = m.apex_map_reference(Apex(*apex), fp.theta_td, **fp.controls)
+    assert r.ok and max(abs(r.apex.z - apex[0]), abs(r.apex.ydot - apex[1])) <= 1e-9
