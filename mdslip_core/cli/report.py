@@ -272,8 +272,11 @@ def _header(out: Path, ol, db) -> list[str]:
               "made a flat-ground fixed point of each model: SLIP theta_td; TD-SLIP "
               "(theta_td, alpha); MD-SLIP the eq 43 gait, i.e. the member of the fixed-point "
               "family theta_td = theta_sym + delta, (C0, C1) solved, with the smallest max|lambda| "
-              "(delta scanned over [0, 0.35] rad and refined). ICs for which no fixed point is "
-              "found count as failures (code NO_FIXED_POINT) in Tables 4-6.",
+              "(delta on a 24-point grid over [0, 0.35] rad, then a bounded scalar search to "
+              "1e-7 rad; the symmetric gait itself where no member beats it). The gaits are "
+              "the analysis layer's (`analysis.stability.stability_at`, "
+              "`analysis.optimize.optimise_gait`), solved IC by IC. ICs for which no fixed "
+              "point is found count as failures (code NO_FIXED_POINT) in Tables 4-6.",
               "* Schedule (Sect. 5.1): the strides on terrain n start at y = 0; survivors then "
               "hop on flat ground at height 0 (terrain 1); Table 6 accepts an IC when "
               "||w_f - w_i|| < 1e-4 with w = (z_a, ydot_a) at the end.",
@@ -302,13 +305,15 @@ def _fixed_point_lines(ol) -> list[str]:
              "| model | fixed point found [%] | stable [%] |", "|---|---:|---:|"]
     for m in MODELS:
         if m in fp:
-            stable = "- (neutral)" if m == "SLIP" else f"{fp[m]['stable']:.1f}"
+            stable = f"{fp[m]['stable']:.1f}" + (" (other eigenvalue)" if m == "SLIP" else "")
             lines.append(f"| {m} | {fp[m]['found']:.1f} | {stable} |")
     lines += ["", "SLIP with c = 0 conserves energy, so one eigenvalue is always 1 and max|lambda| "
-              "< 1 never holds (the paper judges SLIP by its other eigenvalue). Its apex stays "
-              "on its energy level z + ydot^2/2 (the terrain cannot change it either) and can "
-              "return to w_i along that level when the other eigenvalue is inside the unit "
-              "circle."]
+              "< 1 never holds; as the paper, we judge SLIP by its other eigenvalue. Its apex "
+              "stays on its energy level z + ydot^2/2 (the terrain cannot change it either) and "
+              "can return to w_i along that level when the other eigenvalue is inside the unit "
+              "circle. MD-SLIP's eq 43 gait counts both eigenvalues (an asymmetric family "
+              "member has no neutral one); where no member beats the symmetric gait, that gait "
+              "(eigenvalue 1) is kept and not counted as stable."]
     lines += ["", "Share of ICs by outcome of the terrain phase (all terrains pooled) [%]:", ""]
     lines += failure_breakdown(ol) + [""]
     return lines
@@ -422,9 +427,11 @@ def _deviations(ol, db) -> list[str]:
              "on slopes and step heights that Table 3 does not fix, so the numbers per terrain "
              "can differ a lot while the ordering of the models is the robust result.",
              "* **Which fixed point.** SLIP and TD-SLIP can have several fixed points per apex; "
-             "we take the one our scan + Newton solve reaches (the paper does not say which it "
-             "used). For MD-SLIP we minimise max|lambda| along the family (eq 43); the paper's "
-             "optimiser, bounds and tolerances are not given.",
+             "we take the one our solve reaches (SLIP: bracketed root from the symmetric "
+             "MD-SLIP angle; TD-SLIP: Gauss-Newton from that angle, restarted from an angle "
+             "scan where it misses; the paper does not say which it used). For MD-SLIP we "
+             "minimise max|lambda| along the family (eq 43); the paper's optimiser, bounds "
+             "and tolerances are not given.",
              "* **ICs without a fixed point** count as failures in every table; if the paper "
              "dropped them instead, its percentages have a different denominator.",
              "* **Apex height on terrain.** Apex heights are absolute (world frame); the "
