@@ -120,6 +120,7 @@ class DeadbeatPlanner:
                 raise ValueError(f"bounds[{key}] needs lo < hi, got {val!r}")
             self.bounds[key] = (lo, hi)
         self._last: dict | None = None  # warm start: previous plan's unknowns
+        self._spare_memo: tuple | None = None  # (apex, spare angle) of the plan in progress
         self._symmetric = MDSLIP(model.k, model.c)
 
     def set_terrain(self, terrain: Terrain | None):
@@ -156,6 +157,12 @@ class DeadbeatPlanner:
             return self._plan(apex)
 
     def _plan(self, apex: Apex) -> Plan:
+        try:
+            return self._plan_once(apex)
+        finally:
+            self._spare_memo = None  # the spare angle is kept within one plan only
+
+    def _plan_once(self, apex: Apex) -> Plan:
         start = self._initial_guess(apex)
         if start is None:
             return Plan(float("nan"), {n: 0.0 for n in self.model.controls}, None, False,
@@ -201,8 +208,12 @@ class DeadbeatPlanner:
         return ("C0", "C1"), {"theta_td": th}
 
     def _symmetric_angle(self, apex: Apex) -> float:
-        """The spare rule's angle (:meth:`spare_angle`), nan where there is none."""
-        return self.spare_angle(apex)[0]
+        """The spare rule's angle (:meth:`spare_angle`), nan where there is none; computed
+        once per plan (the initial guess and the unknowns both ask for it)."""
+        memo = self._spare_memo
+        if memo is None or memo[0] is not apex:
+            memo = self._spare_memo = (apex, self.spare_angle(apex)[0])
+        return memo[1]
 
     def spare_angle(self, apex: Apex) -> tuple[float, float]:
         """(theta_td, h): the symmetric-gait touchdown angle of ``apex`` (eqs 34-36) above

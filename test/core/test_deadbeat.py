@@ -127,3 +127,21 @@ def test_terrain_planner_for_a_model_off_the_engine_predicts_on_the_terrain_obje
     true = model.apex_map(start, plan.theta_td, terrain=ground, **plan.controls)
     assert true.ok and true.apex.z == pytest.approx(target.z, rel=1e-8)
     assert true.apex.ydot == pytest.approx(target.ydot, rel=1e-8)
+
+
+@pytest.mark.parametrize("mode", ["blind", "terrain"])
+def test_a_cold_plan_computes_the_spare_angle_once(mode):
+    """The initial guess and the unknowns both need the symmetric angle (eqs 34-36; in
+    terrain mode a secant over the toe's ground): one evaluation per plan, and the
+    next plan from another apex evaluates it afresh."""
+    from mdslip_core.terrain import paper_terrain
+    target = Apex(1.3, 1.1)
+    planner = DeadbeatPlanner(MDSLIP(36.0, 0.96), target, terrain=paper_terrain(3), mode=mode)
+    calls = []
+    spare = planner.spare_angle
+    planner.spare_angle = lambda a: calls.append(a) or spare(a)
+    first = planner.plan(Apex(1.31, 1.08, 0.2))
+    assert first.ok and len(calls) == 1
+    planner.reset()
+    second = planner.plan(Apex(1.29, 1.12, 0.5))
+    assert second.ok and len(calls) == 2 and calls[1] == Apex(1.29, 1.12, 0.5)
