@@ -20,7 +20,6 @@ import argparse
 import math
 import os
 import sys
-import threading
 import time
 
 import rclpy
@@ -33,7 +32,7 @@ from rclpy.parameter import Parameter
 from rclpy.task import Future
 from rclpy.utilities import remove_ros_args
 
-from mdslip_core.analysis.deadbeat import tracking_errors, warm_up
+from mdslip_core.analysis.deadbeat import tracking_errors
 from mdslip_core.state import Apex
 
 from . import conversions as cv
@@ -375,8 +374,6 @@ def main(argv=None) -> int:
     if bag and os.path.exists(bag):
         print(f"stack: {bag} exists; choose another --out or remove it", file=sys.stderr)
         return 2
-    # load the compiled kernels while rcl starts and the nodes are made (issue 8: JIT time)
-    threading.Thread(target=warm_up, name="kernel-warm-up", daemon=True).start()
     context = rclpy.Context()
     try:
         rclpy.init(args=["stack", *argv], context=context)

@@ -288,18 +288,6 @@ class DeadbeatPlanner:
         return solve_inverse(self._error_of(apex), start, free, fixed, self.bounds)
 
 
-def warm_up(model=None) -> None:
-    """Plan once for MD-SLIP (default ``paper_model("MD-SLIP")``) from a typical apex to
-    itself, so the compiled kernels every plan calls (the stride, the Gauss-Newton solve,
-    the symmetric angle) are loaded from the disk cache, or compiled, now rather than at
-    the first apex.  The kernels serve every model; safe in a background thread (numba
-    serialises loading)."""
-    from mdslip_core.models import paper_model
-
-    apex = Apex(1.2, 1.0)
-    DeadbeatPlanner(model or paper_model("MD-SLIP"), apex).plan(apex)
-
-
 def tracking_errors(apexes, target: Apex) -> dict:
     """P_z, P_ydot, P_a of eqs 44-46 [%] over the given apexes (list of Apex)."""
     z = np.array([a.z for a in apexes], float)

@@ -294,34 +294,3 @@ def test_kernel_cache_is_keyed_by_every_engine_source(tmp_path):
     assert cache_key(copies) == cache_key(src)
     copies[-1].write_bytes(copies[-1].read_bytes() + b"\n# edited\n")
     assert cache_key(copies) != cache_key(src)
-
-
-def test_warm_up_loads_the_kernels_a_plan_calls_with_the_plan_types():
-    """``deadbeat.warm_up`` (run by ``stack`` in a background thread at start-up) loads
-    the stride, inverse and symmetric-angle kernels; plans of every model afterwards, on
-    flat ground and on terrain, add no kernel specialisation (no compile at an apex)."""
-    import subprocess
-    import sys
-    import textwrap
-    code = textwrap.dedent("""
-        from mdslip_core.analysis.deadbeat import DeadbeatPlanner, warm_up
-        from mdslip_core.engine import closed_form, hopper, inverse
-        from mdslip_core.models import paper_model
-        from mdslip_core.state import Apex
-        from mdslip_core.terrain import paper_terrain
-        kernels = (hopper.stride_into, inverse.gauss_newton, closed_form.symmetric_theta_td)
-        assert all(len(k.signatures) == 0 for k in kernels)
-        warm_up()
-        loaded = [list(k.signatures) for k in kernels]
-        assert all(len(s) == 1 for s in loaded), loaded
-        for name in ("MD-SLIP", "TD-SLIP", "SLIP"):
-            for mode, terrain in (("blind", None), ("terrain", paper_terrain(3))):
-                target = Apex(1.3, 1.1)
-                p = DeadbeatPlanner(paper_model(name), target, terrain=terrain, mode=mode)
-                assert p.plan(Apex(1.31, 1.08, 0.2)).predicted is not None
-        assert [list(k.signatures) for k in kernels] == loaded
-        print("ok")
-    """)
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         timeout=600)
-    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr[-2000:]
