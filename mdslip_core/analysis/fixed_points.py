@@ -30,6 +30,8 @@ from mdslip_core.state import Apex
 from mdslip_core.validate import check_finite, quiet
 
 FP_TOL = 1e-9  #: max |F(w) - w| accepted as a fixed point
+#: start-angle scan of the fixed-point solves [rad] (fine at small angles: slow gaits)
+THETA_SCAN = np.concatenate([[0.004, 0.008, 0.015, 0.025, 0.035], np.linspace(0.05, 1.3, 26)])
 
 
 @dataclass
@@ -184,9 +186,6 @@ def tdslip_fixed_point(model: TDSLIP, apex: Apex, guess: dict | None = None) -> 
             return alt
     return fp
 
-
-#: start-angle scan of the fixed-point solves [rad] (fine at small angles: slow gaits)
-THETA_SCAN = np.concatenate([[0.004, 0.008, 0.015, 0.025, 0.035], np.linspace(0.05, 1.3, 26)])
 
 
 def _scan_start(model, apex: Apex, fixed: dict) -> float:

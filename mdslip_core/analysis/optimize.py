@@ -105,14 +105,18 @@ def _march(model, apex: Apex, span: float, n: int):
     if not sym.ok:
         return sym, []
     members, guess = [], dict(sym.controls)
-    for th in sym.theta_td + span * np.arange(1, n + 1) / n:
-        if th >= 1.35:
-            break
+    for th in _grid(sym.theta_td, span, n):
         g = family_gait(model, apex, float(th), guess)
         members.append(g)
         if g is not None:
             guess = dict(g.controls)
     return sym, members
+
+
+def _grid(theta_sym: float, span: float, n: int) -> np.ndarray:
+    """The march's angles theta_sym + span * (1..n) / n below 1.35 rad."""
+    th = theta_sym + span * np.arange(1, n + 1) / n
+    return th[th < 1.35]
 
 
 def optimise_gait(model, apex: Apex, span: float = SPAN, n: int = N_SCAN) -> FamilyGait | None:
@@ -128,7 +132,7 @@ def optimise_gait(model, apex: Apex, span: float = SPAN, n: int = N_SCAN) -> Fam
     if not found:
         return base
     i = min(found, key=lambda j: members[j].rho)
-    grid = sym.theta_td + span * np.arange(1, len(members) + 1) / n
+    grid = _grid(sym.theta_td, span, n)
     lo = grid[i - 1] if i > 0 else sym.theta_td + 1e-6
     hi = grid[i + 1] if i + 1 < len(members) else grid[i]
     guess = dict(members[i].controls)
