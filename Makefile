@@ -1,7 +1,7 @@
 # Paper reproduction through the mdslip CLI, inside the venv that ./dev creates.
 #   make reproduce        - the committed docs/reproduction.md: Sect. 5 campaigns at the paper's
 #                           size (Tables 4-7), DoA, energy, the issue 9 terrain family (10 x 10
-#                           ICs), the report; about 1 h on 2 shared cores (benchmarks/RESULTS.md)
+#                           ICs), the report; about 1-1.5 h on 2 cores (benchmarks/RESULTS.md)
 #   make reproduce-quick  - the same at reduced size (10 x 10 ICs, 100 + 100 strides)
 #   make reproduce-reduced - a medium size (30 x 30 ICs, 100 + 100 strides, 5 deadbeat strides)
 # Interrupted runs resume from the chunks saved in $(OUT); WORKERS=N limits the processes.
