@@ -40,6 +40,7 @@ setup(
             "mdslip = mdslip_core.cli:main",
             "simulator = mdslip_ros.simulator_node:main",
             "stance_controller = mdslip_ros.stance_controller_node:main",
+            "command_guard = mdslip_ros.command_guard_node:main",
             "apex_planner = mdslip_ros.apex_planner_node:main",
             "terrain = mdslip_ros.terrain_node:main",
             "recorder = mdslip_ros.recorder_node:main",

@@ -49,7 +49,17 @@
     model: MDSLIP
     theta_td_default: 0.25
     watchdog_timeout: 0.25
-    hip_mode: position_and_effort  # position_and_effort | effort | position (SLIP only)
+    hip_mode: position_and_effort  # position_and_effort | position (SLIP); effort is refused
+
+/**/command_guard:
+  ros__parameters:
+    autostart: true
+    diagnostic_period: 1.0
+    leg_joint: leg
+    hip_joint: hip
+    leg_actuator_joint: leg_actuator
+    command_timeout: 0.05          # s: no new hopper/leg_command this long -> safe command
+    hip_mode: position_and_effort  # position_and_effort | position (SLIP only)
 
 /**/apex_planner:
   ros__parameters:

@@ -3,8 +3,9 @@
     ros2 launch mdslip_ros hopper.launch.py [use_sim_time:=true] [namespace:=h1]
         [params_file:=...] [record:=true] [bag:=<dir>]
 
-Starts terrain, simulator, stance_controller and apex_planner (the same graph the
-``stack`` executable runs in one process) as managed (lifecycle) nodes with
+Starts terrain, simulator, stance_controller, command_guard (the only publisher of the
+ros2_control forward command streams) and apex_planner (the graph the ``stack``
+executable runs in one process) as managed (lifecycle) nodes with
 ``autostart: false``, and drives each through configure and activate with
 launch_ros's lifecycle support (ChangeState events, OnStateTransition handlers).
 With ``record:=true`` the recorder runs too.  Every node reads its ``ros__parameters``
@@ -31,7 +32,7 @@ from lifecycle_msgs.msg import Transition
 from launch import LaunchDescription
 
 PACKAGE = "mdslip_ros"
-GRAPH = ("terrain", "simulator", "stance_controller", "apex_planner")
+GRAPH = ("terrain", "simulator", "stance_controller", "command_guard", "apex_planner")
 """Executables of the hopper graph; each node is named after its executable."""
 
 

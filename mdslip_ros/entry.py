@@ -25,9 +25,12 @@ def run(node_cls, args=None) -> int:
         print(f"{node_cls.__name__}: {e}", file=sys.stderr)
         return 1
     node, status = None, 0
+    from rclpy.parameter import Parameter
+    overrides = [Parameter(k, value=v) for k, v in paramfile.cli_parameters(
+        sys.argv if args is None else args).items()]
     try:
         try:
-            node = node_cls()
+            node = node_cls(parameter_overrides=overrides)
         except (ValueError, ParameterException) as e:  # refused parameters, range named
             print(f"{node_cls.__name__}: {e}", file=sys.stderr)
             return 1

@@ -32,7 +32,7 @@ from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.qos_overriding_options import QoSOverridingOptions
 
 from . import topics
-from .diagnostics import ERROR, OK, Diagnostics
+from .diagnostics import ERROR, OK, WARN, Diagnostics
 from .params import MANAGED, declare
 
 SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
@@ -68,6 +68,20 @@ class ManagedNode(LifecycleNode):
             raise ValueError(self.config_error or f"{self.get_name()}: configure failed")
         if self.trigger_activate() != SUCCESS:
             raise ValueError(f"{self.get_name()}: activate failed")
+
+    def _LifecycleNodeMixin__change_state(self, transition_id: int):
+        """rclpy's transition with rclcpp's answer to an invalid one: a transition the
+        current state does not offer (configure or activate on an active node, say) fails
+        (``success=false`` on ``change_state``, FAILURE from ``trigger_*``), reported, and
+        the node stays in its state (rclpy would raise RCLError and kill the process)."""
+        offered = {t[0] for t in self._state_machine.available_transitions}
+        if transition_id not in offered:
+            state = self.lifecycle_state()
+            self.diag.report("lifecycle", WARN, f"transition {transition_id} is not available "
+                             f"in state '{state}'; refused, the node stays {state}",
+                             transition_id=transition_id, state=state)
+            return FAILURE
+        return LifecycleNode._LifecycleNodeMixin__change_state(self, transition_id)
 
     def on_configure(self, state) -> TransitionCallbackReturn:
         try:
@@ -143,14 +157,28 @@ class ManagedNode(LifecycleNode):
         impl = getattr(pub, "_Publisher__publisher", None)
         return getattr(impl, "publish_raw", None) or pub.publish
 
-    def subscription(self, topic: str, callback, raw: bool = False, msg_type=None):
+    def subscription(self, topic: str, callback, raw: bool = False, msg_type=None, qos=None,
+                     report_incompatible: bool = True):
+        """Subscription with the contract QoS (overridable), or ``qos`` as given (then not
+        overridable: a second subscription on a topic cannot declare the same overrides)."""
+        events = SubscriptionEventCallbacks(
+            incompatible_qos=self.diag.incompatible_qos(topic, "subscription")
+            if report_incompatible else (lambda info: None))
         sub = self.create_subscription(
-            msg_type or topics.TYPES[topic], topic, callback, topics.qos(topic), raw=raw,
-            qos_overriding_options=QoSOverridingOptions.with_default_policies(),
-            event_callbacks=SubscriptionEventCallbacks(
-                incompatible_qos=self.diag.incompatible_qos(topic, "subscription")))
+            msg_type or topics.TYPES[topic], topic, callback, qos or topics.qos(topic),
+            raw=raw, qos_overriding_options=(
+                None if qos else QoSOverridingOptions.with_default_policies()),
+            event_callbacks=events)
         self._entities.append(sub)
         return sub
+
+    def estop_subscriptions(self, callback):
+        """``hopper/estop`` from any publisher: a latched (TRANSIENT_LOCAL) subscription gets
+        a press made before this node started, a VOLATILE one a plain ``ros2 topic pub``
+        (a transient-local reader cannot match a volatile writer; that expected mismatch is
+        not reported)."""
+        self.subscription(topics.ESTOP, callback, report_incompatible=False)
+        self.subscription(topics.ESTOP, callback, qos=topics.volatile(topics.ESTOP))
 
     def timer(self, period: float, callback, clock):
         t = self.create_timer(period, callback, clock=clock)

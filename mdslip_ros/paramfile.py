@@ -45,15 +45,42 @@ def params_files(argv) -> list[str]:
     return files
 
 
+def cli_parameters(argv) -> dict:
+    """{name: value} of every ``-p name:=value`` (``--param``) in the ``--ros-args`` part of
+    ``argv`` that no later ``--params-file`` follows.
+
+    The later argument wins, as rcl orders them; rclpy alone lets a node-specific entry of
+    a params file (``/**/simulator: ...``) outrank a ``-p`` given after the file, so the
+    executables pass these as explicit parameter overrides.  A ``-p`` followed by a
+    ``--params-file`` is left to rcl (the file, the later argument, wins); node-prefixed
+    ``-p node:name:=value`` too."""
+    from rclpy.parameter import get_parameter_value, parameter_value_to_python
+    found, ros = {}, False
+    for i, tok in enumerate(argv):
+        if tok == "--ros-args":
+            ros = True
+        elif tok == "--":
+            ros = False
+        elif ros and tok == "--params-file":
+            found.clear()  # a later file outranks the -p before it
+        elif ros and tok in ("-p", "--param") and i + 1 < len(argv) and ":=" in argv[i + 1]:
+            name, value = argv[i + 1].split(":=", 1)
+            if ":" not in name:
+                found[name] = parameter_value_to_python(get_parameter_value(value))
+    return found
+
+
 def node_specs() -> dict:
     """{node name: {parameter: Spec}} of every node of the stack (their declared SPECS)."""
     from .apex_planner_node import SPECS as planner
+    from .command_guard_node import SPECS as guard
     from .params import MANAGED
     from .simulator_node import SPECS as simulator
     from .stance_controller_node import SPECS as controller
     from .terrain_node import SPECS as terrain
     nodes = {"simulator": simulator + MANAGED, "stance_controller": controller + MANAGED,
-             "apex_planner": planner + MANAGED, "terrain": terrain + MANAGED}
+             "apex_planner": planner + MANAGED, "terrain": terrain + MANAGED,
+             "command_guard": guard + MANAGED}
     try:
         from .recorder_node import SPECS as recorder
         nodes["recorder"] = recorder

@@ -120,7 +120,6 @@ class Simulator(ManagedNode):
         self.t_marker = self.t_state = -math.inf
         self.created = time.monotonic()
         self.wait_since = time.monotonic()
-        self.dr_touchdown = 0.0
         self.terrain_ok = False
         self.last_sample = None  # (publisher, bytes) of the newest lockstep sample
         self.streams = {}        # ros2_control mode: latest value per stream
@@ -190,8 +189,8 @@ class Simulator(ManagedNode):
                                                            raw=True),
                      topics.PLAN: self.subscription(topics.PLAN, self._on_plan),
                      topics.TERRAIN_PROFILE: self.subscription(topics.TERRAIN_PROFILE,
-                                                               self._on_terrain),
-                     topics.ESTOP: self.subscription(topics.ESTOP, self._on_estop)}
+                                                               self._on_terrain)}
+        self.estop_subscriptions(self._on_estop)
         if self.cfg["command_source"] == "ros2_control":
             for t in topics.CONTROLLER_COMMANDS:
                 self.subs[t] = self.subscription(t, lambda m, t=t: self._on_stream(t, m))
@@ -275,11 +274,11 @@ class Simulator(ManagedNode):
             self._maybe_advance()
 
     def safe_command(self) -> Command:
-        """No torque, dr_act held at its value since touchdown, leg angle held."""
+        """No torque, dr_act and the leg angle held where they are (the values acting now:
+        never a jump back to the touchdown values)."""
         if self.plant.phase != Phase.STANCE:
             return Command(0.0, 0.0, self.cmd.theta)
-        dr = self.plant.cmd.dr_act if self.dr_touchdown is None else self.dr_touchdown
-        return Command(dr, 0.0, self.cmd.theta)
+        return Command(self.plant.cmd.dr_act, 0.0, self.cmd.theta)
 
     def _reset_srv(self, request, response):
         self.reset()
@@ -348,7 +347,6 @@ class Simulator(ManagedNode):
         self.plant.reset(self.initial_apex(), t)
         self.cmd = Command(0.0, 0.0, self.cmd.theta)
         self.pending.clear()
-        self.dr_touchdown = 0.0
         self._publish_apex()
 
     def step(self):
@@ -498,8 +496,6 @@ class Simulator(ManagedNode):
         self.pubs[topics.CONTACT].publish(cv.BOOL_BYTES[contact])
         if self.lockstep:
             self._await()
-        if contact:
-            self.dr_touchdown = None  # set by the first stance command
         self._publish_sample(self.pubs[topic].publish, self._leg_bytes(self.plant.event_state,
                                                                          ns))
 
@@ -527,8 +523,6 @@ class Simulator(ManagedNode):
             ns, x=y * L, z=z * L, hx=y * L, hz=z * L, tx=toe_y * L, tz=toe_z * L))
 
     def _count_saturation(self):
-        if self.plant.phase == Phase.STANCE and self.dr_touchdown is None:
-            self.dr_touchdown = self.plant.cmd.dr_act
         for i, flag in enumerate(self.plant.saturated):
             self.sat_count[i] += int(flag)
 

@@ -38,6 +38,7 @@ from mdslip_core.state import Apex
 from . import conversions as cv
 from . import paramfile, topics
 from .apex_planner_node import ApexPlanner
+from .command_guard_node import CommandGuard
 from .simulator_node import Simulator
 from .stance_controller_node import StanceController
 from .terrain_node import TerrainNode
@@ -113,14 +114,17 @@ class Stack:
     ``params`` maps node name -> parameter dict (overrides: win over everything);
     ``defaults`` node name -> parameter dict (used unless the ROS arguments of the
     context, e.g. ``--params-file``, set the parameter); ``robot`` (SI RobotParams
-    fields) and ``model`` go to every node that declares them; ``namespace`` puts the
+    fields) and ``model`` go to every node that declares them; ``cli`` ({name: value}, the
+    ``-p`` of the command line, :func:`paramfile.cli_parameters`) to every node, below
+    ``params`` and above ``robot`` and any ``--params-file``; ``namespace`` puts the
     whole hopper in a namespace (with its own /clock); ``use_sim_time`` is set on every
     node (default true: one time base, the simulator's /clock)."""
 
     def __init__(self, params: dict | None = None, robot: dict | None = None,
                  model: str | None = "MDSLIP", context=None, bag: str | None = None,
                  defaults: dict | None = None, namespace: str | None = None,
-                 use_sim_time: bool | None = True, trail: bool = False):
+                 use_sim_time: bool | None = True, trail: bool = False,
+                 cli: dict | None = None):
         self.context = context
         self.nodes = {}
         params, defaults = params or {}, defaults or {}
@@ -130,13 +134,15 @@ class Stack:
         self.trail = None
         try:
             for name, cls in NODES.items():
-                values = {**(robot or {}), **params.get(name, {})}
+                values = {**(robot or {}), **(cli or {}), **params.get(name, {})}
                 if name in MODEL_NODES and model is not None:
                     values.setdefault("model", model)
                 if use_sim_time is not None:
                     values.setdefault("use_sim_time", use_sim_time)
                 self.nodes[name] = cls(name, parameter_overrides=_overrides(values),
                                        defaults=defaults.get(name), **kw)
+            if self.nodes["simulator"].cfg["command_source"] == "ros2_control":
+                self._guard(params, defaults, use_sim_time, kw)
             self.recorder = self._recorder(bag, use_sim_time, kw)
             if trail:
                 self.trail = Trail(**kw)
@@ -149,6 +155,15 @@ class Stack:
 
     def all_nodes(self):
         return list(self.nodes.values()) + ([self.trail] if self.trail else [])
+
+    def _guard(self, params, defaults, use_sim_time, kw):
+        """The command guard between the controller and the streams the simulator reads."""
+        values = dict(params.get("command_guard", {}))
+        if use_sim_time is not None:
+            values.setdefault("use_sim_time", use_sim_time)
+        self.nodes["command_guard"] = CommandGuard(
+            "command_guard", parameter_overrides=_overrides(values),
+            defaults=defaults.get("command_guard"), **kw)
 
     def _recorder(self, bag, use_sim_time, kw):
         if bag is None:
@@ -383,7 +398,8 @@ def main(argv=None) -> int:
     stack = None
     try:
         stack = Stack(_per_node(_given(a)), model=None, bag=bag, context=context,
-                      defaults=_per_node(JOB), trail=True, namespace=ros_namespace(argv))
+                      defaults=_per_node(JOB), trail=True, namespace=ros_namespace(argv),
+                      cli=paramfile.cli_parameters(argv))
         t0 = time.monotonic()
         apexes = stack.run(a.timeout)
         wall = time.monotonic() - t0

@@ -8,11 +8,20 @@
 * leg state in flight, liftoff event, new plan: the leg angle command theta_td
   with no torque and dr_act = 0.
 
-Each command is published stamped (``LEG_COMMAND``, the stamp of the state it
-answers) and, while anyone listens, on the ros2_control forward command streams
-(``leg_actuator_controller/commands`` and the hip stream(s) of ``hip_mode``).  Bad
-input is never applied: the answer is the safe command (tau = 0, dr_act held at its
-touchdown value, leg angle held).  The safe command also answers every sample while
+**Events by their own stamps**: the phase of a sample is decided by its stamp, not by
+arrival order.  A stance is the interval [touchdown stamp, liftoff stamp); a touchdown
+that arrives after later samples (a debounced contact estimator, a reordering) still
+starts its stance: the law is built from the touchdown state with t = 0 at its stamp,
+and every later sample is answered by the law at ``t = stamp - touchdown stamp``;
+samples already answered are not answered again (they were answered as what they were
+then).  A late liftoff ends the stance at its stamp the same way.  Only events that
+belong to an earlier stance (a touchdown older than the last liftoff, a liftoff older
+than the current touchdown) are dropped.
+
+Each command is published stamped (``LEG_COMMAND``, the stamp of the state it answers);
+``command_guard`` forwards it to the ros2_control forward command streams.  Bad input
+is never applied: the answer is the safe command (tau = 0, dr_act and the leg angle
+held where they are).  The safe command also answers every sample while
 the e-stop (``hopper/estop``, latched Bool) is pressed and is sent once on lifecycle
 deactivation.  A steady-clock watchdog publishes the safe command when the last leg
 state in stance is older than ``watchdog_timeout``.
@@ -43,11 +52,10 @@ SPECS = ROBOT + JOINTS + (
          -1.5, 1.5),
     Spec("watchdog_timeout", 0.25, "stance leg state older than this (steady clock) gives the "
          "safe command [s]", 1e-4, 60.0),
-    Spec("hip_mode", "position_and_effort", "ros2_control hip command stream(s): "
-         "position_and_effort = hip_position_controller (theta_ref) and hip_effort_controller "
-         "(tau) both, the hardware using position in flight and effort in stance; effort = "
-         "torque only; position = angle only (SLIP: no stance torque)",
-         choices=tuple(topics.HIP_MODES), read_only=True),
+    Spec("hip_mode", "position_and_effort", "hip actuation of the robot: "
+         "position_and_effort = hip position in flight (theta_ref) and effort in stance "
+         "(tau); effort = torque only (refused: no flight hold law); position = angle only "
+         "(SLIP: no stance torque)", choices=tuple(topics.HIP_MODES), read_only=True),
 )
 
 
@@ -69,14 +77,20 @@ class StanceController(ManagedNode):
         self.state_joints, self.command_joints = joint_names(cfg)
         if cfg["hip_mode"] == "position" and self.model_name != "SLIP":
             raise ValueError(f"hip_mode 'position' sends no hip torque; {self.model_name} "
-                             "needs it in stance (use position_and_effort or effort)")
+                             "needs it in stance (use position_and_effort)")
+        if cfg["hip_mode"] == "effort":
+            raise ValueError("hip_mode 'effort' is refused: an effort-only hip cannot be held "
+                             "at the touchdown angle in flight (the controller has no flight "
+                             "hold law; the hip would land vertical); give the hip a position "
+                             "interface and use position_and_effort")
         self.theta_td = cfg["theta_td_default"]
         self.controls = {n: 0.0 for n in self.model.controls}
-        self.law = None           # stance law of the current stance (None in flight)
-        self.t0_ns = 0            # touchdown stamp
-        self.dr_td = 0.0          # dr_act at touchdown (held by the safe command)
-        self.theta_hold = self.theta_td  # leg angle held by the safe command in flight
-        self.last_ns = -1         # newest leg-state stamp answered
+        self.law = None           # stance law of the latest stance (None: none yet)
+        self.t0_ns = -1           # its touchdown stamp
+        self.tlo_ns = -1          # its liftoff stamp (None while the stance lasts)
+        self.last_dr = 0.0        # dr_act of the newest command sent (held by the safe one)
+        self.theta_now = None     # measured leg angle of the newest sample (held likewise)
+        self.last_ns = -1         # newest sample stamp
         self.watchdog_tripped = False
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.last_rx = time.monotonic()
@@ -85,14 +99,11 @@ class StanceController(ManagedNode):
         self.writer = cv.JointStateWriter(self.command_joints, topics.BODY_FRAME, (2, 0, 2))
         self.pub = self.publisher(topics.LEG_COMMAND)
         self._publish = self.raw_publish(self.pub)
-        self.streams = {t: self.publisher(t) for t in (topics.LEG_ACTUATOR_COMMANDS,
-                                                         *topics.HIP_MODES[cfg["hip_mode"]])}
-        self.streams_listened = []  # streams with subscribers (graph query on the watchdog)
         for name, cb in ((topics.LEG_STATE, self._on_leg_state), (topics.TOUCHDOWN, self._on_td),
                          (topics.LIFTOFF, self._on_liftoff)):
             self.subscription(name, lambda raw, n=name, c=cb: c(raw, n), raw=True)
         self.subscription(topics.PLAN, self._on_plan)
-        self.subscription(topics.ESTOP, self._on_estop)
+        self.estop_subscriptions(self._on_estop)
         period = min(cfg["watchdog_timeout"] / 4.0, 0.05)
         self.timer(period, self._watchdog, self.steady)
 
@@ -115,22 +126,27 @@ class StanceController(ManagedNode):
 
     @property
     def in_stance(self) -> bool:
-        return self.law is not None
+        """The newest stance has not ended."""
+        return self.law is not None and self.tlo_ns is None
+
+    def stance_at(self, ns: int) -> bool:
+        """Sample stamp ``ns`` lies in the latest stance [touchdown, liftoff)."""
+        return (self.law is not None and ns >= self.t0_ns
+                and (self.tlo_ns is None or ns < self.tlo_ns))
 
     # -- commands ------------------------------------------------------------------------------
     def flight_command(self) -> Command:
         return Command(0.0, 0.0, self.theta_td)
 
     def safe_command(self) -> Command:
-        """No torque, dr_act held at its touchdown value, leg angle held."""
-        if self.in_stance:
-            return Command(self.dr_td, 0.0, self.law.touchdown.theta)
-        return Command(0.0, 0.0, self.theta_hold)
+        """No torque; dr_act and the leg angle held where they are (the newest command's
+        dr_act, the newest measured angle)."""
+        theta = self.theta_td if self.theta_now is None else self.theta_now
+        return Command(self.last_dr, 0.0, theta)
 
     def send(self, cmd: Command, ns: int):
         self._publish(self.writer.encode(ns, *cv.command_values(cmd, self.p)))
-        for topic in self.streams_listened:
-            self.streams[topic].publish(cv.stream_msg(cv.stream_values(cmd, self.p)[topic]))
+        self.last_dr = cmd.dr_act
         self.sent.append(cmd)
 
     def stance_command(self, ns: int, x) -> Command:
@@ -158,11 +174,10 @@ class StanceController(ManagedNode):
             self.diag.bad_input(topic, error, "message dropped, no answer (no valid stamp to "
                                 "answer with)")
             return None
-        if ns < self.last_ns:
-            self.diag.bad_input(topic, ValueError(f"stamp {ns} ns is older than {self.last_ns} "
-                                                  "ns"), "message dropped, no answer")
-            return None
-        self.last_ns = ns
+        if ns >= self.last_ns:
+            self.last_ns = ns
+            if x is not None:
+                self.theta_now = x.theta
         self.last_rx, self.watchdog_tripped = time.monotonic(), False
         self.samples += 1
         if error is not None:
@@ -177,41 +192,57 @@ class StanceController(ManagedNode):
         cmd = None
         if x is not None and not self.estop:
             try:
-                cmd = self.stance_command(ns, x) if self.in_stance else self.flight_command()
+                cmd = self.stance_command(ns, x) if self.stance_at(ns) else self.flight_command()
             except ValueError as e:
                 self.diag.bad_input(topic, e, "safe command sent")
         self.send(cmd or self.safe_command(), ns)
+
+    def _event_is_old(self, topic: str, ns: int, since: int, what: str) -> bool:
+        """An event stamped before ``since`` (it belongs to an earlier stance): dropped."""
+        if ns > since or (ns == since and topic == topics.LIFTOFF):
+            return False
+        self.diag.bad_input(topic, ValueError(f"stamp {ns} ns is not after the {what} at "
+                                              f"{since} ns"), "event dropped, no answer")
+        return True
 
     def _on_td(self, raw, topic):
         got = self._read(raw, topic)
         if got is None:
             return
         ns, td = got
+        since, what = ((self.t0_ns, "current touchdown") if self.in_stance
+                       else (self.tlo_ns, "last liftoff"))
+        if self.law is not None and self._event_is_old(topic, ns, since, what):
+            return
         if td is None:
-            self.law, self.dr_td = None, 0.0
-            self.send(Command(0.0, 0.0, self.theta_td), ns)
+            self.law = None
+            self.send(self.safe_command(), ns)
             return
         try:
             law = self.model.stance_law(td, **self.controls)
-            self.law, self.t0_ns = law, ns
+            self.law, self.t0_ns, self.tlo_ns = law, ns, None
             cmd = self.stance_command(ns, td)
             if law.failure:
                 self.diag.report("stance_law", WARN, f"the law predicts {law.failure.name} "
                                  "from this touchdown", failure=law.failure.name)
         except ValueError as e:
             self.diag.bad_input(topic, e, "no stance law; safe command sent")
-            self.law, self.dr_td = None, 0.0
-            self.send(Command(0.0, 0.0, self.theta_td), ns)
+            self.law = None
+            self.send(self.safe_command(), ns)
             return
-        self.dr_td = cmd.dr_act
         self.send(self.safe_command() if self.estop else cmd, ns)
 
     def _on_liftoff(self, raw, topic):
         got = self._read(raw, topic)
         if got is None:
             return
-        self.law = None
-        self.send(self.safe_command() if self.estop else self.flight_command(), got[0])
+        ns = got[0]
+        if self.in_stance:
+            if self._event_is_old(topic, ns, self.t0_ns, "current touchdown"):
+                return
+            self.tlo_ns = ns
+        # in flight a liftoff (repeated or stray) is answered and changes nothing
+        self.send(self.safe_command() if self.estop else self.flight_command(), ns)
 
     def _on_plan(self, msg):
         """A plan answers an apex: if that apex is newer than the touchdown of the current
@@ -229,7 +260,7 @@ class StanceController(ManagedNode):
         except ValueError as e:
             self.diag.bad_input(topics.PLAN, e, "previous plan kept")
         if self.in_stance and ns > self.t0_ns:
-            self.law = None
+            self.tlo_ns = ns  # the stance ended without a liftoff (fall, reset)
         if not self.in_stance and ns >= self.last_ns:
             self.last_ns = ns
             self.send(self.safe_command() if self.estop else self.flight_command(), ns)
@@ -239,7 +270,6 @@ class StanceController(ManagedNode):
             return
         self.estop = bool(msg.data)
         if self.estop:
-            self.theta_hold = self.law.touchdown.theta if self.in_stance else self.theta_td
             self.diag.report("estop", ERROR, "e-stop pressed: every answer is the safe command "
                              "(tau = 0, dr_act held, leg angle held) until released")
             if self.active and self.last_ns >= 0:
@@ -250,8 +280,6 @@ class StanceController(ManagedNode):
     def _watchdog(self):
         if not self.active:
             return
-        self.streams_listened = [t for t, p in self.streams.items()
-                                 if p.get_subscription_count() > 0]  # not per sample
         if not self.in_stance or self.watchdog_tripped:
             return
         age = time.monotonic() - self.last_rx

@@ -124,6 +124,13 @@ def qos(name: str) -> QoSProfile:
                       durability=q.durability)
 
 
+def volatile(name: str) -> QoSProfile:
+    """The contract QoS of ``name`` with VOLATILE durability (matches any writer)."""
+    q = qos(name)
+    q.durability = DurabilityPolicy.VOLATILE
+    return q
+
+
 #: topics the recorder writes by default: everything published on a stack run except the
 #: ros2_control forward command streams, which repeat hopper/leg_command (and which the
 #: controller only sends while someone subscribes to them)

@@ -15,7 +15,6 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.serialization import serialize_message as raw  # noqa: E402
 from ros_procs import spin_until  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
-from std_msgs.msg import Float64MultiArray  # noqa: E402
 from test_ros_nodes import TINY, P, bits, robot, stack_params  # noqa: E402
 
 from mdslip_core import MDSLIP  # noqa: E402
@@ -229,35 +228,6 @@ def test_qos_overrides_and_incompatible_qos_reports(ctx):
 
 
 # -- ros2_control streams ----------------------------------------------------------------------
-@pytest.mark.parametrize("hip_mode, streams", [
-    ("position_and_effort", {topics.LEG_ACTUATOR_COMMANDS, topics.HIP_POSITION_COMMANDS,
-                             topics.HIP_EFFORT_COMMANDS}),
-    ("effort", {topics.LEG_ACTUATOR_COMMANDS, topics.HIP_EFFORT_COMMANDS})])
-def test_controller_publishes_forward_command_streams(ctx, hip_mode, streams):
-    ctrl = StanceController(context=ctx, parameter_overrides=[
-        Parameter("hip_mode", value=hip_mode)])
-    probe = Node("stream_probe", context=ctx)
-    got = {t: [] for t in topics.CONTROLLER_COMMANDS}
-    for t in topics.CONTROLLER_COMMANDS:
-        probe.create_subscription(Float64MultiArray, t, got[t].append, topics.qos(t))
-    ex = _executor(ctx, ctrl, probe)
-    try:
-        assert spin_until(ex, lambda: set(ctrl.streams_listened) == streams, 60), \
-            ctrl.streams_listened
-        cmd = Command(0.01, 2.0, 0.3)
-        ctrl.send(cmd, 7)
-        assert spin_until(ex, lambda: all(got[t] for t in streams), 60)
-        assert not any(got[t] for t in set(got) - streams)
-    finally:
-        ex.shutdown()
-        ctrl.destroy_node()
-        probe.destroy_node()
-    values = cv.stream_values(cmd, P)
-    for t in streams:
-        assert list(got[t][0].data) == [pytest.approx(values[t], abs=1e-12)]
-    assert got[topics.LEG_ACTUATOR_COMMANDS][0].data[0] == pytest.approx(0.01, abs=1e-12)
-
-
 def test_hip_mode_position_is_refused_for_models_with_hip_torque(ctx):
     with pytest.raises(ValueError, match="hip_mode 'position'"):
         StanceController(context=ctx, parameter_overrides=[Parameter("hip_mode",

@@ -157,3 +157,31 @@ def test_autostart_false_executable_waits_unconfigured(tmp_path):
         finally:
             assert proc.stop() == 0, proc.output()
             probe.destroy_node()
+
+
+@pytest.mark.parametrize("label, transition_id", [
+    ("configure", Transition.TRANSITION_CONFIGURE),
+    ("activate", Transition.TRANSITION_ACTIVATE),
+    ("cleanup", Transition.TRANSITION_CLEANUP)])
+def test_invalid_transition_answers_false_and_the_node_lives_on(tmp_path, label,
+                                                                transition_id):
+    """As rclcpp: a transition the current state does not offer (here sent, as a lifecycle
+    manager would, to an autostarted controller in another process) answers
+    ``success=false``; the node stays active, keeps its services and exits cleanly later."""
+    with ros_context() as (ctx, executor):
+        probe = Node("invalid_transition_probe", context=ctx)
+        executor.add_node(probe)
+        proc = Proc([executable("stance_controller")], tmp_path / "log")
+        try:
+            assert state(executor, probe, "stance_controller") == "active", proc.output()
+            assert transition(executor, probe, "stance_controller", transition_id) is False
+            assert proc.alive(), proc.output()
+            assert state(executor, probe, "stance_controller") == "active"
+            # a valid transition still works afterwards
+            assert transition(executor, probe, "stance_controller",
+                              Transition.TRANSITION_DEACTIVATE)
+            assert state(executor, probe, "stance_controller") == "inactive"
+        finally:
+            assert proc.stop() == 0, proc.output()
+            probe.destroy_node()
+    assert "not available in state 'active'" in proc.output()

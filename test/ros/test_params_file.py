@@ -204,3 +204,45 @@ def test_what_the_checker_accepts_rclpy_accepts(tmp_path):
             rclpy.shutdown(context=ctx)
     one_file()
     assert accepted, "no generated file was accepted: the property was not exercised"
+
+
+def test_cli_parameters_later_argument_wins():
+    argv = ["x", "--ros-args", "-p", "a:=1", "--params-file", "f.yaml", "-p", "b:=2.5",
+            "-p", "c:=true", "-p", "node:d:=1", "--", "-p", "e:=3"]
+    assert paramfile.cli_parameters(argv) == {"b": 2.5, "c": True}
+
+
+def test_p_after_params_file_wins_over_the_shipped_config(tmp_path):
+    """``simulator --ros-args --params-file config/hopper.yaml -p real_time_factor:=1.0``
+    runs with real_time_factor 1.0 (rclpy alone keeps the file's node-specific 0.0); a
+    ``-p`` *before* the file loses to it (the later argument wins).  Read back through the
+    node's parameter service from this process."""
+    from pathlib import Path
+
+    from rcl_interfaces.srv import GetParameters
+    from rclpy.node import Node
+    from rclpy.parameter import parameter_value_to_python
+    from ros_procs import Proc, ros_context, spin_until
+    config = Path(__file__).resolve().parents[2] / "config" / "hopper.yaml"
+    args = [executable("simulator"), "--ros-args", "-p", "command_timeout:=0.2",
+            "--params-file", config, "-p", "real_time_factor:=1.0", "-p",
+            "lockstep_timeout:=5.0", "-p", "autostart:=false"]
+    proc = Proc(args, tmp_path / "sim.log")
+    with ros_context() as (ctx, executor):
+        probe = Node("param_probe", context=ctx)
+        executor.add_node(probe)
+        try:
+            cli = probe.create_client(GetParameters, "/simulator/get_parameters")
+            assert spin_until(executor, cli.service_is_ready, 60), proc.output()
+            names = ["real_time_factor", "lockstep_timeout", "autostart", "command_timeout",
+                     "initial_apex_z"]
+            future = cli.call_async(GetParameters.Request(names=names))
+            assert spin_until(executor, future.done, 60)
+            got = dict(zip(names, (parameter_value_to_python(v)
+                                   for v in future.result().values), strict=True))
+        finally:
+            probe.destroy_node()
+            assert proc.stop() == 0, proc.output()
+    assert got == {"real_time_factor": 1.0, "lockstep_timeout": 5.0, "autostart": False,
+                   "command_timeout": 0.05,  # the file (after that -p) wins
+                   "initial_apex_z": 1.5}     # the file's value, no -p

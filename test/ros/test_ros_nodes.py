@@ -318,7 +318,8 @@ def command(msg):
 
 
 def in_stance(send):
-    """Touchdown then one good stance sample; returns the law and dr_act at touchdown."""
+    """Touchdown then one good stance sample; returns dr_act of that sample's answer (the
+    value the safe command holds: where the actuator is, not its touchdown value)."""
     law = MDSLIP(P.k, P.c).stance_law(TD)
     (ans,) = send(topics.TOUCHDOWN, leg(TD, 1_000_000))
     assert cv.from_stamp(ans.header.stamp) == 1_000_000
@@ -330,7 +331,7 @@ def in_stance(send):
     dr, tau = law(t, x.as_array())
     assert (command(ans).dr_act, command(ans).tau) == pytest.approx((dr, tau), abs=1e-9)
     assert command(ans).tau != 0.0
-    return dr_td
+    return command(ans).dr_act
 
 
 def _bad_leg_messages():
@@ -360,16 +361,55 @@ def test_controller_bad_leg_state_gives_safe_command(controller, case):
     assert command(ans).tau != 0.0
 
 
-def test_controller_drops_out_of_order_stamps(controller):
+def test_controller_answers_reordered_samples_by_their_stamps(controller):
+    """A leg state stamped before the newest one is answered as what its stamp makes it:
+    in the stance (after the touchdown) by the law at its own stance time, before the
+    touchdown as flight.  Only an event of an earlier stance is dropped."""
     ctrl, send, _ = controller
     in_stance(send)
-    old = leg(PolarState(0.99, 0.2, -0.5, -1.1), 1_500_000)
-    n = len(ctrl.sent)
-    sentinel = leg(PolarState(0.99, 0.2, -0.5, -1.1), 2_500_000)
-    send(topics.LEG_STATE, old, answers=0)
-    (ans,) = send(topics.LEG_STATE, sentinel)  # in order after ``old``: its only answer
-    assert cv.from_stamp(ans.header.stamp) == 2_500_000 and len(ctrl.sent) == n + 1
-    assert ctrl.diag.counts["bad_input"] == 1
+    law = MDSLIP(P.k, P.c).stance_law(TD)
+    x = PolarState(0.99, 0.2, -0.5, -1.1)
+    (ans,) = send(topics.LEG_STATE, leg(x, 1_500_000))  # older than the 2 ms sample
+    assert cv.from_stamp(ans.header.stamp) == 1_500_000
+    dr, tau = law(cv.core(0.5e-3, "time", P), x.as_array())
+    assert (command(ans).dr_act, command(ans).tau) == pytest.approx((dr, tau), abs=1e-9)
+    (ans,) = send(topics.LEG_STATE, leg(x, 500_000))  # before the touchdown: flight
+    assert (command(ans).tau, command(ans).dr_act) == (0.0, 0.0)
+    assert command(ans).theta == pytest.approx(ctrl.theta_td)
+    send(topics.TOUCHDOWN, leg(TD, 900_000), answers=0)  # an older touchdown: dropped
+    assert ctrl.diag.counts["bad_input"] == 1 and ctrl.t0_ns == 1_000_000
+
+
+def test_late_touchdown_still_starts_its_stance(controller):
+    """The test's own driver publishes a touchdown stamped with the true instant t0 but
+    only after the stance samples t0 + 1..4 ms (a debounced contact estimator).  Those were
+    answered as flight (what they were when they came); the touchdown starts the law from
+    its own state at t0, and every later sample is answered by that law at stamp - t0 (a
+    non-passive dr_act and tau, equal to the core law's)."""
+    ctrl, send, _ = controller
+    law = MDSLIP(P.k, P.c).stance_law(TD)
+    t0 = 10_000_000
+    xs = [PolarState(1.0 - 0.002 * i, 0.25 - 0.001 * i, -0.6, -1.1) for i in range(8)]
+    for i in range(1, 5):
+        (ans,) = send(topics.LEG_STATE, leg(xs[i], t0 + i * 1_000_000, force=50.0))
+        assert command(ans).tau == 0.0  # flight answer: no touchdown yet
+    (ans,) = send(topics.TOUCHDOWN, leg(TD, t0))  # 4 ms late in stamps
+    assert cv.from_stamp(ans.header.stamp) == t0
+    assert command(ans).dr_act == pytest.approx(float(law(0.0, TD.as_array())[0]), abs=1e-12)
+    for i in range(5, 8):
+        (ans,) = send(topics.LEG_STATE, leg(xs[i], t0 + i * 1_000_000, force=50.0))
+        dr, tau = law(cv.core(i * 1e-3, "time", P), xs[i].as_array())
+        assert (command(ans).dr_act, command(ans).tau) == pytest.approx((dr, tau), abs=1e-9)
+        assert command(ans).tau != 0.0 and command(ans).dr_act != 0.0
+    # a liftoff 3 ms late: the stance ends at its stamp; later samples are flight
+    t_lo = t0 + 6_000_000
+    send(topics.LIFTOFF, leg(xs[6], t_lo))
+    (ans,) = send(topics.LEG_STATE, leg(xs[7], t0 + 9_000_000))
+    assert (command(ans).tau, command(ans).dr_act) == (0.0, 0.0)
+    (ans,) = send(topics.LEG_STATE, leg(xs[5], t0 + 5_500_000))  # reordered: in the stance
+    assert command(ans).tau == pytest.approx(
+        law(cv.core(5.5e-3, "time", P), xs[5].as_array())[1], abs=1e-9)
+    assert "bad_input" not in ctrl.diag.counts
 
 
 def test_controller_bad_plan_keeps_previous(controller):
@@ -419,7 +459,7 @@ def test_simulator_bad_command_holds_actuators_safe(ctx, case):
     sim = Simulator(context=ctx, parameter_overrides=[Parameter("terrain_timeout", value=0.0)])
     try:
         drive_to_stance(sim)
-        dr_td = sim.dr_touchdown
+        dr_now = sim.plant.cmd.dr_act  # the actuator is here: the safe command holds it
         assert sim.plant.cmd.tau != 0.0
         bad = cv.command_msg(Command(0.01, 0.2, 0.25), sim.awaiting[0], sim.p)
         if case == "nan":
@@ -431,7 +471,7 @@ def test_simulator_bad_command_holds_actuators_safe(ctx, case):
         tick = sim.tick
         sim._on_command(raw(bad))
         assert sim.tick == tick + 1  # the sample was answered (safely) and the plant advanced
-        assert sim.plant.cmd.tau == 0.0 and sim.plant.cmd.dr_act == dr_td
+        assert sim.plant.cmd.tau == 0.0 and sim.plant.cmd.dr_act == dr_now
         assert sim.diag.counts["bad_input"] == 1
     finally:
         sim.destroy_node()

@@ -1,0 +1,163 @@
+"""command_guard with stock ForwardCommandController semantics (the last value is held
+forever), tested with a driver of the test's own: a small rclpy node that holds the last
+value of each forward command stream, publishes its own spring-leg state and events, and
+never times anything out.  The controller and the guard run as separate processes; the
+controller is SIGKILLed mid-stance and the driver's held values must become the safe
+command (tau = 0, dr_act and hip angle held where they were).  Waits are on conditions.
+"""
+import math
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+from rclpy.clock import Clock, ClockType  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from ros_procs import Proc, executable, processes, ros_context, spin_until  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Bool, Float64MultiArray  # noqa: E402
+
+from mdslip_ros import conversions as cv  # noqa: E402
+from mdslip_ros import topics  # noqa: E402
+from mdslip_ros.command_guard_node import CommandGuard  # noqa: E402
+from mdslip_ros.stance_controller_node import StanceController  # noqa: E402
+
+WAIT = 120.0  # generous: a condition deadline, never a measured duration
+STREAMS = (topics.LEG_ACTUATOR_COMMANDS, topics.HIP_POSITION_COMMANDS,
+           topics.HIP_EFFORT_COMMANDS)
+
+
+class HoldingDriver(Node):
+    """A stock-ros2_control-like driver: ``held[stream]`` is the last value received (held
+    forever, no timeout).  ``stance()`` makes it publish a stance: a touchdown, then leg
+    states of a compressing leg at ``rate`` Hz (steady timer), stamped on its own clock."""
+
+    def __init__(self, context, rate=200.0):
+        super().__init__("holding_driver", context=context)
+        self.held = {}
+        self.received = {t: 0 for t in STREAMS}
+        for t in STREAMS:
+            self.create_subscription(Float64MultiArray, t, lambda m, t=t: self._hold(t, m),
+                                     topics.qos(t))
+        self.pubs = {t: self.create_publisher(JointState, t, topics.qos(t))
+                     for t in (topics.LEG_STATE, topics.TOUCHDOWN, topics.LIFTOFF)}
+        self.estop = self.create_publisher(Bool, topics.ESTOP, topics.volatile(topics.ESTOP))
+        self.ns, self.dt_ns, self.theta = 10**9, int(1e9 / rate), 0.45
+        self.in_stance = False
+        self.create_timer(1.0 / rate, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _hold(self, topic, msg):
+        self.held[topic] = float(msg.data[0])
+        self.received[topic] += 1
+
+    def state(self, ns, theta, r=0.95, rdot=-1.0, thetadot=-2.0):
+        msg = JointState(name=list(topics.STATE_JOINTS), position=[r, theta],
+                         velocity=[rdot, thetadot], effort=[100.0, 0.0])
+        msg.header.stamp = cv.to_stamp(ns)
+        return msg
+
+    def touchdown(self):
+        self.in_stance = True
+        self.pubs[topics.TOUCHDOWN].publish(self.state(self.ns, self.theta, r=1.0))
+
+    def _tick(self):
+        self.ns += self.dt_ns
+        if self.in_stance:  # the leg sweeps back slowly
+            self.theta -= 0.002
+        self.pubs[topics.LEG_STATE].publish(self.state(self.ns, self.theta))
+
+
+def _spin(ctx, *nodes):
+    from rclpy.experimental import EventsExecutor
+    ex = EventsExecutor(context=ctx)
+    for n in nodes:
+        ex.add_node(n)
+    return ex
+
+
+def test_guard_takes_over_when_the_controller_is_sigkilled(tmp_path):
+    """Controller and guard in their own processes, the test's driver holding the last
+    stream values forever: after SIGKILL of the controller mid-stance, the driver holds the
+    safe command (hip effort 0, dr_act and hip position at their last values)."""
+    with processes() as procs, ros_context() as (ctx, _):
+        driver = HoldingDriver(ctx)
+        ex = _spin(ctx, driver)
+        ctrl = Proc([executable("stance_controller"), "--ros-args", "-p", "use_sim_time:=false"],
+                    tmp_path / "controller.log")
+        guard = Proc([executable("command_guard"), "--ros-args", "-p", "command_timeout:=0.05"],
+                     tmp_path / "guard.log")
+        procs += [ctrl, guard]
+        # flight: the guard forwards the controller's flight command (theta_td, no torque)
+        assert spin_until(ex, lambda: all(driver.received[t] > 5 for t in STREAMS), WAIT), (
+            ctrl.output(), guard.output())
+        assert driver.held[topics.HIP_EFFORT_COMMANDS] == 0.0
+        assert driver.held[topics.HIP_POSITION_COMMANDS] == pytest.approx(0.25)  # default
+        driver.touchdown()
+        # stance: the law's torque reaches the held effort stream
+        assert spin_until(ex, lambda: driver.held[topics.HIP_EFFORT_COMMANDS] != 0.0, WAIT), (
+            ctrl.output(), guard.output())
+        n = driver.received[topics.HIP_EFFORT_COMMANDS]
+        assert spin_until(ex, lambda: driver.received[topics.HIP_EFFORT_COMMANDS] > n + 10,
+                          WAIT)
+        ctrl.kill()
+        before = dict(driver.held)
+
+        def safe():
+            return (driver.held[topics.HIP_EFFORT_COMMANDS] == 0.0
+                    and driver.held[topics.LEG_ACTUATOR_COMMANDS] != 0.0)
+        assert spin_until(ex, safe, WAIT), (driver.held, guard.output())
+        held = dict(driver.held)
+        # held where they were: dr_act the last forwarded value (the law's, not 0 and not a
+        # touchdown value), the hip at the angle the driver measured at the take-over
+        assert held[topics.LEG_ACTUATOR_COMMANDS] == pytest.approx(
+            before[topics.LEG_ACTUATOR_COMMANDS], abs=0.02)
+        assert abs(held[topics.HIP_POSITION_COMMANDS] - driver.theta) < 0.2
+        assert held[topics.HIP_POSITION_COMMANDS] < 0.45  # not the touchdown angle
+        assert guard.alive()
+        assert "command_timeout" in guard.output()
+        ex.shutdown()
+        driver.destroy_node()
+
+
+def test_guard_forwards_per_hip_mode_and_holds_on_estop(ctx):
+    """In process: the guard forwards each stamped command to the streams of its
+    hip_mode (SI values unchanged); a volatile e-stop press gives the safe command."""
+    guard = CommandGuard(context=ctx, parameter_overrides=[Parameter("hip_mode",
+                                                                     value="position")])
+    ctrl = StanceController(context=ctx)
+    probe = Node("stream_probe", context=ctx)
+    got = {t: [] for t in STREAMS}
+    for t in STREAMS:
+        probe.create_subscription(Float64MultiArray, t, got[t].append, topics.qos(t))
+    estop = probe.create_publisher(Bool, topics.ESTOP, topics.volatile(topics.ESTOP))
+    ex = _spin(ctx, guard, ctrl, probe)
+    try:
+        assert spin_until(ex, lambda: guard.streams[topics.LEG_ACTUATOR_COMMANDS]
+                          .get_subscription_count() > 0 and ctrl.pub.get_subscription_count()
+                          > 0, WAIT)
+        from mdslip_core.state import Command
+        ctrl.send(Command(0.01, 2.0, 0.3), 7)
+        assert spin_until(ex, lambda: got[topics.LEG_ACTUATOR_COMMANDS], WAIT)
+        assert spin_until(ex, lambda: got[topics.HIP_POSITION_COMMANDS], WAIT)
+        dr = cv.stream_values(Command(0.01, 2.0, 0.3), ctrl.p)[topics.LEG_ACTUATOR_COMMANDS]
+        assert got[topics.LEG_ACTUATOR_COMMANDS][0].data[0] == pytest.approx(dr, abs=1e-12)
+        assert got[topics.HIP_POSITION_COMMANDS][0].data[0] == pytest.approx(0.3, abs=1e-12)
+        assert spin_until(ex, lambda: estop.get_subscription_count() >= 2, WAIT)
+        estop.publish(Bool(data=True))  # VOLATILE publisher: reaches guard and controller
+        assert spin_until(ex, lambda: guard.estop and ctrl.estop, WAIT)
+        assert guard.guarding is not None and guard.held[2] == 0.0
+        assert math.isclose(guard.held[0], dr)
+        assert "incompatible_qos" not in guard.diag.counts | ctrl.diag.counts
+    finally:
+        ex.shutdown()
+        for n in (guard, ctrl, probe):
+            n.destroy_node()
+    assert not got[topics.HIP_EFFORT_COMMANDS]  # hip_mode position: no effort stream
+
+
+def test_effort_only_hip_is_refused_at_configure(ctx):
+    with pytest.raises(ValueError, match="hip_mode 'effort' is refused"):
+        StanceController(context=ctx, parameter_overrides=[Parameter("hip_mode",
+                                                                     value="effort")])
