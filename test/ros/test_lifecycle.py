@@ -86,16 +86,18 @@ def test_managed_controller(graph):
     assert transition(ex, probe, "stance_controller", Transition.TRANSITION_ACTIVATE)
     td.publish(leg(PolarState(1.0, 0.25, -0.6, -1.1), 2_000))
     assert spin_until(ex, lambda: len(got) >= 1, 60), "active controller never answered"
-    assert ctrl.in_stance and cv.command_from_msg(got[-1], P).dr_act == ctrl.dr_td
+    assert ctrl.in_stance and cv.command_from_msg(got[-1], P).dr_act == ctrl.last_dr
     pub.publish(leg(PolarState(0.99, 0.2, -0.5, -1.1), 3_000))
     assert spin_until(ex, lambda: len(got) >= 2, 60)
     assert cv.command_from_msg(got[-1], P).tau != 0.0
+    dr_now = cv.command_from_msg(got[-1], P).dr_act
 
     assert transition(ex, probe, "stance_controller", Transition.TRANSITION_DEACTIVATE)
     assert spin_until(ex, lambda: len(got) >= 3, 60), "no safe command on deactivate"
     safe = cv.command_from_msg(got[-1], P)
     assert cv.from_stamp(got[-1].header.stamp) == 3_000
-    assert (safe.tau, safe.dr_act) == (0.0, pytest.approx(ctrl.dr_td, abs=1e-12))
+    assert (safe.tau, safe.dr_act) == (0.0, pytest.approx(dr_now, abs=1e-12))  # held
+    assert safe.theta == pytest.approx(0.2)  # the measured angle, not the touchdown 0.25
     pub.publish(leg(PolarState(0.98, 0.15, -0.4, -1.1), 4_000))
     ex.spin_once(timeout_sec=0.2)
     assert len(got) == 3  # inactive again: no answers

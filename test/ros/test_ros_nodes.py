@@ -282,8 +282,10 @@ class Probe(Node):
 
 @pytest.fixture
 def controller(ctx):
+    # watchdog 0.5 s: long enough that a loaded machine's pause between two sends of a
+    # test does not trip it (a tripped watchdog's safe command would be taken for the answer)
     ctrl = StanceController(context=ctx, parameter_overrides=[
-        Parameter("watchdog_timeout", value=0.05)])
+        Parameter("watchdog_timeout", value=0.5)])
     probe = Probe(ctx)
     ex = EventsExecutor(context=ctx)
     ex.add_node(ctrl)
@@ -365,7 +367,7 @@ def test_controller_answers_reordered_samples_by_their_stamps(controller):
     """A leg state stamped before the newest one is answered as what its stamp makes it:
     in the stance (after the touchdown) by the law at its own stance time, before the
     touchdown as flight.  Only an event of an earlier stance is dropped."""
-    ctrl, send, _ = controller
+    ctrl, send, ex = controller
     in_stance(send)
     law = MDSLIP(P.k, P.c).stance_law(TD)
     x = PolarState(0.99, 0.2, -0.5, -1.1)
@@ -377,7 +379,8 @@ def test_controller_answers_reordered_samples_by_their_stamps(controller):
     assert (command(ans).tau, command(ans).dr_act) == (0.0, 0.0)
     assert command(ans).theta == pytest.approx(ctrl.theta_td)
     send(topics.TOUCHDOWN, leg(TD, 900_000), answers=0)  # an older touchdown: dropped
-    assert ctrl.diag.counts["bad_input"] == 1 and ctrl.t0_ns == 1_000_000
+    assert spin_until(ex, lambda: ctrl.diag.counts["bad_input"] == 1, 60)
+    assert ctrl.t0_ns == 1_000_000
 
 
 def test_late_touchdown_still_starts_its_stance(controller):
