@@ -101,7 +101,8 @@ def _qos(depth: int, reliable: bool = True, latched: bool = False) -> QoSProfile
 
 STATE_QOS = _qos(50)             #: state and events: reliable so lockstep never loses a tick
 COMMAND_QOS = _qos(50)           #: commands and plans: reliable
-LATCHED_QOS = _qos(1, latched=True)  #: terrain profile and static markers
+#: terrain profile, static markers, e-stop, plans (a controller that starts late gets the plan)
+LATCHED_QOS = _qos(1, latched=True)
 MARKER_QOS = _qos(5, reliable=False)  #: moving markers, best effort
 DIAGNOSTICS_QOS = _qos(50)
 CLOCK_QOS = _qos(1, reliable=False)  #: what rclpy's TimeSource subscribes with
@@ -110,7 +111,7 @@ QOS = {
     ODOM: STATE_QOS, LEG_STATE: STATE_QOS, CONTACT: STATE_QOS, TOUCHDOWN: STATE_QOS,
     LIFTOFF: STATE_QOS, APEX: STATE_QOS, LEG_COMMAND: COMMAND_QOS, ESTOP: LATCHED_QOS,
     LEG_ACTUATOR_COMMANDS: COMMAND_QOS, HIP_POSITION_COMMANDS: COMMAND_QOS,
-    HIP_EFFORT_COMMANDS: COMMAND_QOS, PLAN: COMMAND_QOS, PREDICTED_APEX: STATE_QOS,
+    HIP_EFFORT_COMMANDS: COMMAND_QOS, PLAN: LATCHED_QOS, PREDICTED_APEX: STATE_QOS,
     TARGET_APEX: COMMAND_QOS, TERRAIN_PROFILE: LATCHED_QOS, TERRAIN_MARKERS: LATCHED_QOS,
     HOPPER_MARKERS: MARKER_QOS, DIAGNOSTICS: DIAGNOSTICS_QOS, CLOCK: CLOCK_QOS,
 }

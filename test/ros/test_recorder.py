@@ -409,3 +409,43 @@ def test_reindex_a_bag_whose_recorder_was_killed(tmp_path, storage):
 def test_reindex_refuses_what_is_not_a_bag(tmp_path):
     assert bag.main(["reindex", str(tmp_path)]) == 1
     assert bag.main([]) == 2
+
+
+def test_main_job_bag_reads_with_independent_readers(tmp_path):
+    """The main job (``stack`` as ``./dev demo`` runs it, reduced to 3 strides) records a
+    bag; an MCAP reader (the ``mcap`` package) walks every record, and every message of
+    every topic deserializes with rosbags' typestore and with rclpy's deserialize_message
+    (the bytes are canonical CDR: no "CDR message size mismatch"); ``read_bag`` reads the
+    whole bag, with the same count per topic."""
+    import importlib
+    import subprocess
+
+    from mcap.reader import make_reader
+    from rclpy.serialization import deserialize_message
+    from ros_procs import executable
+
+    out = tmp_path / "job"
+    run = subprocess.run([str(executable("stack")), "--terrain", "3", "--target-z", "1.5",
+                          "--target-ydot", "6.89", "--strides", "3", "--out", str(out)],
+                         capture_output=True, text=True, timeout=900)
+    assert run.returncode == 0, run.stdout + run.stderr
+    (mcap_file,) = (out / "bag").glob("*.mcap")
+    store = bag.jazzy_typestore()
+    counts, failures = {}, []
+    with mcap_file.open("rb") as f:
+        for schema, channel, message in make_reader(f).iter_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            pkg, _, name = schema.name.split("/")
+            cls = getattr(importlib.import_module(f"{pkg}.msg"), name)
+            try:
+                store.deserialize_cdr(message.data, schema.name)
+                deserialize_message(message.data, cls)
+            except Exception as e:  # noqa: BLE001 - collect every failure with its topic
+                failures.append((channel.topic, repr(e)))
+    assert not failures, failures[:5]
+    assert counts["/hopper/leg_command"] > 1000 and counts["/hopper/joint_states"] > 1000
+    msgs = bag.read_bag(out / "bag")
+    got = {}
+    for m in msgs:
+        got[m.topic] = got.get(m.topic, 0) + 1
+    assert got == counts

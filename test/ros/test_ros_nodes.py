@@ -351,13 +351,13 @@ def _bad_leg_messages():
 
 @pytest.mark.parametrize("case", ["nan", "inf", "wrong_length", "unknown_joint"])
 def test_controller_bad_leg_state_gives_safe_command(controller, case):
-    """Rejected leg state in stance: tau = 0, dr_act held at its touchdown value."""
+    """Rejected leg state in stance: tau = 0, dr_act held where it is (the last command)."""
     ctrl, send, _ = controller
-    dr_td = in_stance(send)
+    dr_now = in_stance(send)
     bad, good = _bad_leg_messages()
     (ans,) = send(topics.LEG_STATE, bad[case])
     cmd = command(ans)
-    assert (cmd.tau, cmd.dr_act) == (0.0, pytest.approx(dr_td, abs=1e-12))
+    assert (cmd.tau, cmd.dr_act) == (0.0, pytest.approx(dr_now, abs=1e-12))
     assert ctrl.diag.counts["bad_input"] == 1
     (ans,) = send(topics.LEG_STATE, good)  # still alive and back to the law
     assert command(ans).tau != 0.0
@@ -430,12 +430,12 @@ def test_controller_bad_plan_keeps_previous(controller):
 def test_controller_watchdog(controller):
     """No leg state for longer than watchdog_timeout in stance: one safe command."""
     ctrl, send, ex = controller
-    dr_td = in_stance(send)
+    dr_now = in_stance(send)
     n = len(ctrl.sent)
     assert spin_until(ex, lambda: ctrl.diag.counts["watchdog"] >= 1, 60), "watchdog never tripped"
     assert ctrl.diag.counts["watchdog"] == 1 and len(ctrl.sent) == n + 1
     cmd = ctrl.sent[-1]
-    assert (cmd.tau, cmd.dr_act) == (0.0, pytest.approx(dr_td, abs=1e-12))
+    assert (cmd.tau, cmd.dr_act) == (0.0, pytest.approx(dr_now, abs=1e-12))
 
 
 # -- bad input: the simulator -----------------------------------------------------------------
@@ -644,3 +644,25 @@ def test_stack_main_job_writes_outputs(tmp_path):
     except ImportError:
         return
     assert (out / "bag" / "metadata.yaml").exists()
+
+
+def test_a_controller_started_after_the_first_plan_still_gets_it(ctx):
+    """Plans are latched (TRANSIENT_LOCAL): a plan published before the controller exists
+    reaches it when it starts (the first plan used to miss a late controller)."""
+    from rclpy.node import Node
+    planner = Node("early_planner", context=ctx)
+    pub = planner.create_publisher(topics.TYPES[topics.PLAN], topics.PLAN,
+                                   topics.qos(topics.PLAN))
+    plan = cv.plan_msg("MDSLIP", 0.31, {"C0": 0.05, "C1": 0.0}, 5_000, P)
+    pub.publish(plan)
+    ctrl = StanceController(context=ctx)
+    ex = EventsExecutor(context=ctx)
+    ex.add_node(planner)
+    ex.add_node(ctrl)
+    try:
+        assert spin_until(ex, lambda: ctrl.theta_td == pytest.approx(0.31), 60)
+        assert ctrl.controls == cv.plan_from_msg(plan, "MDSLIP", P)[1]
+    finally:
+        ex.shutdown()
+        ctrl.destroy_node()
+        planner.destroy_node()
