@@ -12,11 +12,18 @@ Two kinds of status, both on the absolute ``/diagnostics`` topic:
   own health values.  A node that stops (crash, hang) stops its heartbeat, so a monitor
   (``rqt_runtime_monitor``, ``diagnostic_aggregator``, :func:`stale`) shows it as stale.
 
+Repeated rejections are **throttled** (a flood of bad input must not cost a log line and a
+diagnostic per message): the first ``bad_input`` per topic in a ``period`` is logged and
+published at once; the next ones in that period are only counted, and the next report (or
+the heartbeat) says how many were rejected meanwhile (``suppressed``).  ``counts`` always
+counts every one, so the heartbeat's ``count/bad_input`` is exact.
+
 Stamps: ``stamp()`` (default: the node's ROS clock) gives the header stamp, so every
 status is stamped in the graph's one time base (see docs/ros.md, "Time").
 """
 from __future__ import annotations
 
+import time
 from collections import Counter
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -54,6 +61,9 @@ class Diagnostics:
         self.pub = node.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                          topics.qos(topics.DIAGNOSTICS))
         self.counts: Counter = Counter()
+        self.period = period
+        self.suppressed: Counter = Counter()  # topic -> bad inputs not reported yet
+        self.last_bad: dict = {}              # topic -> steady time of its last report
         self.worst = OK            # worst level reported since the last heartbeat
         self.last_message = ""
         self.beats = 0
@@ -89,14 +99,33 @@ class Diagnostics:
             values=[KeyValue(key=k, value=str(v)) for k, v in values.items()]))
 
     def bad_input(self, topic: str, error: Exception, action: str):
-        """A rejected message: log + WARN naming the topic, the reason and the safe action."""
-        self.report("bad_input", WARN, f"rejected message on {topic}: {error}; {action}",
-                    topic=topic, reason=str(error), action=action)
+        """A rejected message: log + WARN naming the topic, the reason and the safe action;
+        throttled per topic to one report per ``period`` (the others are counted)."""
+        now = time.monotonic()
+        if now - self.last_bad.get(topic, -1e300) < self.period:
+            self.counts["bad_input"] += 1
+            self.suppressed[topic] += 1
+            self.worst = max(self.worst, WARN)
+            return
+        self.last_bad[topic] = now
+        n = self.suppressed.pop(topic, 0)
+        more = f" ({n} more rejected on {topic} in the last {self.period:g} s)" if n else ""
+        self.report("bad_input", WARN, f"rejected message on {topic}: {error}; {action}{more}",
+                    topic=topic, reason=str(error), action=action, suppressed=n)
+
+    def _flush_suppressed(self):
+        """One summary per topic with rejections not reported yet (at the heartbeat)."""
+        for topic, n in sorted(self.suppressed.items()):
+            self.counts["bad_input"] -= 1  # the summary is no new rejection
+            self.report("bad_input", WARN, f"{n} more rejected messages on {topic} in the last "
+                        f"{self.period:g} s", topic=topic, suppressed=n)
+        self.suppressed.clear()
 
     def heartbeat(self):
         """The periodic ``<node>: status`` (steady clock)."""
         if self.closed:
             return
+        self._flush_suppressed()
         state = self.state()
         level, message = self.worst, self.last_message or "ok"
         if state != "active":

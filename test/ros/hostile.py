@@ -273,11 +273,20 @@ class Capture:
 @dataclass
 class Result:
     """What one message caused: the answers on the node's answer topics, the diagnostic
-    statuses (heartbeats excluded), and the non-finite fields of every output."""
+    statuses (heartbeats excluded), the non-finite fields of every output, and whether the
+    rejection was counted but throttled (a repeated ``bad_input`` within one period: it is
+    reported with the next report or heartbeat, see mdslip_ros.diagnostics)."""
 
     answers: list
     diagnostics: list
     non_finite: list
+    throttled: bool = False
+
+
+def suppressed(node) -> int:
+    """Rejections ``node`` counted but has not reported yet (throttled)."""
+    diag = getattr(node, "diag", None)
+    return sum(diag.suppressed.values()) if diag is not None else 0
 
 
 @dataclass
@@ -323,7 +332,7 @@ class Harness:
         st_ = self.stats
         st_.messages[key] += 1
         st_.bad[key] += bad
-        start = len(self.capture.outputs)
+        start, held = len(self.capture.outputs), suppressed(node)
         try:
             self.callback(node, topic)(msg)
             if after is not None:
@@ -340,7 +349,7 @@ class Harness:
         st_.answers[key] += bool(answers)
         st_.diagnostics[key] += bool(diags)
         st_.non_finite[key] += bool(bad_fields)
-        return Result(answers, diags, bad_fields)
+        return Result(answers, diags, bad_fields, suppressed(node) > held)
 
     def check(self, node, target: Target, msg) -> Result:
         """:meth:`send`, then the property: finite outputs; a bad message gets a diagnostic
@@ -348,8 +357,8 @@ class Harness:
         bad = target.bad(node, msg)
         res = self.send(node, target.topic, msg, target.answers, bad, target.after)
         problems = list(res.non_finite and [f"non-finite outputs {res.non_finite}"])
-        if bad and not res.diagnostics:
-            problems.append("bad message without a diagnostic")
+        if bad and not (res.diagnostics or res.throttled):
+            problems.append("bad message without a diagnostic (or a throttled count)")
         if bad and res.answers and target.safe:
             if target.safe(node, res.answers):
                 self.stats.safe_answers[f"{node.get_name()}:{target.topic}"] += 1

@@ -139,7 +139,7 @@ def test_fuzz_finds_are_handled(ctx, case):
     with capture.installed(), hostile.fleet(ctx, (name,)) as nodes:
         res = hostile.Harness(capture).check(nodes[name], target, msg)
     if name != "trail":
-        assert res.diagnostics
+        assert res.diagnostics  # the first rejection on a topic is reported at once
         assert all(s.name.endswith("/bad_input") for s in res.diagnostics), res.diagnostics
 
 
@@ -177,6 +177,9 @@ def test_hostile_leg_states_through_dds_get_an_answer_or_a_diagnostic(ctx, capfd
         return (sum(o.topic == "/" + topics.LEG_COMMAND for o in out),
                 sum(s.name == "stance_controller/bad_input" for o in out
                     if isinstance(o.msg, DiagnosticArray) for s in o.msg.status))
+
+    def taken():  # every message the controller took: published something or counted
+        return published(), ctrl.samples, hostile.suppressed(ctrl)
     try:
         assert spin_until(ex, lambda: peer.pub.get_subscription_count() > 0
                           and ctrl.pub.get_subscription_count() > 0, 60), "never matched"
@@ -184,15 +187,17 @@ def test_hostile_leg_states_through_dds_get_an_answer_or_a_diagnostic(ctx, capfd
         @settings(FUZZ, max_examples=30)
         @given(hostile.raw_joint_states(topics.STATE_JOINTS, current=hostile._newer(ctrl)))
         def one_message(data):
-            before = published()
+            before, held = published(), taken()
             with capture.installed():
                 peer.pub.publish(data)
-                assert spin_until(ex, lambda: published() != before and published() == (
+                assert spin_until(ex, lambda: taken() != held and published() == (
                     len(peer.commands), len(peer.reports)), 30), \
                     f"published {published()}, received {len(peer.commands)}, " \
                     f"{len(peer.reports)} for {data!r}"
             commands, reports = (a - b for a, b in zip(published(), before, strict=True))
-            assert reports or not hostile._leg_bad(ctrl, data), f"no diagnostic for {data!r}"
+            throttled = hostile.suppressed(ctrl) > held[2]
+            assert reports or throttled or not hostile._leg_bad(ctrl, data), \
+                f"no diagnostic for {data!r}"
             assert not any(hostile.non_finite(c) for c in peer.commands)
             if reports and commands:  # a rejected sample answered: the safe command
                 assert hostile.commands_safe(ctrl, peer.commands[-commands:])

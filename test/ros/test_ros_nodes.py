@@ -666,3 +666,48 @@ def test_a_controller_started_after_the_first_plan_still_gets_it(ctx):
         ex.shutdown()
         ctrl.destroy_node()
         planner.destroy_node()
+
+
+def test_a_bad_input_flood_is_throttled_and_every_sample_answered(ctx, capfd):
+    """Every other leg state of a 400-sample burst is bad (NaN): each of the 400 gets its
+    answer (the bad ones the safe command), every rejection is counted, but within one
+    diagnostic period only the first is logged and published; the heartbeat then reports
+    the rest in one summary (counts, not one line per message)."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    ctrl = StanceController(context=ctx, parameter_overrides=[
+        Parameter("diagnostic_period", value=60.0), Parameter("watchdog_timeout", value=60.0)])
+    probe = Probe(ctx)
+    reports = []
+    probe.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, lambda m: reports.extend(
+        s for s in m.status if s.name == "stance_controller/bad_input"),
+        topics.qos(topics.DIAGNOSTICS))
+    ex = EventsExecutor(context=ctx)
+    ex.add_node(ctrl)
+    ex.add_node(probe)
+    n = 400
+    try:
+        assert spin_until(ex, lambda: probe.pubs[topics.LEG_STATE].get_subscription_count()
+                          and ctrl.pub.get_subscription_count()
+                          and ctrl.diag.pub.get_subscription_count(), 60)
+        for i in range(n):
+            msg = leg(PolarState(1.0, 0.2, -0.5, -1.1), (i + 1) * 1_000_000)
+            if i % 2:
+                msg.velocity = [math.nan, 1.0]
+            probe.pubs[topics.LEG_STATE].publish(msg)
+            if i % 20 == 19:  # bursts within the topics' history depth (50)
+                assert spin_until(ex, lambda: len(probe.got) > i, 60), len(probe.got)
+        assert spin_until(ex, lambda: len(probe.got) >= n and reports, 120), len(probe.got)
+        assert len(probe.got) == n  # every sample answered
+        assert ctrl.diag.counts["bad_input"] == n // 2
+        assert len(reports) == 1 and sum(ctrl.diag.suppressed.values()) == n // 2 - 1
+        ctrl.diag.heartbeat()  # the period's end: one summary with the count
+        assert spin_until(ex, lambda: len(reports) == 2, 60)
+    finally:
+        ex.shutdown()
+        ctrl.destroy_node()
+        probe.destroy_node()
+    values = {v.key: v.value for v in reports[1].values}
+    assert values["suppressed"] == str(n // 2 - 1)
+    bad = [command(m) for m in probe.got[1::2]]
+    assert all(c.tau == 0.0 for c in bad)
+    assert capfd.readouterr().err.count("bad_input: rejected message") == 1
