@@ -8,10 +8,13 @@
 #   hip_position_controller/commands    -> hip_position_controller  -> hip/position
 #   hip_effort_controller/commands      -> hip_effort_controller    -> hip/effort
 #
-# hip_mode (stance_controller parameter) says which hip stream(s) are sent:
-# position_and_effort (both; the hardware uses position in flight, effort in stance),
-# effort (torque only), position (SLIP only).  Load only the matching hip controller(s).
-controller_manager:
+# command_guard publishes these streams (the stance_controller's stamped hopper/leg_command,
+# forwarded; the safe command when the controller falls silent).  hip_mode (guard) says which
+# hip stream(s) are sent: position_and_effort (both; the hardware uses position in flight,
+# effort in stance) or position (SLIP only).  Load only the matching hip controller(s).
+# Keys use the wildcard form /**/<node> so that the file applies in any namespace
+# (ros2_control's controller_manager and controllers run under <ns>/ with -r __ns:=/<ns>).
+/**/controller_manager:
   ros__parameters:
     update_rate: 1000  # Hz, the control_rate
 
@@ -24,22 +27,22 @@ controller_manager:
     hip_effort_controller:
       type: forward_command_controller/ForwardCommandController
 
-joint_state_broadcaster:
+/**/joint_state_broadcaster:
   ros__parameters:
     joints: [leg, hip]
     interfaces: [position, velocity, effort]
 
-leg_actuator_controller:
+/**/leg_actuator_controller:
   ros__parameters:
     joints: [leg_actuator]
     interface_name: position
 
-hip_position_controller:
+/**/hip_position_controller:
   ros__parameters:
     joints: [hip]
     interface_name: position
 
-hip_effort_controller:
+/**/hip_effort_controller:
   ros__parameters:
     joints: [hip]
     interface_name: effort

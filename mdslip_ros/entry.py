@@ -1,6 +1,7 @@
 """The shared ``main()`` body of the node executables (ros2 demo_nodes_py style)."""
 from __future__ import annotations
 
+import signal
 import sys
 
 import rclpy
@@ -8,22 +9,30 @@ from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
+from rclpy.signals import SignalHandlerOptions
 
 from . import paramfile
 
 
 def run(node_cls, args=None) -> int:
-    """Create ``node_cls()``, spin it on an EventsExecutor until Ctrl-C / SIGTERM (rclpy
-    shuts the context down) or, if the node has a ``finished`` future (the simulator's
-    ``max_strides``), until that completes.  Returns the exit status (1 if the node could
-    not be created)."""
+    """Create ``node_cls()``, spin it on an EventsExecutor until Ctrl-C / SIGTERM or, if the
+    node has a ``finished`` future (the simulator's ``max_strides``), until that completes.
+    Returns the exit status (1 if the node could not be created).
+
+    SIGINT and SIGTERM only set a flag (rclpy's own handlers are off): the loop ends, the
+    node is destroyed while its context is valid, then rclpy shuts down.  (rclpy's handler
+    raised KeyboardInterrupt inside whatever callback ran, which the executor logged as a
+    FATAL "Exception in callback" and then "publisher's context is invalid".)"""
     if not paramfile.args_ok(node_cls.__name__, sys.argv if args is None else args):
         return 1
     try:
-        rclpy.init(args=args)
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except RCLError as e:  # ROS arguments rcl refuses
         print(f"{node_cls.__name__}: {e}", file=sys.stderr)
         return 1
+    stop = []
+    previous = {sig: signal.signal(sig, lambda signum, frame: stop.append(signum))
+                for sig in (signal.SIGINT, signal.SIGTERM)}
     node, status = None, 0
     from rclpy.parameter import Parameter
     overrides = [Parameter(k, value=v) for k, v in paramfile.cli_parameters(
@@ -37,8 +46,8 @@ def run(node_cls, args=None) -> int:
         executor = EventsExecutor()
         executor.add_node(node)
         finished = getattr(node, "finished", None)
-        # short spins so that the SIGINT/SIGTERM shutdown of the context is seen
-        while rclpy.ok() and not (finished is not None and finished.done()):
+        # short spins so that a SIGINT/SIGTERM is seen within 0.1 s
+        while rclpy.ok() and not stop and not (finished is not None and finished.done()):
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -46,4 +55,6 @@ def run(node_cls, args=None) -> int:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     return status

@@ -199,7 +199,10 @@ def main(args=None) -> int:
     node = None
     code = 0
     try:
-        node = RecorderNode()
+        from rclpy.parameter import Parameter
+        node = RecorderNode(parameter_overrides=[  # -p after --params-file wins
+            Parameter(k, value=v) for k, v in paramfile.cli_parameters(
+                sys.argv if args is None else args).items()])
         executor = EventsExecutor()  # far cheaper per message than a wait-set executor
         executor.add_node(node)
         while not stop.is_set() and rclpy.ok():

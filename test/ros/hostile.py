@@ -321,8 +321,9 @@ class Harness:
     def callback(self, node, topic: str):
         """The callback of ``node``'s subscription on ``topic`` (relative name)."""
         name = node.resolve_topic_name(topic)
-        (sub,) = [s for s in node.subscriptions if s.topic_name == name]
-        return sub.callback
+        subs = [s for s in node.subscriptions if s.topic_name == name]
+        assert len({s.callback for s in subs}) == 1, f"{name}: several callbacks"
+        return subs[0].callback  # e-stop: a latched and a volatile subscription, one callback
 
     def send(self, node, topic: str, msg, answer_topics=(), bad: bool = False,
              after=None) -> Result:

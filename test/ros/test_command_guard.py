@@ -12,6 +12,7 @@ import pytest
 rclpy = pytest.importorskip("rclpy")
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from rclpy.clock import Clock, ClockType  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
@@ -22,6 +23,7 @@ from std_msgs.msg import Bool, Float64MultiArray  # noqa: E402
 from mdslip_ros import conversions as cv  # noqa: E402
 from mdslip_ros import topics  # noqa: E402
 from mdslip_ros.command_guard_node import CommandGuard  # noqa: E402
+from mdslip_ros.diagnostics import ERROR  # noqa: E402
 from mdslip_ros.stance_controller_node import StanceController  # noqa: E402
 
 WAIT = 120.0  # generous: a condition deadline, never a measured duration
@@ -44,6 +46,11 @@ class HoldingDriver(Node):
         self.pubs = {t: self.create_publisher(JointState, t, topics.qos(t))
                      for t in (topics.LEG_STATE, topics.TOUCHDOWN, topics.LIFTOFF)}
         self.estop = self.create_publisher(Bool, topics.ESTOP, topics.volatile(topics.ESTOP))
+        self.reports = []  # (status name, level, message) of /diagnostics events
+        self.create_subscription(
+            DiagnosticArray, topics.DIAGNOSTICS, lambda m: self.reports.extend(
+                (st.name, st.level, st.message) for st in m.status),
+            topics.qos(topics.DIAGNOSTICS))
         self.ns, self.dt_ns, self.theta = 10**9, int(1e9 / rate), 0.45
         self.in_stance = False
         self.create_timer(1.0 / rate, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -116,7 +123,9 @@ def test_guard_takes_over_when_the_controller_is_sigkilled(tmp_path):
         assert abs(held[topics.HIP_POSITION_COMMANDS] - driver.theta) < 0.2
         assert held[topics.HIP_POSITION_COMMANDS] < 0.45  # not the touchdown angle
         assert guard.alive()
-        assert "command_timeout" in guard.output()
+        assert spin_until(ex, lambda: any(  # the take-over is reported, as an ERROR
+            n == "command_guard/command_timeout" and lvl == ERROR
+            for n, lvl, _ in driver.reports), WAIT), driver.reports
         ex.shutdown()
         driver.destroy_node()
 

@@ -269,6 +269,8 @@ def test_urdf_and_controllers_match_the_command_streams():
     state_ifaces = {(j.get("name"), c.get("name")) for j in rc.findall("joint")
                     for c in j.findall("state_interface")}
     cfg = yaml.safe_load((REPO / "config" / "controllers.yaml").read_text())
+    assert all(k.startswith("/**/") for k in cfg), list(cfg)  # any namespace
+    cfg = {k.removeprefix("/**/"): v for k, v in cfg.items()}
     manager = cfg["controller_manager"]["ros__parameters"]
     claimed = set()
     for stream in topics.CONTROLLER_COMMANDS:

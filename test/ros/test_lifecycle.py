@@ -187,3 +187,23 @@ def test_invalid_transition_answers_false_and_the_node_lives_on(tmp_path, label,
             assert proc.stop() == 0, proc.output()
             probe.destroy_node()
     assert "not available in state 'active'" in proc.output()
+
+
+@pytest.mark.parametrize("exe", ["stance_controller", "command_guard", "simulator"])
+def test_sigint_shuts_down_cleanly(tmp_path, exe):
+    """Ctrl-C on a running node executable: exit status 0, no FATAL line, no "context is
+    invalid" (rclpy's handler used to raise KeyboardInterrupt inside a timer callback)."""
+    with ros_context() as (ctx, executor):
+        probe = Node("sigint_probe", context=ctx)
+        executor.add_node(probe)
+        proc = Proc([executable(exe)], tmp_path / "log")
+        try:
+            assert state(executor, probe, exe) == "active", proc.output()
+            # a few heartbeat-free spins: timers (watchdog, guard check, lockstep) are running
+            spin_until(executor, lambda: False, 0.5)
+        finally:
+            code = proc.stop()
+            probe.destroy_node()
+    out = proc.output()
+    assert code == 0, out
+    assert "FATAL" not in out and "context is invalid" not in out, out

@@ -695,7 +695,7 @@ def test_a_bad_input_flood_is_throttled_and_every_sample_answered(ctx, capfd):
                 msg.velocity = [math.nan, 1.0]
             probe.pubs[topics.LEG_STATE].publish(msg)
             if i % 20 == 19:  # bursts within the topics' history depth (50)
-                assert spin_until(ex, lambda: len(probe.got) > i, 60), len(probe.got)
+                assert spin_until(ex, lambda i=i: len(probe.got) > i, 60), len(probe.got)
         assert spin_until(ex, lambda: len(probe.got) >= n and reports, 120), len(probe.got)
         assert len(probe.got) == n  # every sample answered
         assert ctrl.diag.counts["bad_input"] == n // 2
