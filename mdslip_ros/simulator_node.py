@@ -135,6 +135,8 @@ class Simulator(ManagedNode):
         self._make_subscriptions()
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.timer(0.01, self._watch, self.steady)
+        self.clock_shared = False
+        self.timer(cfg["diagnostic_period"], self._check_clock, self.steady)
         if cfg["real_time_factor"] > 0.0:
             self.rt_origin, self.rt_reported = None, -math.inf
             period = 1.0 / (cfg["control_rate"] * cfg["real_time_factor"])
@@ -160,6 +162,21 @@ class Simulator(ManagedNode):
                 "phase": self.plant.phase.name.lower(), "strides": max(len(self.apexes) - 1, 0),
                 "falls": self.falls, "estop": self.estop, "command_timed_out": self.timed_out,
                 "mode": "lockstep" if self.lockstep else "real_time"}
+
+    def _check_clock(self):
+        """One /clock per time base: a second publisher on ours (two namespaced hoppers
+        without ``-r /clock:=/<ns>/clock``) makes sim time jump back and forth: ``clock``
+        ERROR naming the topic and the count, OK once it is gone."""
+        name = self.pubs[topics.CLOCK].topic_name
+        others = self.count_publishers(name) - 1
+        if (others > 0) != self.clock_shared:
+            self.clock_shared = others > 0
+            if others > 0:
+                self.diag.report("clock", ERROR, f"{others} other publisher(s) on {name}: sim "
+                                 "time is not one time base; give each hopper its own clock "
+                                 f"(-r /clock:=/<ns>/clock)", topic=name, publishers=others + 1)
+            else:
+                self.diag.report("clock", OK, f"this simulator is the only publisher on {name}")
 
     def diagnostics_stamp(self):
         return cv.to_stamp(self.now_ns() if self.plant is not None else 0)

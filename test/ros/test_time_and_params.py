@@ -271,3 +271,27 @@ def test_launch_file_arguments_sim_time_and_lifecycle(monkeypatch):
                     assert not isinstance(v, lc), f"untyped launch argument {v} in {node}"
     used = {x.args[0] for x in _walk(entities) if isinstance(x, lc)}
     assert {"params_file", "bag", "use_sim_time", "namespace", "record"} <= used
+
+
+def test_a_second_clock_publisher_is_detected_and_reported(ctx):
+    """Two namespaced simulators started without their own ``<ns>/clock`` (plain ``ros2 run``
+    with ``-r __ns:=``) both publish /clock: each reports ``clock`` ERROR naming the topic and
+    the publisher count (sim time would step backwards)."""
+    from rclpy.experimental import EventsExecutor
+    from rclpy.parameter import Parameter
+    from ros_procs import spin_until
+
+    from mdslip_ros.simulator_node import Simulator
+    sims = [Simulator(context=ctx, namespace=ns, parameter_overrides=[
+        Parameter("diagnostic_period", value=0.1), Parameter("terrain_timeout", value=600.0)])
+        for ns in ("h1", "h2")]
+    ex = EventsExecutor(context=ctx)
+    for s in sims:
+        ex.add_node(s)
+    try:
+        assert spin_until(ex, lambda: all(s.clock_shared for s in sims), 60)
+        assert all(s.diag.counts["clock"] == 1 for s in sims)
+    finally:
+        ex.shutdown()
+        for s in sims:
+            s.destroy_node()
