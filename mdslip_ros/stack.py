@@ -389,6 +389,8 @@ def main(argv=None) -> int:
     if bag and os.path.exists(bag):
         print(f"stack: {bag} exists; choose another --out or remove it", file=sys.stderr)
         return 2
+    from .compile_notice import notice
+    notice("stack")  # a fresh checkout compiles the kernels first: say so, with progress
     context = rclpy.Context()
     try:
         rclpy.init(args=["stack", *argv], context=context)
