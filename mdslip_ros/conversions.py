@@ -54,8 +54,17 @@ si, core = to_si, to_dimensionless
 
 # time ----------------------------------------------------------------------------------
 def stamp_ns(t_core: float, p: RobotParams) -> int:
-    """Dimensionless time -> integer nanoseconds of SI time (the lockstep key)."""
-    return int(round(si(t_core, "time", p) * 1e9))
+    """Dimensionless time -> integer nanoseconds of SI time (the lockstep key).  The same
+    float product as ``si(t_core, "time", p)`` without its checks (a per-sample path; a
+    plant time is finite: the simulator checks its state every step)."""
+    return int(round(t_core * p.scales["time"] * 1e9))
+
+
+def core_time(seconds: float, p: RobotParams) -> float:
+    """SI seconds -> dimensionless time: ``core(seconds, "time", p)`` (the same division)
+    without its checks, for the per-sample paths (the argument is a difference of finite
+    stamps or clock readings)."""
+    return seconds / p.scales["time"]
 
 
 def to_stamp(ns: int) -> Time:

@@ -45,7 +45,9 @@ from .entry import run
 from .managed import ManagedNode
 from .params import JOINTS, ROBOT, Spec, joint_names, robot_params
 
-RT_MAX_TICKS = 1  #: ticks per real-time timer call (no catch-up bursts)
+#: ticks per real-time timer call at most: a timer call that comes late (a loaded machine)
+#: catches up a few ticks, so the mean rate is control_rate; never a long burst
+RT_MAX_TICKS = 4
 
 SPECS = ROBOT + JOINTS + (
     Spec("control_rate", 1000.0, "control (sample) rate [Hz]", 1.0, 1e6, read_only=True),
@@ -380,8 +382,8 @@ class Simulator(ManagedNode):
         now = time.monotonic()
         if self.rt_origin is None:
             self.rt_origin = (now, self.plant.t)
-        goal = self.rt_origin[1] + cv.core((now - self.rt_origin[0]) * self.cfg[
-            "real_time_factor"], "time", self.p)
+        goal = self.rt_origin[1] + cv.core_time((now - self.rt_origin[0]) * self.cfg[
+            "real_time_factor"], self.p)
         for _ in range(RT_MAX_TICKS):
             if self.done or self.plant.t >= goal:
                 break

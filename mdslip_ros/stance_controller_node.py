@@ -151,7 +151,7 @@ class StanceController(ManagedNode):
 
     def stance_command(self, ns: int, x) -> Command:
         """The stance law's (dr_act, tau) at the sample ``ns`` for leg state ``x``."""
-        t = cv.core((ns - self.t0_ns) * 1e-9, "time", self.p)
+        t = cv.core_time((ns - self.t0_ns) * 1e-9, self.p)
         dr, tau = self.law(t, (x.r, x.theta, x.rdot, x.thetadot))
         cmd = Command(float(dr), float(tau), x.theta)
         if not (math.isfinite(cmd.dr_act) and math.isfinite(cmd.tau)):

@@ -295,3 +295,35 @@ def test_a_second_clock_publisher_is_detected_and_reported(ctx):
         ex.shutdown()
         for s in sims:
             s.destroy_node()
+
+
+def test_real_time_tick_catches_up_a_late_timer_call_without_a_burst(ctx, monkeypatch):
+    """A real-time timer call that comes late (a loaded machine) advances the ticks the
+    wall clock asks for, up to RT_MAX_TICKS, so the mean rate stays control_rate (it used to
+    advance one tick per call: 450-750 samples/s at 1 kHz); a long lag never becomes a
+    burst (the lag is reported instead)."""
+    import time
+    import types
+
+    from rclpy.parameter import Parameter
+
+    from mdslip_ros import simulator_node
+    from mdslip_ros.simulator_node import Simulator
+    sim = Simulator(context=ctx, parameter_overrides=[
+        Parameter("real_time_factor", value=1.0), Parameter("terrain_timeout", value=0.0)])
+    now = time.monotonic()  # the wall clock the tick reads, frozen for the two calls
+    monkeypatch.setattr(simulator_node, "time", types.SimpleNamespace(monotonic=lambda: now))
+    try:
+        sim._start()
+        dt_s = 1.0 / sim.cfg["control_rate"]
+        tick = sim.tick
+        sim.rt_origin = (now - 2.5 * dt_s, sim.plant.t)  # 2.5 ticks behind
+        sim._real_time_tick()
+        assert sim.tick - tick == 3
+        tick = sim.tick
+        sim.rt_origin = (now - 100 * dt_s, sim.plant.t)  # far behind
+        sim._real_time_tick()
+        assert sim.tick - tick == simulator_node.RT_MAX_TICKS > 1
+        assert sim.diag.counts["real_time_lag"] == 1
+    finally:
+        sim.destroy_node()
