@@ -6,6 +6,7 @@ controller is SIGKILLed mid-stance and the driver's held values must become the 
 command (tau = 0, dr_act and hip angle held where they were).  Waits are on conditions.
 """
 import math
+import signal
 
 import pytest
 
@@ -23,7 +24,7 @@ from std_msgs.msg import Bool, Float64MultiArray  # noqa: E402
 from mdslip_ros import conversions as cv  # noqa: E402
 from mdslip_ros import topics  # noqa: E402
 from mdslip_ros.command_guard_node import CommandGuard  # noqa: E402
-from mdslip_ros.diagnostics import ERROR  # noqa: E402
+from mdslip_ros.diagnostics import ERROR, OK  # noqa: E402
 from mdslip_ros.stance_controller_node import StanceController  # noqa: E402
 
 WAIT = 120.0  # generous: a condition deadline, never a measured duration
@@ -65,15 +66,21 @@ class HoldingDriver(Node):
         msg.header.stamp = cv.to_stamp(ns)
         return msg
 
-    def touchdown(self):
-        self.in_stance = True
-        self.pubs[topics.TOUCHDOWN].publish(self.state(self.ns, self.theta, r=1.0))
+    def touchdown(self, late_ns=4_000_000):
+        """Enter stance now; the touchdown event, stamped with the true instant (the next
+        sample's stamp), is published ``late_ns`` (in stamps) after it, as a debounced
+        contact estimator would."""
+        self.in_stance, self.td = True, (self.ns + self.dt_ns, self.theta)
+        self.td_sent, self.late_ns = False, late_ns
 
     def _tick(self):
         self.ns += self.dt_ns
         if self.in_stance:  # the leg sweeps back slowly
             self.theta -= 0.002
         self.pubs[topics.LEG_STATE].publish(self.state(self.ns, self.theta))
+        if self.in_stance and not self.td_sent and self.ns >= self.td[0] + self.late_ns:
+            self.td_sent = True
+            self.pubs[topics.TOUCHDOWN].publish(self.state(self.td[0], self.td[1], r=1.0))
 
 
 def _spin(ctx, *nodes):
@@ -84,10 +91,13 @@ def _spin(ctx, *nodes):
     return ex
 
 
-def test_guard_takes_over_when_the_controller_is_sigkilled(tmp_path):
+@pytest.mark.parametrize("fault", ["sigkill", "hang"])
+def test_guard_takes_over_when_the_controller_is_sigkilled(tmp_path, fault):
     """Controller and guard in their own processes, the test's driver holding the last
-    stream values forever: after SIGKILL of the controller mid-stance, the driver holds the
-    safe command (hip effort 0, dr_act and hip position at their last values)."""
+    stream values forever: after SIGKILL of the controller mid-stance (or SIGSTOP: a hang),
+    the driver holds the safe command (hip effort 0, dr_act and hip position at their last
+    values).  A hung controller that comes back (SIGCONT) is forwarded again once its
+    answers are fresh (its backlog of stale answers is not)."""
     with processes() as procs, ros_context() as (ctx, _):
         driver = HoldingDriver(ctx)
         ex = _spin(ctx, driver)
@@ -101,14 +111,17 @@ def test_guard_takes_over_when_the_controller_is_sigkilled(tmp_path):
             ctrl.output(), guard.output())
         assert driver.held[topics.HIP_EFFORT_COMMANDS] == 0.0
         assert driver.held[topics.HIP_POSITION_COMMANDS] == pytest.approx(0.25)  # default
-        driver.touchdown()
-        # stance: the law's torque reaches the held effort stream
+        driver.touchdown()  # published 4 ms (in stamps; the next 5 ms sample) late
+        # stance: the law (started from the late touchdown) puts torque on the effort stream
         assert spin_until(ex, lambda: driver.held[topics.HIP_EFFORT_COMMANDS] != 0.0, WAIT), (
             ctrl.output(), guard.output())
         n = driver.received[topics.HIP_EFFORT_COMMANDS]
         assert spin_until(ex, lambda: driver.received[topics.HIP_EFFORT_COMMANDS] > n + 10,
                           WAIT)
-        ctrl.kill()
+        if fault == "sigkill":
+            ctrl.kill()
+        else:
+            ctrl.popen.send_signal(signal.SIGSTOP)
         before = dict(driver.held)
 
         def safe():
@@ -126,6 +139,13 @@ def test_guard_takes_over_when_the_controller_is_sigkilled(tmp_path):
         assert spin_until(ex, lambda: any(  # the take-over is reported, as an ERROR
             n == "command_guard/command_timeout" and lvl == ERROR
             for n, lvl, _ in driver.reports), WAIT), driver.reports
+        if fault == "hang":
+            ctrl.popen.send_signal(signal.SIGCONT)
+            assert spin_until(ex, lambda: any(  # forwarding again
+                n == "command_guard/command_timeout" and lvl == OK
+                for n, lvl, _ in driver.reports), WAIT), driver.reports
+            assert spin_until(ex, lambda: driver.held[topics.HIP_EFFORT_COMMANDS] != 0.0,
+                              WAIT), driver.held  # the law's torque again (still in stance)
         ex.shutdown()
         driver.destroy_node()
 
