@@ -27,7 +27,7 @@ setup(
         "dask": ["dask[distributed]>=2023.1"],
         "test": ["pytest>=7", "hypothesis>=6", "ruff>=0.4", "matplotlib>=3.7", "tqdm>=4.60",
                  "pyyaml", "dask[distributed]>=2023.1", "colcon-core", "colcon-ros",
-                 "colcon-python-setup-py"],
+                 "colcon-python-setup-py", "mcap"],  # mcap: an independent bag reader
     },
     zip_safe=True,
     maintainer="mdslip maintainers",
