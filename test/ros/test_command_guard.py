@@ -32,6 +32,14 @@ STREAMS = (topics.LEG_ACTUATOR_COMMANDS, topics.HIP_POSITION_COMMANDS,
            topics.HIP_EFFORT_COMMANDS)
 
 
+def leg_state(ns, theta, r=0.95, rdot=-1.0, thetadot=-2.0) -> JointState:
+    """The driver's leg state (SI) stamped ``ns``: a compressing leg sweeping back."""
+    msg = JointState(name=list(topics.STATE_JOINTS), position=[r, theta],
+                     velocity=[rdot, thetadot], effort=[100.0, 0.0])
+    msg.header.stamp = cv.to_stamp(ns)
+    return msg
+
+
 class HoldingDriver(Node):
     """A stock-ros2_control-like driver: ``held[stream]`` is the last value received (held
     forever, no timeout).  ``stance()`` makes it publish a stance: a touchdown, then leg
@@ -60,12 +68,6 @@ class HoldingDriver(Node):
         self.held[topic] = float(msg.data[0])
         self.received[topic] += 1
 
-    def state(self, ns, theta, r=0.95, rdot=-1.0, thetadot=-2.0):
-        msg = JointState(name=list(topics.STATE_JOINTS), position=[r, theta],
-                         velocity=[rdot, thetadot], effort=[100.0, 0.0])
-        msg.header.stamp = cv.to_stamp(ns)
-        return msg
-
     def touchdown(self, late_ns=4_000_000):
         """Enter stance now; the touchdown event, stamped with the true instant (the next
         sample's stamp), is published ``late_ns`` (in stamps) after it, as a debounced
@@ -77,10 +79,10 @@ class HoldingDriver(Node):
         self.ns += self.dt_ns
         if self.in_stance:  # the leg sweeps back slowly
             self.theta -= 0.002
-        self.pubs[topics.LEG_STATE].publish(self.state(self.ns, self.theta))
+        self.pubs[topics.LEG_STATE].publish(leg_state(self.ns, self.theta))
         if self.in_stance and not self.td_sent and self.ns >= self.td[0] + self.late_ns:
             self.td_sent = True
-            self.pubs[topics.TOUCHDOWN].publish(self.state(self.td[0], self.td[1], r=1.0))
+            self.pubs[topics.TOUCHDOWN].publish(leg_state(self.td[0], self.td[1], r=1.0))
 
 
 def _spin(ctx, *nodes):
@@ -190,3 +192,38 @@ def test_effort_only_hip_is_refused_at_configure(ctx):
     with pytest.raises(ValueError, match="hip_mode 'effort' is refused"):
         StanceController(context=ctx, parameter_overrides=[Parameter("hip_mode",
                                                                      value="effort")])
+
+
+def test_guard_takes_over_when_commands_lag_the_leg_states(ctx):
+    """Lost commands while the driver runs: the leg states' stamps move on past the newest
+    command's stamp by more than command_timeout, so the guard takes over although its
+    steady-clock timeout has not run out; a command older than that is not forwarded, a
+    fresh one resumes.  (Callbacks called directly: no timing involved.)"""
+    from rclpy.serialization import serialize_message
+    guard = CommandGuard(context=ctx, parameter_overrides=[
+        Parameter("command_timeout", value=30.0)])
+    try:
+        def command(ns, dr, theta, tau):
+            msg = JointState(name=list(topics.COMMAND_JOINTS), position=[dr, theta],
+                             effort=[0.0, tau])
+            msg.header.stamp = cv.to_stamp(ns)
+            return serialize_message(msg)
+
+        def state(ns, theta):
+            return serialize_message(leg_state(ns, theta))
+        s = 10**9
+        guard._on_command(command(1 * s, -0.02, 0.3, 5.0))
+        assert guard.held == (-0.02, 0.3, 5.0) and guard.guarding is None
+        guard._on_state(state(2 * s, 0.28))
+        guard._check()
+        assert guard.guarding is None  # 1 s behind: within command_timeout (30 s)
+        guard._on_state(state(32 * s, 0.27))
+        guard._check()
+        assert guard.guarding is not None and guard.held == (-0.02, 0.27, 0.0)
+        guard._on_command(command(1_500_000_000, -0.03, 0.3, 4.0))  # stale: not forwarded
+        assert guard.held == (-0.02, 0.27, 0.0)
+        guard._on_command(command(32 * s, -0.03, 0.27, 4.0))  # fresh: forwarding again
+        assert guard.guarding is None and guard.held == (-0.03, 0.27, 4.0)
+        assert guard.diag.counts["command_timeout"] == 2  # the take-over, then OK
+    finally:
+        guard.destroy_node()
