@@ -6,23 +6,18 @@ arrived; after an apex only when the planner's plan *and* the controller's
 answer to it (both stamped with the apex) have arrived.  A sample that gets no
 answer within ``lockstep_timeout`` wall seconds is advanced without it and reported
 on /diagnostics.  Real time (``real_time_factor > 0``): a steady-clock timer advances
-one tick per ``1/(control_rate*real_time_factor)`` s with the latest command (a lag
-behind the wall clock is reported, not caught up in bursts of stale commands).
-Events (touchdown, liftoff, apex) split a tick: the state at the event is published on
-the event topic and answered like a tick.
+the ticks due by ``1/(control_rate*real_time_factor)`` s each with the latest command (up
+to RT_MAX_TICKS per call; a longer lag is reported, not caught up in a burst).  Events
+(touchdown, liftoff, apex) split a tick and are answered like a tick.
 
-Safety, in both modes: a command is valid for ``command_timeout`` seconds of sim time
-after the sample it answers (its stamp); after that, and while the e-stop
-(``hopper/estop``) is pressed or the node is inactive, the *safe command* acts
-instead (tau = 0, dr_act held at its touchdown value, leg angle held).
+Safety: a command is valid for ``command_timeout`` s of sim time after the sample it
+answers (its stamp); after that, under the e-stop and while inactive the *safe command*
+acts (tau = 0, dr_act and the leg angle held where they are).  Inputs and outputs live in
+:mod:`mdslip_ros.simulator_io`.
 
-Time: the plant's time is the graph's time base.  It is published on ``/clock`` and
-stamps every message and diagnostic the simulator sends; the simulator itself paces
-and times out on the steady clock only, so it runs the same with ``use_sim_time``
-true or false.
-
-Real-robot effects (default ideal): stroke and torque limits, seeded Gaussian
-noise on the published leg state, and a control delay of whole samples.
+Time: the plant's time is the graph's time base (published on ``/clock``, stamping all
+the simulator sends); pacing and timeouts use the steady clock only.  Real-robot effects
+(default ideal): stroke and torque limits, seeded sensor noise, a control delay.
 """
 from __future__ import annotations
 
@@ -36,7 +31,7 @@ from rclpy.task import Future
 from std_srvs.srv import Trigger
 
 from mdslip_core.plant import Event, Limits, Phase, Plant, warm_up
-from mdslip_core.state import Apex, Command, PolarState
+from mdslip_core.state import Apex, Command
 
 from . import conversions as cv
 from . import topics
@@ -44,6 +39,7 @@ from .diagnostics import ERROR, OK, WARN
 from .entry import run
 from .managed import ManagedNode
 from .params import JOINTS, ROBOT, Spec, joint_names, robot_params
+from .simulator_io import SimulatorIO
 
 #: ticks per real-time timer call at most: a timer call that comes late (a loaded machine)
 #: catches up a few ticks, so the mean rate is control_rate; never a long burst
@@ -81,7 +77,7 @@ SPECS = ROBOT + JOINTS + (
 )
 
 
-class Simulator(ManagedNode):
+class Simulator(SimulatorIO, ManagedNode):
     """The simulator node; ``apexes`` (dimensionless Apex list) and ``falls`` record the run."""
 
     SPECS = SPECS
@@ -165,21 +161,6 @@ class Simulator(ManagedNode):
                 "falls": self.falls, "estop": self.estop, "command_timed_out": self.timed_out,
                 "mode": "lockstep" if self.lockstep else "real_time"}
 
-    def _check_clock(self):
-        """One /clock per time base: a second publisher on ours (two namespaced hoppers
-        without ``-r /clock:=/<ns>/clock``) makes sim time jump back and forth: ``clock``
-        ERROR naming the topic and the count, OK once it is gone."""
-        name = self.pubs[topics.CLOCK].topic_name
-        others = self.count_publishers(name) - 1
-        if (others > 0) != self.clock_shared:
-            self.clock_shared = others > 0
-            if others > 0:
-                self.diag.report("clock", ERROR, f"{others} other publisher(s) on {name}: sim "
-                                 "time is not one time base; give each hopper its own clock "
-                                 f"(-r /clock:=/<ns>/clock)", topic=name, publishers=others + 1)
-            else:
-                self.diag.report("clock", OK, f"this simulator is the only publisher on {name}")
-
     def diagnostics_stamp(self):
         return cv.to_stamp(self.now_ns() if self.plant is not None else 0)
 
@@ -221,66 +202,6 @@ class Simulator(ManagedNode):
     def initial_apex(self) -> Apex:
         return Apex(cv.core(self.cfg["initial_apex_z"], "length", self.p),
                     cv.core(self.cfg["initial_apex_xdot"], "velocity", self.p))
-
-    # -- inputs -----------------------------------------------------------------------------
-    def _on_terrain(self, msg):
-        try:
-            self.plant.terrain = cv.terrain_from_profile(msg, self.p)
-        except ValueError as e:
-            self.diag.bad_input(topics.TERRAIN_PROFILE, e, "terrain unchanged")
-            return
-        self.diag.report("terrain", OK, f"terrain profile received ({len(msg.poses)} samples)")
-        self.terrain_ok = True
-
-    def _on_estop(self, msg):
-        if bool(msg.data) == self.estop:
-            return
-        self.estop = bool(msg.data)
-        if self.estop:
-            self.diag.report("estop", ERROR, "e-stop pressed: the safe command acts until "
-                             "released", stamp_ns=self.now_ns())
-        else:
-            self.diag.report("estop", OK, "e-stop released", stamp_ns=self.now_ns())
-
-    def _on_command(self, raw):
-        try:
-            ns, cmd = cv.command_from_raw(raw, self.p, self.command_joints)
-        except ValueError as e:
-            ns, cmd = cv.stamp_of_raw(raw), self.safe_command()
-            self.diag.bad_input(topics.LEG_COMMAND, e, "safe command applied (tau = 0, "
-                                "dr_act held at its touchdown value)")
-        if not self.active:
-            return
-        if not self.lockstep:
-            if self.cfg["command_source"] == "leg_command" and ns >= self.cmd_ns:
-                self.cmd, self.cmd_ns = cmd, ns
-            return
-        if self.awaiting is None or ns != self.awaiting[0]:
-            self.diag.report("stale_command", WARN, f"command stamped {ns} ns does not answer "
-                             f"the current sample; ignored", log=False, stamp_ns=ns)
-            return
-        self.cmd, self.cmd_ns = cmd, ns
-        self.answer["command"] = True
-        self._maybe_advance()
-
-    def _on_stream(self, topic, msg):
-        """ros2_control mode: the latest value of each forward command stream."""
-        if not self.active:
-            return
-        s, st = self.p.scales, dict(self.streams)
-        try:
-            st[topic] = cv.stream_value_from_msg(msg, topic)
-            cmd = cv.check_command(Command(
-                st.get(topics.LEG_ACTUATOR_COMMANDS, 0.0) / s["length"],
-                st.get(topics.HIP_EFFORT_COMMANDS, 0.0) / s["torque"],
-                st.get(topics.HIP_POSITION_COMMANDS, self.cmd.theta)))
-        except ValueError as e:
-            self.streams.clear()
-            self.cmd = self.safe_command()
-            self.diag.bad_input(topic, e, "safe command applied")
-            return
-        self.streams, self.cmd = st, cmd
-        self.cmd_ns = self.now_ns()
 
     def _on_plan(self, msg):
         try:
@@ -469,88 +390,6 @@ class Simulator(ManagedNode):
                          f"{self.falls} falls", log=True)
         if not self.finished.done():
             self.finished.set_result(True)
-
-    # -- outputs -------------------------------------------------------------------------------
-    def _noisy(self, x: PolarState) -> PolarState:
-        sp, sv = self.cfg["noise_position_std"], self.cfg["noise_velocity_std"]
-        if sp == 0.0 and sv == 0.0:
-            return x
-        e = self.rng.standard_normal(4)
-        return PolarState(x.r + cv.core(sp * e[0], "length", self.p), x.theta + sp * e[1],
-                          x.rdot + cv.core(sv * e[2], "velocity", self.p),
-                          x.thetadot + cv.core(sv * e[3], "angular_velocity", self.p))
-
-    def _leg_bytes(self, x: PolarState, ns: int) -> bytes:
-        values = cv.leg_state_values(self._noisy(x), self.plant.leg_force(), self.plant.cmd.tau,
-                                     self.p)
-        return self.leg_writer.encode(ns, *values)
-
-    def _publish_sample(self, publish, data: bytes):
-        if self.lockstep:
-            self.last_sample = (publish, data)
-        publish(data)
-
-    def _publish_tick(self):
-        ns = self.now_ns()
-        if self.plant.t - self.t_state >= self.state_period:
-            self.t_state = self.plant.t
-            self._publish_state(ns)
-        if self.marker_period is not None and self.plant.t - self.t_marker >= self.marker_period:
-            self._publish_markers(ns)
-        if self.lockstep:
-            self._await()
-        self._publish_sample(self.leg_pub, self._leg_bytes(self.plant.leg_state(), ns))
-
-    def _publish_state(self, ns: int):
-        y, z, yd, zd = self.plant.body_state()
-        s = self.p.scales
-        L, V = s["length"], s["velocity"]
-        self.pubs[topics.CLOCK].publish(self.clock_writer.encode(ns))
-        self.pubs[topics.ODOM].publish(self.odom_writer.encode(ns, x=y * L, z=z * L,
-                                                               xdot=yd * V, zdot=zd * V))
-        self.pubs[topics.CONTACT].publish(cv.BOOL_BYTES[self.plant.phase == Phase.STANCE])
-
-    def _publish_event(self, topic: str, contact: bool):
-        ns = self.now_ns()
-        self.pubs[topics.CONTACT].publish(cv.BOOL_BYTES[contact])
-        if self.lockstep:
-            self._await()
-        self._publish_sample(self.pubs[topic].publish, self._leg_bytes(self.plant.event_state,
-                                                                         ns))
-
-    def _publish_apex(self):
-        apex = self.plant.apex
-        self.apexes.append(apex)
-        ns = self.now_ns()
-        n = self.cfg["max_strides"]
-        if n and len(self.apexes) > n:
-            self._finish(f"{n} strides done")
-            return
-        if self.lockstep:
-            self._await(need_plan=True)
-        self.last_sample = None  # the apex is answered by the planner, not re-asked
-        self.apex_ns = ns
-        self.pubs[topics.APEX].publish(cv.apex_msg(apex, ns, self.p))
-
-    def _publish_markers(self, ns: int):
-        self.t_marker = self.plant.t
-        y, z, _, _ = self.plant.body_state()
-        x = self.plant.leg_state()
-        L = self.p.scales["length"]
-        toe_y, toe_z = y + x.r * math.sin(x.theta), z - x.r * math.cos(x.theta)
-        self.pubs[topics.HOPPER_MARKERS].publish(self.marker_writer.encode(
-            ns, x=y * L, z=z * L, hx=y * L, hz=z * L, tx=toe_y * L, tz=toe_z * L))
-
-    def _count_saturation(self):
-        for i, flag in enumerate(self.plant.saturated):
-            self.sat_count[i] += int(flag)
-
-    def _report_saturation(self):
-        if any(self.sat_count):
-            self.diag.report("saturation", WARN, f"actuator saturation in the last stance: "
-                             f"dr_act {self.sat_count[0]} samples, tau {self.sat_count[1]} samples",
-                             dr_act_samples=self.sat_count[0], tau_samples=self.sat_count[1])
-        self.sat_count = [0, 0]
 
 
 def main(args=None) -> int:
