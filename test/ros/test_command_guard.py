@@ -105,7 +105,9 @@ def test_guard_takes_over_when_the_controller_is_sigkilled(tmp_path, fault):
         ex = _spin(ctx, driver)
         ctrl = Proc([executable("stance_controller"), "--ros-args", "-p", "use_sim_time:=false"],
                     tmp_path / "controller.log")
-        guard = Proc([executable("command_guard"), "--ros-args", "-p", "command_timeout:=0.05"],
+        # 0.5 s: no spurious take-over when a loaded machine delays the controller (the
+        # take-over after the fault is waited for, never timed)
+        guard = Proc([executable("command_guard"), "--ros-args", "-p", "command_timeout:=0.5"],
                      tmp_path / "guard.log")
         procs += [ctrl, guard]
         # flight: the guard forwards the controller's flight command (theta_td, no torque)
