@@ -246,3 +246,28 @@ def test_p_after_params_file_wins_over_the_shipped_config(tmp_path):
     assert got == {"real_time_factor": 1.0, "lockstep_timeout": 5.0, "autostart": False,
                    "command_timeout": 0.05,  # the file (after that -p) wins
                    "initial_apex_z": 1.5}     # the file's value, no -p
+
+
+def test_stack_p_after_params_file_wins(tmp_path):
+    """``stack --ros-args --params-file config/hopper.yaml -p lockstep_timeout:=7.0``: the
+    stack's nodes get the ``-p`` value over the file's node-specific one; the stack's own
+    options (here ``--rate`` as control_rate) still rank above both."""
+    from pathlib import Path
+
+    from mdslip_ros.stack import Stack
+    config = Path(__file__).resolve().parents[2] / "config" / "hopper.yaml"
+    argv = ["stack", "--ros-args", "--params-file", str(config), "-p",
+            "lockstep_timeout:=7.0", "-p", "control_rate:=250.0"]
+    ctx = rclpy.Context()
+    rclpy.init(args=argv, context=ctx)
+    try:
+        st = Stack({"simulator": {"control_rate": 500.0}}, model=None, context=ctx,
+                   cli=paramfile.cli_parameters(argv))
+        try:
+            cfg = st.simulator.cfg
+            assert cfg["lockstep_timeout"] == 7.0 and cfg["control_rate"] == 500.0
+            assert cfg["initial_apex_z"] == 1.5  # the file's value where nothing overrides it
+        finally:
+            st.close()
+    finally:
+        rclpy.shutdown(context=ctx)
