@@ -58,7 +58,7 @@ class SimulatorIO:
         except ValueError as e:
             ns, cmd = cv.stamp_of_raw(raw), self.safe_command()
             self.diag.bad_input(topics.LEG_COMMAND, e, "safe command applied (tau = 0, "
-                                "dr_act held at its touchdown value)")
+                                "dr_act and the leg angle held)")
         if not self.active:
             return
         if not self.lockstep:

@@ -1,7 +1,7 @@
 """Safety: command_timeout (lockstep and real time), the e-stop, the per-node heartbeat.
 
 A controller that stops answering in the middle of a stance must be replaced by the safe
-command (tau = 0, dr_act held at its touchdown value) within one ``command_timeout`` of
+command (tau = 0, dr_act held where it is) within one ``command_timeout`` of
 sim time after the last command; the e-stop puts the controller and the simulator in
 that safe state until it is released; every node's heartbeat goes out on a steady period,
 so a silent node shows as stale.  Checks are on stamps (sim time) and counts, never on
@@ -129,7 +129,7 @@ def test_dead_controller_mid_stance_gives_the_safe_command_within_one_timeout(ct
     stance = [s for s in after[:5] if in_stance(s)]
     assert stance, "the safe command did not start in stance"
     held = [dr_act_si(s, P) for s in stance]
-    assert max(held) - min(held) < 1e-9  # dr_act held (its touchdown value)
+    assert max(held) - min(held) < 1e-9  # dr_act held where it was
 
 
 def test_estop_mid_stance_holds_the_safe_state_until_released(ctx):
