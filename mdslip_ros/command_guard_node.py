@@ -21,9 +21,10 @@ controller and the streams:
   (OK).
 
 The take-over happens at most ``command_timeout`` after the last command arrived: the
-check runs every ``command_timeout / 10`` and fires one period early.  The guard holds no
-model and no maths; its own failure mode (it dies: the streams hold its last value) is
-the driver's to catch: docs/ros.md, "command_guard".
+check runs every ``command_timeout / 10`` and fires one period early.  With no subscriber
+on the streams (a lockstep simulation on ``hopper/leg_command``) nothing is guarded.
+The guard holds no model and no maths; its own failure mode (it dies: the streams hold
+its last value) is the driver's to catch: docs/ros.md, "command_guard".
 """
 from __future__ import annotations
 
@@ -168,6 +169,8 @@ class CommandGuard(ManagedNode):
         if self.estop:
             self.take_over("estop")
             return
+        if not any(p.get_subscription_count() for p in self.streams.values()):
+            return  # no driver on the streams (e.g. a lockstep simulation): nothing to guard
         age = time.monotonic() - self.last_rx
         if age + self.period > self.timeout:
             self.take_over(f"no command for {age:.3f} s")

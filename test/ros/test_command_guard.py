@@ -204,6 +204,12 @@ def test_guard_takes_over_when_commands_lag_the_leg_states(ctx):
     from rclpy.serialization import serialize_message
     guard = CommandGuard(context=ctx, parameter_overrides=[
         Parameter("command_timeout", value=30.0)])
+    driver = Node("lag_driver", context=ctx)  # a stream subscriber: someone to guard
+    for t in STREAMS[:2]:
+        driver.create_subscription(Float64MultiArray, t, lambda m: None, topics.qos(t))
+    ex = _spin(ctx, guard, driver)
+    assert spin_until(ex, lambda: guard.streams[topics.LEG_ACTUATOR_COMMANDS]
+                      .get_subscription_count() > 0, WAIT)
     try:
         def command(ns, dr, theta, tau):
             msg = JointState(name=list(topics.COMMAND_JOINTS), position=[dr, theta],
@@ -228,4 +234,6 @@ def test_guard_takes_over_when_commands_lag_the_leg_states(ctx):
         assert guard.guarding is None and guard.held == (-0.03, 0.27, 4.0)
         assert guard.diag.counts["command_timeout"] == 2  # the take-over, then OK
     finally:
+        ex.shutdown()
         guard.destroy_node()
+        driver.destroy_node()
