@@ -11,7 +11,7 @@ import signal
 import pytest
 
 rclpy = pytest.importorskip("rclpy")
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+pytestmark = pytest.mark.ros
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from rclpy.clock import Clock, ClockType  # noqa: E402
@@ -93,6 +93,7 @@ def _spin(ctx, *nodes):
     return ex
 
 
+@pytest.mark.slow  # subprocesses
 @pytest.mark.parametrize("fault", ["sigkill", "hang"])
 def test_guard_takes_over_when_the_controller_is_sigkilled(tmp_path, fault):
     """Controller and guard in their own processes, the test's driver holding the last
