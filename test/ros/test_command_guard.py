@@ -165,12 +165,15 @@ def test_guard_forwards_per_hip_mode_and_holds_on_estop(ctx):
     got = {t: [] for t in STREAMS}
     for t in STREAMS:
         probe.create_subscription(Float64MultiArray, t, got[t].append, topics.qos(t))
+    wire = []  # the stream bytes as a driver takes them
+    probe.create_subscription(Float64MultiArray, topics.LEG_ACTUATOR_COMMANDS, wire.append,
+                              topics.qos(topics.LEG_ACTUATOR_COMMANDS), raw=True)
     estop = probe.create_publisher(Bool, topics.ESTOP, topics.volatile(topics.ESTOP))
     ex = _spin(ctx, guard, ctrl, probe)
     try:
         assert spin_until(ex, lambda: guard.streams[topics.LEG_ACTUATOR_COMMANDS]
-                          .get_subscription_count() > 0 and ctrl.pub.get_subscription_count()
-                          > 0, WAIT)
+                          .get_subscription_count() >= 2 and ctrl.pub.get_subscription_count()
+                          > 0, WAIT)  # both probe subscriptions matched: the same messages
         from mdslip_core.state import Command
         ctrl.send(Command(0.01, 2.0, 0.3), 7)
         assert spin_until(ex, lambda: got[topics.LEG_ACTUATOR_COMMANDS], WAIT)
@@ -189,6 +192,10 @@ def test_guard_forwards_per_hip_mode_and_holds_on_estop(ctx):
         for n in (guard, ctrl, probe):
             n.destroy_node()
     assert not got[topics.HIP_EFFORT_COMMANDS]  # hip_mode position: no effort stream
+    from mdslip_ros.bag import jazzy_typestore  # an independent deserializer of the bytes
+    store = jazzy_typestore()
+    assert wire and [list(store.deserialize_cdr(b, "std_msgs/msg/Float64MultiArray").data)
+                     for b in wire] == [list(m.data) for m in got[topics.LEG_ACTUATOR_COMMANDS]]
 
 
 def test_effort_only_hip_is_refused_at_configure(ctx):
