@@ -27,7 +27,7 @@ setup(
         "dask": ["dask[distributed]>=2023.1"],
         "test": ["pytest>=7", "hypothesis>=6", "ruff>=0.4", "matplotlib>=3.7", "tqdm>=4.60",
                  "pyyaml", "dask[distributed]>=2023.1", "colcon-core", "colcon-ros",
-                 "colcon-python-setup-py"],
+                 "colcon-python-setup-py", "mcap"],  # mcap: an independent bag reader
     },
     zip_safe=True,
     maintainer="mdslip maintainers",
@@ -40,6 +40,7 @@ setup(
             "mdslip = mdslip_core.cli:main",
             "simulator = mdslip_ros.simulator_node:main",
             "stance_controller = mdslip_ros.stance_controller_node:main",
+            "command_guard = mdslip_ros.command_guard_node:main",
             "apex_planner = mdslip_ros.apex_planner_node:main",
             "terrain = mdslip_ros.terrain_node:main",
             "recorder = mdslip_ros.recorder_node:main",

@@ -86,16 +86,18 @@ def test_managed_controller(graph):
     assert transition(ex, probe, "stance_controller", Transition.TRANSITION_ACTIVATE)
     td.publish(leg(PolarState(1.0, 0.25, -0.6, -1.1), 2_000))
     assert spin_until(ex, lambda: len(got) >= 1, 60), "active controller never answered"
-    assert ctrl.in_stance and cv.command_from_msg(got[-1], P).dr_act == ctrl.dr_td
+    assert ctrl.in_stance and cv.command_from_msg(got[-1], P).dr_act == ctrl.last_dr
     pub.publish(leg(PolarState(0.99, 0.2, -0.5, -1.1), 3_000))
     assert spin_until(ex, lambda: len(got) >= 2, 60)
     assert cv.command_from_msg(got[-1], P).tau != 0.0
+    dr_now = cv.command_from_msg(got[-1], P).dr_act
 
     assert transition(ex, probe, "stance_controller", Transition.TRANSITION_DEACTIVATE)
     assert spin_until(ex, lambda: len(got) >= 3, 60), "no safe command on deactivate"
     safe = cv.command_from_msg(got[-1], P)
     assert cv.from_stamp(got[-1].header.stamp) == 3_000
-    assert (safe.tau, safe.dr_act) == (0.0, pytest.approx(ctrl.dr_td, abs=1e-12))
+    assert (safe.tau, safe.dr_act) == (0.0, pytest.approx(dr_now, abs=1e-12))  # held
+    assert safe.theta == pytest.approx(0.2)  # the measured angle, not the touchdown 0.25
     pub.publish(leg(PolarState(0.98, 0.15, -0.4, -1.1), 4_000))
     ex.spin_once(timeout_sec=0.2)
     assert len(got) == 3  # inactive again: no answers
@@ -157,3 +159,51 @@ def test_autostart_false_executable_waits_unconfigured(tmp_path):
         finally:
             assert proc.stop() == 0, proc.output()
             probe.destroy_node()
+
+
+@pytest.mark.parametrize("label, transition_id", [
+    ("configure", Transition.TRANSITION_CONFIGURE),
+    ("activate", Transition.TRANSITION_ACTIVATE),
+    ("cleanup", Transition.TRANSITION_CLEANUP)])
+def test_invalid_transition_answers_false_and_the_node_lives_on(tmp_path, label,
+                                                                transition_id):
+    """As rclcpp: a transition the current state does not offer (here sent, as a lifecycle
+    manager would, to an autostarted controller in another process) answers
+    ``success=false``; the node stays active, keeps its services and exits cleanly later."""
+    with ros_context() as (ctx, executor):
+        probe = Node("invalid_transition_probe", context=ctx)
+        executor.add_node(probe)
+        proc = Proc([executable("stance_controller")], tmp_path / "log")
+        try:
+            assert state(executor, probe, "stance_controller") == "active", proc.output()
+            assert transition(executor, probe, "stance_controller", transition_id) is False
+            assert proc.alive(), proc.output()
+            assert state(executor, probe, "stance_controller") == "active"
+            # a valid transition still works afterwards
+            assert transition(executor, probe, "stance_controller",
+                              Transition.TRANSITION_DEACTIVATE)
+            assert state(executor, probe, "stance_controller") == "inactive"
+        finally:
+            assert proc.stop() == 0, proc.output()
+            probe.destroy_node()
+    assert "not available in state 'active'" in proc.output()
+
+
+@pytest.mark.parametrize("exe", ["stance_controller", "command_guard", "simulator"])
+def test_sigint_shuts_down_cleanly(tmp_path, exe):
+    """Ctrl-C on a running node executable: exit status 0, no FATAL line, no "context is
+    invalid" (rclpy's handler used to raise KeyboardInterrupt inside a timer callback)."""
+    with ros_context() as (ctx, executor):
+        probe = Node("sigint_probe", context=ctx)
+        executor.add_node(probe)
+        proc = Proc([executable(exe)], tmp_path / "log")
+        try:
+            assert state(executor, probe, exe) == "active", proc.output()
+            # a few heartbeat-free spins: timers (watchdog, guard check, lockstep) are running
+            spin_until(executor, lambda: False, 0.5)
+        finally:
+            code = proc.stop()
+            probe.destroy_node()
+    out = proc.output()
+    assert code == 0, out
+    assert "FATAL" not in out and "context is invalid" not in out, out

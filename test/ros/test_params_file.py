@@ -204,3 +204,70 @@ def test_what_the_checker_accepts_rclpy_accepts(tmp_path):
             rclpy.shutdown(context=ctx)
     one_file()
     assert accepted, "no generated file was accepted: the property was not exercised"
+
+
+def test_cli_parameters_later_argument_wins():
+    argv = ["x", "--ros-args", "-p", "a:=1", "--params-file", "f.yaml", "-p", "b:=2.5",
+            "-p", "c:=true", "-p", "node:d:=1", "--", "-p", "e:=3"]
+    assert paramfile.cli_parameters(argv) == {"b": 2.5, "c": True}
+
+
+def test_p_after_params_file_wins_over_the_shipped_config(tmp_path):
+    """``simulator --ros-args --params-file config/hopper.yaml -p real_time_factor:=1.0``
+    runs with real_time_factor 1.0 (rclpy alone keeps the file's node-specific 0.0); a
+    ``-p`` *before* the file loses to it (the later argument wins).  Read back through the
+    node's parameter service from this process."""
+    from pathlib import Path
+
+    from rcl_interfaces.srv import GetParameters
+    from rclpy.node import Node
+    from rclpy.parameter import parameter_value_to_python
+    from ros_procs import Proc, ros_context, spin_until
+    config = Path(__file__).resolve().parents[2] / "config" / "hopper.yaml"
+    args = [executable("simulator"), "--ros-args", "-p", "command_timeout:=0.2",
+            "--params-file", config, "-p", "real_time_factor:=1.0", "-p",
+            "lockstep_timeout:=5.0", "-p", "autostart:=false"]
+    proc = Proc(args, tmp_path / "sim.log")
+    with ros_context() as (ctx, executor):
+        probe = Node("param_probe", context=ctx)
+        executor.add_node(probe)
+        try:
+            cli = probe.create_client(GetParameters, "/simulator/get_parameters")
+            assert spin_until(executor, cli.service_is_ready, 60), proc.output()
+            names = ["real_time_factor", "lockstep_timeout", "autostart", "command_timeout",
+                     "initial_apex_z"]
+            future = cli.call_async(GetParameters.Request(names=names))
+            assert spin_until(executor, future.done, 60)
+            got = dict(zip(names, (parameter_value_to_python(v)
+                                   for v in future.result().values), strict=True))
+        finally:
+            probe.destroy_node()
+            assert proc.stop() == 0, proc.output()
+    assert got == {"real_time_factor": 1.0, "lockstep_timeout": 5.0, "autostart": False,
+                   "command_timeout": 0.05,  # the file (after that -p) wins
+                   "initial_apex_z": 1.5}     # the file's value, no -p
+
+
+def test_stack_p_after_params_file_wins(tmp_path):
+    """``stack --ros-args --params-file config/hopper.yaml -p lockstep_timeout:=7.0``: the
+    stack's nodes get the ``-p`` value over the file's node-specific one; the stack's own
+    options (here ``--rate`` as control_rate) still rank above both."""
+    from pathlib import Path
+
+    from mdslip_ros.stack import Stack
+    config = Path(__file__).resolve().parents[2] / "config" / "hopper.yaml"
+    argv = ["stack", "--ros-args", "--params-file", str(config), "-p",
+            "lockstep_timeout:=7.0", "-p", "control_rate:=250.0"]
+    ctx = rclpy.Context()
+    rclpy.init(args=argv, context=ctx)
+    try:
+        st = Stack({"simulator": {"control_rate": 500.0}}, model=None, context=ctx,
+                   cli=paramfile.cli_parameters(argv))
+        try:
+            cfg = st.simulator.cfg
+            assert cfg["lockstep_timeout"] == 7.0 and cfg["control_rate"] == 500.0
+            assert cfg["initial_apex_z"] == 1.5  # the file's value where nothing overrides it
+        finally:
+            st.close()
+    finally:
+        rclpy.shutdown(context=ctx)

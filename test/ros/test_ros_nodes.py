@@ -282,8 +282,10 @@ class Probe(Node):
 
 @pytest.fixture
 def controller(ctx):
+    # watchdog 0.5 s: long enough that a loaded machine's pause between two sends of a
+    # test does not trip it (a tripped watchdog's safe command would be taken for the answer)
     ctrl = StanceController(context=ctx, parameter_overrides=[
-        Parameter("watchdog_timeout", value=0.05)])
+        Parameter("watchdog_timeout", value=0.5)])
     probe = Probe(ctx)
     ex = EventsExecutor(context=ctx)
     ex.add_node(ctrl)
@@ -318,7 +320,8 @@ def command(msg):
 
 
 def in_stance(send):
-    """Touchdown then one good stance sample; returns the law and dr_act at touchdown."""
+    """Touchdown then one good stance sample; returns dr_act of that sample's answer (the
+    value the safe command holds: where the actuator is, not its touchdown value)."""
     law = MDSLIP(P.k, P.c).stance_law(TD)
     (ans,) = send(topics.TOUCHDOWN, leg(TD, 1_000_000))
     assert cv.from_stamp(ans.header.stamp) == 1_000_000
@@ -330,7 +333,7 @@ def in_stance(send):
     dr, tau = law(t, x.as_array())
     assert (command(ans).dr_act, command(ans).tau) == pytest.approx((dr, tau), abs=1e-9)
     assert command(ans).tau != 0.0
-    return dr_td
+    return command(ans).dr_act
 
 
 def _bad_leg_messages():
@@ -348,28 +351,68 @@ def _bad_leg_messages():
 
 @pytest.mark.parametrize("case", ["nan", "inf", "wrong_length", "unknown_joint"])
 def test_controller_bad_leg_state_gives_safe_command(controller, case):
-    """Rejected leg state in stance: tau = 0, dr_act held at its touchdown value."""
+    """Rejected leg state in stance: tau = 0, dr_act held where it is (the last command)."""
     ctrl, send, _ = controller
-    dr_td = in_stance(send)
+    dr_now = in_stance(send)
     bad, good = _bad_leg_messages()
     (ans,) = send(topics.LEG_STATE, bad[case])
     cmd = command(ans)
-    assert (cmd.tau, cmd.dr_act) == (0.0, pytest.approx(dr_td, abs=1e-12))
+    assert (cmd.tau, cmd.dr_act) == (0.0, pytest.approx(dr_now, abs=1e-12))
     assert ctrl.diag.counts["bad_input"] == 1
     (ans,) = send(topics.LEG_STATE, good)  # still alive and back to the law
     assert command(ans).tau != 0.0
 
 
-def test_controller_drops_out_of_order_stamps(controller):
-    ctrl, send, _ = controller
+def test_controller_answers_reordered_samples_by_their_stamps(controller):
+    """A leg state stamped before the newest one is answered as what its stamp makes it:
+    in the stance (after the touchdown) by the law at its own stance time, before the
+    touchdown as flight.  Only an event of an earlier stance is dropped."""
+    ctrl, send, ex = controller
     in_stance(send)
-    old = leg(PolarState(0.99, 0.2, -0.5, -1.1), 1_500_000)
-    n = len(ctrl.sent)
-    sentinel = leg(PolarState(0.99, 0.2, -0.5, -1.1), 2_500_000)
-    send(topics.LEG_STATE, old, answers=0)
-    (ans,) = send(topics.LEG_STATE, sentinel)  # in order after ``old``: its only answer
-    assert cv.from_stamp(ans.header.stamp) == 2_500_000 and len(ctrl.sent) == n + 1
-    assert ctrl.diag.counts["bad_input"] == 1
+    law = MDSLIP(P.k, P.c).stance_law(TD)
+    x = PolarState(0.99, 0.2, -0.5, -1.1)
+    (ans,) = send(topics.LEG_STATE, leg(x, 1_500_000))  # older than the 2 ms sample
+    assert cv.from_stamp(ans.header.stamp) == 1_500_000
+    dr, tau = law(cv.core(0.5e-3, "time", P), x.as_array())
+    assert (command(ans).dr_act, command(ans).tau) == pytest.approx((dr, tau), abs=1e-9)
+    (ans,) = send(topics.LEG_STATE, leg(x, 500_000))  # before the touchdown: flight
+    assert (command(ans).tau, command(ans).dr_act) == (0.0, 0.0)
+    assert command(ans).theta == pytest.approx(ctrl.theta_td)
+    send(topics.TOUCHDOWN, leg(TD, 900_000), answers=0)  # an older touchdown: dropped
+    assert spin_until(ex, lambda: ctrl.diag.counts["bad_input"] == 1, 60)
+    assert ctrl.t0_ns == 1_000_000
+
+
+def test_late_touchdown_still_starts_its_stance(controller):
+    """The test's own driver publishes a touchdown stamped with the true instant t0 but
+    only after the stance samples t0 + 1..4 ms (a debounced contact estimator).  Those were
+    answered as flight (what they were when they came); the touchdown starts the law from
+    its own state at t0, and every later sample is answered by that law at stamp - t0 (a
+    non-passive dr_act and tau, equal to the core law's)."""
+    ctrl, send, _ = controller
+    law = MDSLIP(P.k, P.c).stance_law(TD)
+    t0 = 10_000_000
+    xs = [PolarState(1.0 - 0.002 * i, 0.25 - 0.001 * i, -0.6, -1.1) for i in range(8)]
+    for i in range(1, 5):
+        (ans,) = send(topics.LEG_STATE, leg(xs[i], t0 + i * 1_000_000, force=50.0))
+        assert command(ans).tau == 0.0  # flight answer: no touchdown yet
+    (ans,) = send(topics.TOUCHDOWN, leg(TD, t0))  # 4 ms late in stamps
+    assert cv.from_stamp(ans.header.stamp) == t0
+    assert command(ans).dr_act == pytest.approx(float(law(0.0, TD.as_array())[0]), abs=1e-12)
+    for i in range(5, 8):
+        (ans,) = send(topics.LEG_STATE, leg(xs[i], t0 + i * 1_000_000, force=50.0))
+        dr, tau = law(cv.core(i * 1e-3, "time", P), xs[i].as_array())
+        assert (command(ans).dr_act, command(ans).tau) == pytest.approx((dr, tau), abs=1e-9)
+        assert command(ans).tau != 0.0 and command(ans).dr_act != 0.0
+    # a liftoff 3 ms late: the stance ends at its stamp; later samples are flight
+    t_lo = t0 + 6_000_000
+    send(topics.LIFTOFF, leg(xs[6], t_lo))
+    (ans,) = send(topics.LEG_STATE, leg(xs[7], t0 + 9_000_000))
+    assert (command(ans).tau, command(ans).dr_act) == (0.0, 0.0)
+    (ans,) = send(topics.LEG_STATE, leg(xs[5], t0 + 5_500_000))  # reordered: in the stance
+    assert command(ans).tau == pytest.approx(
+        law(cv.core(5.5e-3, "time", P), xs[5].as_array())[1], abs=1e-9)
+    assert "bad_input" not in ctrl.diag.counts
 
 
 def test_controller_bad_plan_keeps_previous(controller):
@@ -387,12 +430,12 @@ def test_controller_bad_plan_keeps_previous(controller):
 def test_controller_watchdog(controller):
     """No leg state for longer than watchdog_timeout in stance: one safe command."""
     ctrl, send, ex = controller
-    dr_td = in_stance(send)
+    dr_now = in_stance(send)
     n = len(ctrl.sent)
     assert spin_until(ex, lambda: ctrl.diag.counts["watchdog"] >= 1, 60), "watchdog never tripped"
     assert ctrl.diag.counts["watchdog"] == 1 and len(ctrl.sent) == n + 1
     cmd = ctrl.sent[-1]
-    assert (cmd.tau, cmd.dr_act) == (0.0, pytest.approx(dr_td, abs=1e-12))
+    assert (cmd.tau, cmd.dr_act) == (0.0, pytest.approx(dr_now, abs=1e-12))
 
 
 # -- bad input: the simulator -----------------------------------------------------------------
@@ -419,7 +462,7 @@ def test_simulator_bad_command_holds_actuators_safe(ctx, case):
     sim = Simulator(context=ctx, parameter_overrides=[Parameter("terrain_timeout", value=0.0)])
     try:
         drive_to_stance(sim)
-        dr_td = sim.dr_touchdown
+        dr_now = sim.plant.cmd.dr_act  # the actuator is here: the safe command holds it
         assert sim.plant.cmd.tau != 0.0
         bad = cv.command_msg(Command(0.01, 0.2, 0.25), sim.awaiting[0], sim.p)
         if case == "nan":
@@ -431,7 +474,7 @@ def test_simulator_bad_command_holds_actuators_safe(ctx, case):
         tick = sim.tick
         sim._on_command(raw(bad))
         assert sim.tick == tick + 1  # the sample was answered (safely) and the plant advanced
-        assert sim.plant.cmd.tau == 0.0 and sim.plant.cmd.dr_act == dr_td
+        assert sim.plant.cmd.tau == 0.0 and sim.plant.cmd.dr_act == dr_now
         assert sim.diag.counts["bad_input"] == 1
     finally:
         sim.destroy_node()
@@ -601,3 +644,70 @@ def test_stack_main_job_writes_outputs(tmp_path):
     except ImportError:
         return
     assert (out / "bag" / "metadata.yaml").exists()
+
+
+def test_a_controller_started_after_the_first_plan_still_gets_it(ctx):
+    """Plans are latched (TRANSIENT_LOCAL): a plan published before the controller exists
+    reaches it when it starts (the first plan used to miss a late controller)."""
+    from rclpy.node import Node
+    planner = Node("early_planner", context=ctx)
+    pub = planner.create_publisher(topics.TYPES[topics.PLAN], topics.PLAN,
+                                   topics.qos(topics.PLAN))
+    plan = cv.plan_msg("MDSLIP", 0.31, {"C0": 0.05, "C1": 0.0}, 5_000, P)
+    pub.publish(plan)
+    ctrl = StanceController(context=ctx)
+    ex = EventsExecutor(context=ctx)
+    ex.add_node(planner)
+    ex.add_node(ctrl)
+    try:
+        assert spin_until(ex, lambda: ctrl.theta_td == pytest.approx(0.31), 60)
+        assert ctrl.controls == cv.plan_from_msg(plan, "MDSLIP", P)[1]
+    finally:
+        ex.shutdown()
+        ctrl.destroy_node()
+        planner.destroy_node()
+
+
+def test_a_bad_input_flood_is_throttled_and_every_sample_answered(ctx, capfd):
+    """Every other leg state of a 400-sample burst is bad (NaN): each of the 400 gets its
+    answer (the bad ones the safe command), every rejection is counted, but within one
+    diagnostic period only the first is logged and published; the heartbeat then reports
+    the rest in one summary (counts, not one line per message)."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    ctrl = StanceController(context=ctx, parameter_overrides=[
+        Parameter("diagnostic_period", value=60.0), Parameter("watchdog_timeout", value=60.0)])
+    probe = Probe(ctx)
+    reports = []
+    probe.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, lambda m: reports.extend(
+        s for s in m.status if s.name == "stance_controller/bad_input"),
+        topics.qos(topics.DIAGNOSTICS))
+    ex = EventsExecutor(context=ctx)
+    ex.add_node(ctrl)
+    ex.add_node(probe)
+    n = 400
+    try:
+        assert spin_until(ex, lambda: probe.pubs[topics.LEG_STATE].get_subscription_count()
+                          and ctrl.pub.get_subscription_count()
+                          and ctrl.diag.pub.get_subscription_count(), 60)
+        for i in range(n):
+            msg = leg(PolarState(1.0, 0.2, -0.5, -1.1), (i + 1) * 1_000_000)
+            if i % 2:
+                msg.velocity = [math.nan, 1.0]
+            probe.pubs[topics.LEG_STATE].publish(msg)
+            if i % 20 == 19:  # bursts within the topics' history depth (50)
+                assert spin_until(ex, lambda i=i: len(probe.got) > i, 60), len(probe.got)
+        assert spin_until(ex, lambda: len(probe.got) >= n and reports, 120), len(probe.got)
+        assert len(probe.got) == n  # every sample answered
+        assert ctrl.diag.counts["bad_input"] == n // 2
+        assert len(reports) == 1 and sum(ctrl.diag.suppressed.values()) == n // 2 - 1
+        ctrl.diag.heartbeat()  # the period's end: one summary with the count
+        assert spin_until(ex, lambda: len(reports) == 2, 60)
+    finally:
+        ex.shutdown()
+        ctrl.destroy_node()
+        probe.destroy_node()
+    values = {v.key: v.value for v in reports[1].values}
+    assert values["suppressed"] == str(n // 2 - 1)
+    bad = [command(m) for m in probe.got[1::2]]
+    assert all(c.tau == 0.0 for c in bad)
+    assert capfd.readouterr().err.count("bad_input: rejected message") == 1

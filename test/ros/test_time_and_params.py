@@ -271,3 +271,59 @@ def test_launch_file_arguments_sim_time_and_lifecycle(monkeypatch):
                     assert not isinstance(v, lc), f"untyped launch argument {v} in {node}"
     used = {x.args[0] for x in _walk(entities) if isinstance(x, lc)}
     assert {"params_file", "bag", "use_sim_time", "namespace", "record"} <= used
+
+
+def test_a_second_clock_publisher_is_detected_and_reported(ctx):
+    """Two namespaced simulators started without their own ``<ns>/clock`` (plain ``ros2 run``
+    with ``-r __ns:=``) both publish /clock: each reports ``clock`` ERROR naming the topic and
+    the publisher count (sim time would step backwards)."""
+    from rclpy.experimental import EventsExecutor
+    from rclpy.parameter import Parameter
+    from ros_procs import spin_until
+
+    from mdslip_ros.simulator_node import Simulator
+    sims = [Simulator(context=ctx, namespace=ns, parameter_overrides=[
+        Parameter("diagnostic_period", value=0.1), Parameter("terrain_timeout", value=600.0)])
+        for ns in ("h1", "h2")]
+    ex = EventsExecutor(context=ctx)
+    for s in sims:
+        ex.add_node(s)
+    try:
+        assert spin_until(ex, lambda: all(s.clock_shared for s in sims), 60)
+        assert all(s.diag.counts["clock"] == 1 for s in sims)
+    finally:
+        ex.shutdown()
+        for s in sims:
+            s.destroy_node()
+
+
+def test_real_time_tick_catches_up_a_late_timer_call_without_a_burst(ctx, monkeypatch):
+    """A real-time timer call that comes late (a loaded machine) advances the ticks the
+    wall clock asks for, up to RT_MAX_TICKS, so the mean rate stays control_rate (it used to
+    advance one tick per call: 450-750 samples/s at 1 kHz); a long lag never becomes a
+    burst (the lag is reported instead)."""
+    import time
+    import types
+
+    from rclpy.parameter import Parameter
+
+    from mdslip_ros import simulator_node
+    from mdslip_ros.simulator_node import Simulator
+    sim = Simulator(context=ctx, parameter_overrides=[
+        Parameter("real_time_factor", value=1.0), Parameter("terrain_timeout", value=0.0)])
+    now = time.monotonic()  # the wall clock the tick reads, frozen for the two calls
+    monkeypatch.setattr(simulator_node, "time", types.SimpleNamespace(monotonic=lambda: now))
+    try:
+        sim._start()
+        dt_s = 1.0 / sim.cfg["control_rate"]
+        tick = sim.tick
+        sim.rt_origin = (now - 2.5 * dt_s, sim.plant.t)  # 2.5 ticks behind
+        sim._real_time_tick()
+        assert sim.tick - tick == 3
+        tick = sim.tick
+        sim.rt_origin = (now - 100 * dt_s, sim.plant.t)  # far behind
+        sim._real_time_tick()
+        assert sim.tick - tick == simulator_node.RT_MAX_TICKS > 1
+        assert sim.diag.counts["real_time_lag"] == 1
+    finally:
+        sim.destroy_node()
