@@ -12,7 +12,9 @@ controller and the streams:
   ``hip_position_controller/commands`` [theta_ref] and ``hip_effort_controller/commands``
   [tau] (Float64MultiArray, SI), each command forwarded as it arrives;
 * take-over: when the newest command is older than ``command_timeout`` on the steady clock
-  (controller killed, hung or cut off), or the newest leg state's stamp is more than
+  (controller killed, hung or cut off; robot time only: under ``use_sim_time`` sim time can
+  stand still, a lockstep plant waits for its answers, and a busy machine would read as a
+  dead controller, so there only the stamp rule below applies, in the time base), or the newest leg state's stamp is more than
   ``command_timeout`` past the newest command's stamp (commands lost while the driver
   runs), or the e-stop is pressed, it publishes the **safe command** (dr_act held at its
   last value, hip position held at the angle measured at the take-over, hip torque 0),
@@ -42,8 +44,8 @@ from .params import JOINTS, Spec, joint_names
 GUARD_HIP_MODES = ("position_and_effort", "position")
 SPECS = JOINTS + (
     Spec("command_timeout", 0.05, "a silent controller (no new hopper/leg_command for this "
-         "long, steady clock; or leg states this far past the newest command's stamp) gets "
-         "the safe command on the streams [s]", 1e-3, 60.0, read_only=True),
+         "long, steady clock, robot time only; or leg states this far past the newest "
+         "command's stamp, in the time base) gets the safe command on the streams [s]", 1e-3, 60.0, read_only=True),
     Spec("hip_mode", "position_and_effort", "hip forward command stream(s) to publish: both "
          "(position in flight, effort in stance) or position only (SLIP)",
          choices=GUARD_HIP_MODES, read_only=True),
@@ -63,6 +65,7 @@ class CommandGuard(ManagedNode):
         self.state_joints, self.command_joints = joint_names(cfg)
         self.timeout = cfg["command_timeout"]
         self.timeout_ns = int(round(self.timeout * 1e9))
+        self.wall = not self.get_parameter("use_sim_time").value  # steady rule: robot time only
         self.period = self.timeout / 10.0
         self.held = None          # last values on the streams (None: nothing sent yet)
         self.cmd_ns = -1          # stamp of the newest forwarded command
@@ -172,7 +175,7 @@ class CommandGuard(ManagedNode):
         if not any(p.get_subscription_count() for p in self.streams.values()):
             return  # no driver on the streams (e.g. a lockstep simulation): nothing to guard
         age = time.monotonic() - self.last_rx
-        if age + self.period > self.timeout:
+        if self.wall and age + self.period > self.timeout:
             self.take_over(f"no command for {age:.3f} s")
         elif self.state_ns - self.cmd_ns > self.timeout_ns:
             self.take_over(f"leg state {(self.state_ns - self.cmd_ns) * 1e-9:.3f} s past the "

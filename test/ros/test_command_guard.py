@@ -245,3 +245,38 @@ def test_guard_takes_over_when_commands_lag_the_leg_states(ctx):
         ex.shutdown()
         guard.destroy_node()
         driver.destroy_node()
+
+
+@pytest.mark.parametrize("sim_time", [False, True])
+def test_steady_clock_rule_guards_robot_time_only(ctx, sim_time):
+    """A command that is old on the steady clock means a dead controller on a robot (take
+    over), but not under ``use_sim_time``: a lockstep plant waits for its answers and a
+    loaded machine must not read as a fault (only the stamp rule, in sim time, applies).
+    The steady age is set, not waited for; callbacks called directly."""
+    import time
+
+    from rclpy.serialization import serialize_message
+    guard = CommandGuard(context=ctx, parameter_overrides=[
+        Parameter("command_timeout", value=0.05), Parameter("use_sim_time", value=sim_time)])
+    driver = Node("steady_driver", context=ctx)
+    for t in STREAMS[:2]:
+        driver.create_subscription(Float64MultiArray, t, lambda m: None, topics.qos(t))
+    ex = _spin(ctx, guard, driver)
+    assert spin_until(ex, lambda: guard.streams[topics.LEG_ACTUATOR_COMMANDS]
+                      .get_subscription_count() > 0, WAIT)
+    try:
+        msg = JointState(name=list(topics.COMMAND_JOINTS), position=[-0.02, 0.3],
+                         effort=[0.0, 5.0])
+        msg.header.stamp = cv.to_stamp(10**9)
+        guard._on_command(serialize_message(msg))
+        guard._on_state(serialize_message(leg_state(10**9 + 10**6, 0.29)))
+        guard.last_rx = time.monotonic() - 10.0  # the controller silent for 10 s of wall time
+        guard._check()
+        assert (guard.guarding is None) == sim_time
+        guard._on_state(serialize_message(leg_state(10**9 + 60 * 10**6, 0.28)))  # 60 ms on
+        guard._check()
+        assert guard.guarding is not None  # the stamp rule holds in either time base
+    finally:
+        ex.shutdown()
+        guard.destroy_node()
+        driver.destroy_node()
