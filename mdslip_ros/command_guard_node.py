@@ -14,13 +14,13 @@ controller and the streams:
 * take-over: when the newest command is older than ``command_timeout`` on the steady clock
   (controller killed, hung or cut off; robot time only: under ``use_sim_time`` sim time can
   stand still, a lockstep plant waits for its answers, and a busy machine would read as a
-  dead controller, so there only the stamp rule below applies, in the time base), or the newest leg state's stamp is more than
-  ``command_timeout`` past the newest command's stamp (commands lost while the driver
-  runs), or the e-stop is pressed, it publishes the **safe command** (dr_act held at its
-  last value, hip position held at the angle measured at the take-over, hip torque 0),
-  again every check period, and reports ``command_timeout`` (or ``estop``) ERROR; fresh
-  commands (stamped within ``command_timeout`` of the newest leg state) resume forwarding
-  (OK).
+  dead controller, so there only the stamp rule below applies, in the time base), or the
+  newest leg state's stamp is more than ``command_timeout`` past the newest command's stamp
+  (commands lost while the driver runs), or the e-stop is pressed, it publishes the **safe
+  command** (dr_act held at its last value, hip position held at the angle measured at the
+  take-over, hip torque 0), again every check period, and reports ``command_timeout`` (or
+  ``estop``) ERROR; fresh commands (stamped within ``command_timeout`` of the newest leg
+  state) resume forwarding (OK).
 
 The take-over happens at most ``command_timeout`` after the last command arrived: the
 check runs every ``command_timeout / 10`` and fires one period early.  With no subscriber
@@ -45,7 +45,8 @@ GUARD_HIP_MODES = ("position_and_effort", "position")
 SPECS = JOINTS + (
     Spec("command_timeout", 0.05, "a silent controller (no new hopper/leg_command for this "
          "long, steady clock, robot time only; or leg states this far past the newest "
-         "command's stamp, in the time base) gets the safe command on the streams [s]", 1e-3, 60.0, read_only=True),
+         "command's stamp, in the time base) gets the safe command on the streams [s]",
+         1e-3, 60.0, read_only=True),
     Spec("hip_mode", "position_and_effort", "hip forward command stream(s) to publish: both "
          "(position in flight, effort in stance) or position only (SLIP)",
          choices=GUARD_HIP_MODES, read_only=True),
