@@ -22,6 +22,7 @@ class Failure(IntEnum):
     NO_FLIGHT = 6              #: liftoff with vertical velocity <= 0, or no compression
     INVALID_CONTROL = 7        #: control law undefined here (e.g. theta_dot_td = 0)
     NO_TOUCHDOWN = 8           #: toe never meets the terrain within the flight horizon
+    TOE_SLIP = 9               #: stance needs |T| > mu N (friction cone left; with mu set)
 
 
 @dataclass(frozen=True)

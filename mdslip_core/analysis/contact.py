@@ -10,9 +10,11 @@ body.  With the body at ``p = toe + r (-sin th, cos th)`` (conventions of
     N = G_z =  F cos th - (tau / r) sin th      normal force (unilateral: N >= 0)
     T = G_y = -F sin th - (tau / r) cos th      tangential force (+ = forward)
 
-in units of m g.  The toe does not slip while ``|T| <= mu N``.  Liftoff is ``F = 0``
-(eq 33), where MD-SLIP's hip torque is in general not zero: there ``N = -(tau / r) sin th``
-and ``|T / N| = |cot th_lo|``, a finite but large demand for a steep liftoff angle, and
+in units of m g (flat ground; the map's contact check, :mod:`mdslip_core.models.contact`,
+takes the local slope's normal and tangent).  The toe does not slip while ``|T| <= mu N``.
+Liftoff is ``F = 0`` (eq 33), where MD-SLIP's hip torque is in general not zero: there
+``N = -(tau / r) sin th`` and ``|T / N| = |cot th_lo|``, a finite but large demand for a
+steep liftoff angle, and
 ``N < 0`` (the ground would have to pull the toe) when ``tau_lo sin th_lo > 0``.  For a
 symmetric gait (C0 = C1 = 0) tau is odd about mid-stance, so ``tau_lo = tau_td = 0``.
 """
@@ -23,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mdslip_core.models.contact import normal_tangent
 from mdslip_core.models.mdslip import StanceLaw, control, touchdown_state
 from mdslip_core.state import Apex
 from mdslip_core.validate import quiet
@@ -32,13 +35,12 @@ LIMIT = 1e-10     #: liftoff ratio |T/N| taken at t_lo (1 - LIMIT): the limit fr
 
 
 def ground_reaction(law: StanceLaw, t):
-    """(N, T): normal and tangential ground force [m g] at stance time(s) ``t``."""
+    """(N, T): normal and tangential ground force [m g] at stance time(s) ``t`` on flat
+    ground (``models.contact.normal_tangent``, the map's contact check)."""
     t = np.asarray(t, float)
-    r, th, rd, thd = law.predict(t)
-    f = law.leg_force(t)
-    _, tau = control(t, (r, th, rd, thd), law.coef, law.k, law.c, law.C0, law.C1)
-    s, c = np.sin(th), np.cos(th)
-    return f * c - tau / r * s, -f * s - tau / r * c
+    x = law.predict(t)
+    f, tau = law.forces(t, x)
+    return normal_tangent(f, tau, x[0], x[1])
 
 
 @dataclass(frozen=True)

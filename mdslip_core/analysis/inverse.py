@@ -11,6 +11,7 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from mdslip_core.engine.api import _fast_inputs, model_code, next_apex
+from mdslip_core.engine.contact import MU_OFF
 from mdslip_core.engine.inverse import (
     FAIL_RESIDUAL,
     PLAN_LIMITS,
@@ -27,14 +28,16 @@ DEFAULT_BOUNDS = {"theta_td": (1e-3, 1.35), "alpha": (-5.0, 5.0), "C0": (-3.0, 3
                   "C1": (-0.8, 0.8)}
 
 
-def apex_error(model, apex: Apex, target: Apex, values: dict, terrain: Terrain = FLAT):
+def apex_error(model, apex: Apex, target: Apex, values: dict, terrain: Terrain = FLAT,
+               mu=None):
     """e(u) = ((z1 - z_d)/z_d, (ydot1 - ydot_d)/ydot_d) of the stride from ``apex`` with the
-    controls ``values`` (theta_td and the model's controls); None if the stride fails.
+    controls ``values`` (theta_td and the model's controls); None if the stride fails
+    (with ``mu``: also if its stance leaves the friction cone, ``Failure.TOE_SLIP``).
 
     The stride runs on the compiled engine (``engine.api.next_apex``: the scalar
     map's result to rounding; ``terrain`` may be an encoded pair)."""
     ctrl = {n: values[n] for n in model.controls}
-    nxt = next_apex(model, apex, values["theta_td"], terrain, **ctrl)
+    nxt = next_apex(model, apex, values["theta_td"], terrain, mu, **ctrl)
     if nxt is None:
         return None
     return np.array([(nxt[0] - target.z) / target.z, (nxt[1] - target.ydot) / target.ydot])
@@ -44,11 +47,12 @@ class ApexError:
     """e(u) of :func:`apex_error` for one stride problem, callable on value dicts; also the
     packed problem of the compiled solver (:meth:`compiled`)."""
 
-    def __init__(self, model, apex: Apex, target: Apex, terrain: Terrain = FLAT):
+    def __init__(self, model, apex: Apex, target: Apex, terrain: Terrain = FLAT, mu=None):
         self.model, self.apex, self.target, self.terrain = model, apex, target, terrain
+        self.mu = mu
 
     def __call__(self, values: dict):
-        return apex_error(self.model, self.apex, self.target, values, self.terrain)
+        return apex_error(self.model, self.apex, self.target, values, self.terrain, self.mu)
 
     def compiled(self, values: dict, free, lo, hi):
         """(prob, slots, kind, params) for ``engine.inverse.gauss_newton`` with the
@@ -69,7 +73,7 @@ class ApexError:
         vals = [values["theta_td"], *(values[n] for n in names), 0.0, 0.0][:3]
         a, t = self.apex, self.target
         prob = problem(m, model.k, model.c, model.stance_horizon, (a.z, a.ydot, a.y),
-                       (t.z, t.ydot), vals)
+                       (t.z, t.ydot), vals, MU_OFF if self.mu is None else float(self.mu))
         return prob, np.array([slots[n] for n in free], np.int64), code[0], code[1]
 
 

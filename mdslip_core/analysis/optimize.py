@@ -21,8 +21,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
+from mdslip_core.analysis.contact import gait_friction
 from mdslip_core.analysis.fixed_points import mdslip_fixed_point, mdslip_symmetric_fixed_point
 from mdslip_core.analysis.stability import GaitStability, gait_stability
+from mdslip_core.models.contact import check_mu
 from mdslip_core.state import Apex
 from mdslip_core.validate import quiet
 
@@ -119,16 +121,40 @@ def _grid(theta_sym: float, span: float, n: int) -> np.ndarray:
     return th[th < 1.35]
 
 
-def optimise_gait(model, apex: Apex, span: float = SPAN, n: int = N_SCAN) -> FamilyGait | None:
+def contact_feasible(model, gait: FamilyGait, mu: float) -> bool:
+    """True if the gait's stance keeps N >= 0 and |T| <= mu N throughout: the map with
+    ``mu`` completes the stride (its sampled check, ``models.contact``) and the dense
+    demand of :func:`mdslip_core.analysis.contact.gait_friction` (2000 samples) is within
+    ``mu`` with no tensile sample."""
+    fp = gait.stability.fixed_point
+    if not model.apex_map(fp.apex, fp.theta_td, mu=mu, **fp.controls).ok:
+        return False
+    d = gait_friction(model, fp.apex, fp.theta_td, **fp.controls)
+    return d is not None and not d.tensile and d.mu_max <= mu
+
+
+def optimise_gait(model, apex: Apex, span: float = SPAN, n: int = N_SCAN,
+                  mu: float | None = None) -> FamilyGait | None:
     """eq 43: the gait through ``apex`` with the smallest max|lambda| (None if there is no
     symmetric gait).
 
     The best member of the :func:`_march` grid is refined by a bounded scalar search
     between its grid neighbours (``xatol`` 1e-7 rad).  The symmetric gait itself
-    (max|lambda| >= 1: one eigenvalue is 1) is the answer where no member beats it."""
+    (max|lambda| >= 1: one eigenvalue is 1) is the answer where no member beats it.
+
+    ``mu`` (a friction coefficient in [0, 1e3]; None: the paper's bilateral contact):
+    only members whose whole stance is contact-feasible (:func:`contact_feasible`) count;
+    None where no member, the symmetric gait included, is feasible."""
+    mu = check_mu(mu)
+
+    def ok(g):
+        return g is not None and (mu is None or contact_feasible(model, g, mu))
+
     sym, members = _march(model, apex, span, n)
+    members = [m if ok(m) else None for m in members]
     found = [i for i, m in enumerate(members) if m is not None]
     base = _member(model, sym)
+    base = base if ok(base) else None
     if not found:
         return base
     i = min(found, key=lambda j: members[j].rho)
@@ -139,14 +165,14 @@ def optimise_gait(model, apex: Apex, span: float = SPAN, n: int = N_SCAN) -> Fam
 
     def rho(th):
         g = family_gait(model, apex, th, guess)
-        return g.rho if g is not None else math.inf
+        return g.rho if ok(g) else math.inf
 
     if hi > lo:
         with quiet():  # lost members (inf) leave Brent's parabola undefined: golden steps
             res = minimize_scalar(rho, bounds=(lo, hi), method="bounded",
                                   options={"xatol": 1e-7})
         best = family_gait(model, apex, float(res.x), guess)
-        if best is not None and best.rho < members[i].rho:
+        if ok(best) and best.rho < members[i].rho:
             members[i] = best
     return base if base is not None and base.rho <= members[i].rho else members[i]
 

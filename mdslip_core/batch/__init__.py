@@ -24,6 +24,7 @@ import numpy as np
 from mdslip_core.engine import hopper as _h
 from mdslip_core.engine.api import model_batch, model_code
 from mdslip_core.engine.terrain import encode
+from mdslip_core.models.contact import check_mu
 from mdslip_core.models.hopper import (
     APEX_Y_RANGE,
     APEX_YDOT_RANGE,
@@ -105,7 +106,7 @@ def _as_arrays(model: HopperModel, z, ydot, theta_td, y, controls):
 
 
 def batch_apex_map(model: HopperModel, z, ydot, theta_td, terrain: Terrain = FLAT, y=None,
-                   *, work: bool = False, tf_guess=None, threads=None,
+                   *, work: bool = False, tf_guess=None, threads=None, mu=None,
                    **controls) -> BatchResult:
     """One stride of every hopper from apex ``(z, ydot, y)`` with touchdown angle ``theta_td``.
 
@@ -124,19 +125,21 @@ def batch_apex_map(model: HopperModel, z, ydot, theta_td, terrain: Terrain = FLA
     ``tf_guess`` (TD-SLIP only; validated, nan = no guess) is accepted for
     compatibility and has no effect: the engine always solves for t_f (Newton) from its
     own start, so results do not depend on it.  ``threads``: numba threads
-    for this call (default: numba's setting).
+    for this call (default: numba's setting).  ``mu``: as ``model.apex_map`` (None: the
+    paper's bilateral contact; else unilateral with friction, ``Failure.TOE_SLIP``).
     """
     a, shape = _as_arrays(model, z, ydot, theta_td, y, controls)
+    mu = check_mu(mu)
     _tf_guess(model, tf_guess, shape)
     try:
         code = encode(terrain)
         model_code(model)
     except ValueError:
-        rec, fail = _scalar_fallback(model, a, terrain, work)
+        rec, fail = _scalar_fallback(model, a, terrain, work, mu)
     else:
         with quiet():
             rec, fail = model_batch(model, a["z"], a["ydot"], a["theta_td"], code, a["y"],
-                                    work, threads, **{n: a[n] for n in model.controls})
+                                    work, threads, mu, **{n: a[n] for n in model.controls})
     _ok_finite(rec, fail, work)
 
     def out(j):
@@ -167,7 +170,7 @@ def _ok_finite(rec, fail, work):
         rec[np.ix_(bad, [_h.F_Z, _h.F_YD, _h.F_Y, _h.F_TUP])] = np.nan
 
 
-def _scalar_fallback(model, a, terrain, work):
+def _scalar_fallback(model, a, terrain, work, mu=None):
     """Records and failure codes from the Python reference per hopper (unencodable
     terrain or a model subclass)."""
     n = a["z"].size
@@ -175,7 +178,7 @@ def _scalar_fallback(model, a, terrain, work):
     fail = np.empty(n, np.int64)
     for i in range(n):
         r = model.apex_map_reference(Apex(a["z"][i], a["ydot"][i], a["y"][i]),
-                                     a["theta_td"][i], terrain=terrain,
+                                     a["theta_td"][i], terrain=terrain, mu=mu,
                                      **{k: a[k][i] for k in model.controls})
         fail[i] = int(r.failure)
         row = rec[i]

@@ -9,6 +9,7 @@ import numpy as np
 from mdslip_core.batch import batch_apex_map
 from mdslip_core.engine.api import model_run
 from mdslip_core.models import PAPER_MODELS
+from mdslip_core.models.contact import check_mu
 from mdslip_core.state import Failure
 
 MODELS = PAPER_MODELS
@@ -59,7 +60,7 @@ def model_controls(model, row_controls: dict) -> dict:
 
 
 def simulate(model, terr, z, ydot, y, theta_td, controls: dict, n_strides: int,
-             shortcut: bool = True, threads=None):
+             shortcut: bool = True, threads=None, mu=None):
     """``n_strides`` open-loop strides with fixed controls per hopper, in compiled code
     (``engine.api.model_run``: one kernel call, no Python per stride).
 
@@ -70,8 +71,10 @@ def simulate(model, terr, z, ydot, y, theta_td, controls: dict, n_strides: int,
     ``shortcut`` (flat ground only): a hopper whose apex (z, ydot) repeats bit for bit
     is on a cycle of the map and its remaining strides are skipped; z, ydot, the failure
     code and stride are those of the full run bit for bit, y is continued along the cycle
-    (to rounding).
+    (to rounding).  ``mu``: None (the paper's bilateral contact) or the friction
+    coefficient of the unilateral contact (``Failure.TOE_SLIP``).
     """
+    mu = check_mu(mu)
     z, ydot, y, theta_td = (np.array(a, float).ravel() for a in (z, ydot, y, theta_td))
     ctrl = {n: np.broadcast_to(np.asarray(v, float), z.shape).ravel()
             for n, v in controls.items()}
@@ -88,7 +91,7 @@ def simulate(model, terr, z, ydot, y, theta_td, controls: dict, n_strides: int,
         out[:, ~ok] = z[~ok], ydot[~ok], y[~ok]
     if ok.any():
         run = model_run(model, z[ok], ydot[ok], theta_td[ok], int(n_strides), terrain=terr,
-                        y=y[ok], shortcut=shortcut, threads=threads,
+                        y=y[ok], shortcut=shortcut, threads=threads, mu=mu,
                         **{n: v[ok] for n, v in ctrl.items()})
         fail[ok] = run.failure
         step[ok] = run.failed_stride + 1

@@ -27,6 +27,7 @@ import numba
 import numpy as np
 
 from . import hopper as _h
+from .contact import MU_OFF
 from .flight import STANCE_HORIZON
 from .inputs import (
     ANGLE,
@@ -203,7 +204,8 @@ def batch_mdslip(z, ydot, theta_td, k=36.0, c=0.0, C0=0.0, C1=0.0, y=0.0, terrai
     out = np.empty((n, _h.NFIELD))
     fail = np.empty(n, np.int64)
     launch(_h.stride_batch, _h.stride_serial, threads, _h.MDSLIP, a["z"], a["ydot"], a["y"],
-           a["theta_td"], a["C0"], a["C1"], a["k"], a["c"], kind, params, h, False, out, fail)
+           a["theta_td"], a["C0"], a["C1"], a["k"], a["c"], kind, params, h, MU_OFF, False, out,
+           fail)
 
     def col(f):
         return np.ascontiguousarray(out[:, f]).reshape(shape)
@@ -229,8 +231,8 @@ def run_strides(z, ydot, theta_td, n_strides, k=36.0, c=0.0, C0=0.0, C1=0.0, y=0
     fail = np.empty((3, n), np.int64)
     rec = np.full((n, n_strides + 1, 3), np.nan) if record else np.empty((0, 1, 3))
     launch(_h.run_batch, _h.run_serial, threads, _h.MDSLIP, a["z"], a["ydot"], a["y"],
-           a["theta_td"], a["C0"], a["C1"], a["k"], a["c"], kind, params, h, n_strides,
-           False, out, fail, rec)
+           a["theta_td"], a["C0"], a["C1"], a["k"], a["c"], kind, params, h, MU_OFF,
+           n_strides, False, out, fail, rec)
     return EngineRun(*(v.reshape(shape) for v in out[:3]), fail[0].reshape(shape),
                      fail[1].reshape(shape), out[3].reshape(shape), n_strides,
                      rec.reshape(shape + rec.shape[1:]) if record else None)
@@ -276,9 +278,10 @@ def _model_arrays(model, z, ydot, y, theta_td, terrain, controls):
 
 
 def model_batch(model, z, ydot, theta_td, terrain=None, y=0.0, work=False, threads=None,
-                **controls):
+                mu=None, **controls):
     """One stride of every hopper of ``model`` (flat float64 arrays of equal size n, or
-    scalars; inputs are assumed validated, see ``batch_apex_map``).
+    scalars; inputs are assumed validated, see ``batch_apex_map``; ``mu``: None or the
+    friction coefficient of the contact check, :mod:`.contact`).
 
     Returns ``(records (n, NFIELD), failure (n,))``; record fields ``hopper.FIELDS``.
     Hopper ``i`` gets the bits :func:`model_stride` gives for its inputs.
@@ -288,22 +291,29 @@ def model_batch(model, z, ydot, theta_td, terrain=None, y=0.0, work=False, threa
     out = np.empty((n, _h.NFIELD))
     fail = np.empty(n, np.int64)
     launch(_h.stride_batch, _h.stride_serial, threads, *args, float(model.stance_horizon),
-           bool(work), out, fail)
+           _mu(mu), bool(work), out, fail)
     return out, fail
 
 
-def _stride_row(model, names, code, z, ydot, y, theta_td, kind, params, work, controls):
+def _mu(mu) -> float:
+    """The kernels' ``mu``: :data:`.contact.MU_OFF` for None (validated by the callers)."""
+    return MU_OFF if mu is None else float(mu)
+
+
+def _stride_row(model, names, code, z, ydot, y, theta_td, kind, params, work, controls,
+                mu=None):
     """One stride of ``model`` (kernel ``code``, controls ``names``) into a new record."""
     row = np.empty(_h.NFIELD)
     fail = _h.stride_into(code, float(z), float(ydot), float(y), float(theta_td),
                           float(controls[names[0]]) if names else 0.0,
                           float(controls[names[1]]) if len(names) > 1 else 0.0,
                           float(model.k), float(model.c), kind, params,
-                          float(model.stance_horizon), bool(work), row)
+                          float(model.stance_horizon), _mu(mu), bool(work), row)
     return row, int(fail)
 
 
-def model_stride(model, z, ydot, theta_td, terrain=None, y=0.0, work=False, **controls):
+def model_stride(model, z, ydot, theta_td, terrain=None, y=0.0, work=False, mu=None,
+                 **controls):
     """One stride of ``model`` from apex (z, ydot, y) with the compiled kernel: the full
     record (``hopper.FIELDS``, a float64 array) and the failure code.
 
@@ -315,11 +325,11 @@ def model_stride(model, z, ydot, theta_td, terrain=None, y=0.0, work=False, **co
     code, names = model_code(model)
     kind, params = _flat() if terrain is None else as_encoded(terrain)
     return _stride_row(model, names, code, z, ydot, y, theta_td, kind, params, work,
-                       controls)
+                       controls, mu)
 
 
 def model_run(model, z, ydot, theta_td, n_strides, terrain=None, y=0.0, shortcut=True,
-              threads=None, **controls) -> EngineRun:
+              threads=None, mu=None, **controls) -> EngineRun:
     """Up to ``n_strides`` strides per hopper of ``model`` with fixed controls, all in
     compiled code (see :func:`run_strides`; flat float64 arrays of one size, or scalars).
 
@@ -334,7 +344,7 @@ def model_run(model, z, ydot, theta_td, n_strides, terrain=None, y=0.0, shortcut
     out = np.empty((4, n))
     fail = np.empty((3, n), np.int64)
     launch(_h.run_batch, _h.run_serial, threads, *args, float(model.stance_horizon),
-           n_strides, bool(shortcut), out, fail, np.empty((0, 1, 3)))
+           _mu(mu), n_strides, bool(shortcut), out, fail, np.empty((0, 1, 3)))
     res = EngineRun(out[0], out[1], out[2], fail[0], fail[1], out[3], n_strides)
     res.computed = fail[2]
     return res
@@ -367,29 +377,29 @@ def supports(model) -> bool:
     return True
 
 
-def _scalar_map(model, apex, theta_td, terrain, controls):
+def _scalar_map(model, apex, theta_td, terrain, controls, mu=None):
     """The Python reference ``model.apex_map_reference`` (terrain None: flat ground),
     which validates; never ``model.apex_map``, which calls :func:`stride_result`."""
     from mdslip_core.terrain import FLAT
 
     return model.apex_map_reference(
-        apex, theta_td, terrain=FLAT if terrain is None else terrain, **controls)
+        apex, theta_td, terrain=FLAT if terrain is None else terrain, mu=mu, **controls)
 
 
-def next_apex(model, apex, theta_td, terrain=None, **controls):
+def next_apex(model, apex, theta_td, terrain=None, mu=None, **controls):
     """(z, ydot) of the next apex of ``model.apex_map(apex, theta_td, terrain, **controls)``
     on the compiled kernel, or None if the stride fails (the inverse solvers' residual)."""
     code = _fast_inputs(model, apex, theta_td, terrain, controls)
     if code is None:
-        r = _scalar_map(model, apex, theta_td, terrain, controls)
+        r = _scalar_map(model, apex, theta_td, terrain, controls, mu)
         return (r.apex.z, r.apex.ydot) if r.ok else None
     m, names = _CODES[type(model)]
     row, fail = _stride_row(model, names, m, apex.z, apex.ydot, apex.y, theta_td, *code,
-                            False, controls)
+                            False, controls, mu)
     return None if fail else (float(row[0]), float(row[1]))
 
 
-def stride_result(model, apex, theta_td, terrain=None, work=True, **controls):
+def stride_result(model, apex, theta_td, terrain=None, work=True, mu=None, **controls):
     """``model.apex_map(apex, theta_td, terrain, **controls)`` on the compiled kernel: a
     :class:`mdslip_core.state.StrideResult` (no trajectory).  ``terrain``: an object or
     an encoded pair.  Models or terrains the engine does not support, and inputs the
@@ -400,8 +410,8 @@ def stride_result(model, apex, theta_td, terrain=None, work=True, **controls):
 
     code = _fast_inputs(model, apex, theta_td, terrain, controls)
     if code is None:
-        return _scalar_map(model, apex, theta_td, terrain, controls)
-    row, fail = model_stride(model, apex.z, apex.ydot, theta_td, code, apex.y, work,
+        return _scalar_map(model, apex, theta_td, terrain, controls, mu)
+    row, fail = model_stride(model, apex.z, apex.ydot, theta_td, code, apex.y, work, mu,
                              **{n: controls.get(n, 0.0) for n in model.controls})
     fail = Failure(fail)
     if math.isnan(row[_h.F_TD]):

@@ -46,7 +46,7 @@ import numpy as np
 from numba import njit, prange
 
 from . import ode_stance as _ode
-from .dop853 import W_ROWS
+from .contact import TOE_SLIP, ode_samples, ode_slips, slope_at
 from .flight import (
     BODY_HIT_GROUND,
     CLEARANCE_SAMPLES,
@@ -92,19 +92,12 @@ __all__ = ["MDSLIP", "ODE", "CYCLE_MAX", "FIELDS", "NFIELD", "stride_into", "str
 def _body_hits_ode(k, c, rd_td, theta_td, thd_td, tau0, t_f, t_lo, horizon, y_toe, z_toe,
                    kind, tp, tape):
     """``hopper._body_clearance`` for the integrated stance: the body at ``linspace(0,
-    t_lo, 129)`` on the converged stance's dense output (from its recorded steps, or,
-    if the stance was longer than the tape, from a rerun: the same steps, the same bits)."""
+    t_lo, 129)`` on the converged stance's dense output (``contact.ode_samples``)."""
     n = CLEARANCE_SAMPLES - 1
     ts = np.empty(CLEARANCE_SAMPLES)
     for j in range(CLEARANCE_SAMPLES):
         ts[j] = linspace_at(j, t_lo, n)
-    xs = np.full((CLEARANCE_SAMPLES, 4), math.nan)
-    if not _ode.sample_tape(tape, k, c, tau0, t_f, ts, xs):
-        W = np.empty((W_ROWS, _ode.NWORK))
-        res = np.empty(_ode.NWORK)
-        _ode.integrate(k, c, 1.0, theta_td, rd_td, thd_td, tau0, t_f, horizon, _ode.RTOL,
-                       _ode.ATOL, _ode.NWORK, _ode.NWORK, W, res, ts, xs,
-                       np.empty((0, _ode.TAPE_ROWS, _ode.NSTATE)))
+    xs = ode_samples(k, c, rd_td, theta_td, thd_td, tau0, t_f, horizon, tape, ts)
     zmax = tp[1]
     for j in range(CLEARANCE_SAMPLES):
         r = xs[j, 0]
@@ -118,17 +111,18 @@ def _body_hits_ode(k, c, rd_td, theta_td, thd_td, tau0, t_f, t_lo, horizon, y_to
 
 
 @njit(cache=True, error_model="numpy")
-def _ode_into(z, ydot, y, theta_td, alpha, k, c, kind, tp, horizon, row):
+def _ode_into(z, ydot, y, theta_td, alpha, k, c, kind, tp, horizon, mu, row):
     """One SLIP / TD-SLIP stride into ``row``: ``TDSLIP(k, c).apex_map`` (alpha = 0:
-    ``SLIP(k, c).apex_map``; ``|alpha / thetadot_td| > TAU0_MAX``: INVALID_CONTROL);
-    returns the failure code."""
+    ``SLIP(k, c).apex_map``; ``|alpha / thetadot_td| > TAU0_MAX``: INVALID_CONTROL;
+    ``mu >= 0``: the contact check of :mod:`.contact`); returns the failure code."""
     fail, rd_td, thd_td, y_toe, z_toe = touchdown_into(z, ydot, y, theta_td, kind, tp, row)
     if fail != NONE:
         return fail
     out = np.empty(_ode.NOUT)
     codes = np.empty(_ode.NCODE, np.int64)
     rough = not (kind == FLAT and tp[3] == 0.0)
-    tape = np.empty((_ode.TAPE_STEPS if rough else 0, _ode.TAPE_ROWS, _ode.NSTATE))
+    taped = rough or mu >= 0.0
+    tape = np.empty((_ode.TAPE_STEPS if taped else 0, _ode.TAPE_ROWS, _ode.NSTATE))
     _ode.stance_into(k, c, 1.0, theta_td, rd_td, thd_td, alpha, horizon, _ode.RTOL,
                      _ode.ATOL, _ode.NWORK, _ode.TF_TOL, _ode.MAX_ITER, out, codes, tape)
     if codes[0] != NONE:
@@ -145,9 +139,12 @@ def _ode_into(z, ydot, y, theta_td, alpha, k, c, kind, tp, horizon, row):
     row[F_DAMP] = out[_ode.O_DAMP]
     row[F_UNLOAD] = out[_ode.O_UNLOAD]
     row[F_POS] = out[_ode.O_POS]
+    tau0 = out[_ode.O_TAU0]
+    t_f = out[_ode.O_TF] if tau0 != 0.0 else math.inf
+    if mu >= 0.0 and ode_slips(k, c, rd_td, theta_td, thd_td, tau0, t_f, t_lo, horizon,
+                               tape, mu, slope_at(kind, tp, y_toe)):
+        return TOE_SLIP
     if rough:
-        tau0 = out[_ode.O_TAU0]
-        t_f = out[_ode.O_TF] if tau0 != 0.0 else math.inf
         if _body_hits_ode(k, c, rd_td, theta_td, thd_td, tau0, t_f, t_lo, horizon, y_toe,
                           z_toe, kind, tp, tape):
             return BODY_HIT_GROUND
@@ -155,38 +152,43 @@ def _ode_into(z, ydot, y, theta_td, alpha, k, c, kind, tp, horizon, row):
 
 
 @njit(cache=True, error_model="numpy")
-def stride_into(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, work, row):
+def stride_into(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, mu, work,
+                row):
     """One stride of ``model`` (:data:`MDSLIP`: u0, u1 = C0, C1; :data:`ODE`: u0 = alpha)
     from apex (z, ydot, y) into the record ``row`` (:data:`FIELDS`); the failure code.
+
+    ``mu``: friction coefficient of the unilateral contact check (:mod:`.contact`);
+    ``mu < 0`` (:data:`.contact.MU_OFF`) the paper's bilateral contact (no check).
 
     ``work``: fill the work terms (MD-SLIP computes them only when asked; the
     integrated models always integrate them)."""
     if model == MDSLIP:
-        return mdslip_into(z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, work, row)
-    return _ode_into(z, ydot, y, theta_td, u0, k, c, kind, tp, horizon, row)
+        return mdslip_into(z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, mu, work,
+                           row)
+    return _ode_into(z, ydot, y, theta_td, u0, k, c, kind, tp, horizon, mu, row)
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def stride_batch(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, work, out,
-                 fail):
+def stride_batch(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, mu, work,
+                 out, fail):
     """:func:`stride_into` for every hopper i (prange): ``out[i]`` its record (n, NFIELD),
     ``fail[i]`` its failure code."""
     for i in prange(z.size):
         fail[i] = stride_into(model, z[i], ydot[i], y[i], theta_td[i], u0[i], u1[i], k[i],
-                              c[i], kind, tp, horizon, work, out[i])
+                              c[i], kind, tp, horizon, mu, work, out[i])
 
 
 @njit(cache=True, error_model="numpy")
-def stride_serial(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, work, out,
-                  fail):
+def stride_serial(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, mu, work,
+                  out, fail):
     """:func:`stride_batch` on the calling thread (threads, forked workers)."""
     for i in range(z.size):
         fail[i] = stride_into(model, z[i], ydot[i], y[i], theta_td[i], u0[i], u1[i], k[i],
-                              c[i], kind, tp, horizon, work, out[i])
+                              c[i], kind, tp, horizon, mu, work, out[i])
 
 
 @njit(cache=True, error_model="numpy")
-def _run_one(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, n_strides,
+def _run_one(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, mu, n_strides,
              shortcut, rec, i, row, hist):
     """Up to n_strides strides with fixed controls; stops at the first failure.
 
@@ -210,8 +212,8 @@ def _run_one(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, n_str
         hist[0, 2] = y
         hist[0, 3] = 0.0
     for j in range(n_strides):
-        f = stride_into(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, False,
-                        row)
+        f = stride_into(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, mu,
+                        False, row)
         if f != NONE:
             return z, ydot, y, f, j, time, j + 1
         z, ydot, y = row[F_Z], row[F_YD], row[F_Y]
@@ -244,11 +246,11 @@ def _run_one(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, n_str
 
 
 @njit(cache=True, error_model="numpy")
-def _run_into(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, n_strides,
+def _run_into(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, mu, n_strides,
               shortcut, out, fail, rec, i, row, hist):
     """:func:`_run_one` of hopper i into column i of ``out`` and ``fail``."""
     r = _run_one(model, z[i], ydot[i], y[i], theta_td[i], u0[i], u1[i], k[i], c[i], kind, tp,
-                 horizon, n_strides, shortcut, rec, i, row, hist)
+                 horizon, mu, n_strides, shortcut, rec, i, row, hist)
     out[0, i] = r[0]
     out[1, i] = r[1]
     out[2, i] = r[2]
@@ -259,24 +261,24 @@ def _run_into(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, n_st
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def run_batch(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, n_strides,
+def run_batch(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, mu, n_strides,
               shortcut, out, fail, rec):
     """:func:`_run_one` for every hopper (prange); ``out`` (4, n): z, ydot, y, time of the
     last apex reached; ``fail`` (3, n): failure code, failing stride index (-1: none),
     strides computed."""
     for i in prange(z.size):
-        _run_into(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, n_strides,
+        _run_into(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, mu, n_strides,
                   shortcut, out, fail, rec, i, np.empty(NFIELD), np.empty((CYCLE_MAX, 4)))
 
 
 @njit(cache=True, error_model="numpy")
-def run_serial(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, n_strides,
+def run_serial(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, mu, n_strides,
                shortcut, out, fail, rec):
     """:func:`run_batch` on the calling thread (threads, forked workers)."""
     row = np.empty(NFIELD)
     hist = np.empty((CYCLE_MAX, 4))
     for i in range(z.size):
-        _run_into(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, n_strides,
+        _run_into(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, mu, n_strides,
                   shortcut, out, fail, rec, i, row, hist)
 
 

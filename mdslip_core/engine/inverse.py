@@ -21,6 +21,7 @@ import types
 import numpy as np
 from numba import njit
 
+from .contact import MU_OFF
 from .flight import F_YD, F_Z, NFIELD, NONE
 from .hopper import stride_into
 
@@ -37,15 +38,16 @@ FTOL = 1e-14  #: |e| accepted as converged (the noise floor of the integrated ma
 HALVINGS = 9  #: step lengths 1, 1/2, ..., 1/256 tried before a step is rejected
 
 #: slots of the packed problem (:func:`problem`)
-P_MODEL, P_K, P_C, P_H, P_Z, P_YD, P_Y, P_ZT, P_YDT, P_V = range(10)
+P_MODEL, P_K, P_C, P_H, P_Z, P_YD, P_Y, P_ZT, P_YDT, P_MU, P_V = range(11)
 NPROB = P_V + 3
 
 
-def problem(code, k, c, horizon, apex, target, values) -> np.ndarray:
+def problem(code, k, c, horizon, apex, target, values, mu=MU_OFF) -> np.ndarray:
     """The packed problem: kernel model ``code``, k, c, stance horizon, apex (z, ydot, y),
-    target (z, ydot) and ``values`` = (theta_td, u0, u1) (the fixed ones and the start)."""
+    target (z, ydot), contact ``mu`` (:data:`.contact.MU_OFF`: none) and ``values`` =
+    (theta_td, u0, u1) (the fixed ones and the start)."""
     return np.array([code, k, c, horizon, apex[0], apex[1], apex[2], target[0], target[1],
-                     *values], np.float64)
+                     mu, *values], np.float64)
 
 
 @njit(cache=True, error_model="numpy")
@@ -57,7 +59,8 @@ def stride_error(prob, free, kind, tp, x):
         v[free[i]] = x[i]
     row = np.empty(NFIELD)
     fail = stride_into(int(prob[P_MODEL]), prob[P_Z], prob[P_YD], prob[P_Y], v[0], v[1],
-                       v[2], prob[P_K], prob[P_C], kind, tp, prob[P_H], False, row)
+                       v[2], prob[P_K], prob[P_C], kind, tp, prob[P_H], prob[P_MU], False,
+                       row)
     e = np.empty(2)
     if fail != NONE:
         e[:] = FAIL_RESIDUAL

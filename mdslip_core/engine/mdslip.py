@@ -46,6 +46,7 @@ from .closed_form import (
     stance_consts,
     state,
 )
+from .contact import MU_OFF, TOE_SLIP, mdslip_slips, slope_at
 from .flight import (
     BODY_HIT_GROUND,
     CLEARANCE_SAMPLES,
@@ -340,9 +341,10 @@ def _mdslip_work(p, t_lo, c, rd_td, rd_lo, row):
 
 # --------------------------------------------------------------------------- one stride
 @njit(cache=True, error_model="numpy")
-def mdslip_into(z, ydot, y, theta_td, C0, C1, k, c, kind, tp, horizon, work, row):
+def mdslip_into(z, ydot, y, theta_td, C0, C1, k, c, kind, tp, horizon, mu, work, row):
     """One MD-SLIP stride from apex (z, ydot, y) into the full record ``row`` (nan where
-    a phase was not reached; work terms only with ``work``); returns the failure code."""
+    a phase was not reached; work terms only with ``work``; ``mu >= 0``: the contact
+    check of :mod:`.contact`); returns the failure code."""
     fail, rd_td, thd_td, y_toe, z_toe = touchdown_into(z, ydot, y, theta_td, kind, tp, row)
     if fail != NONE:
         return fail
@@ -360,6 +362,8 @@ def mdslip_into(z, ydot, y, theta_td, C0, C1, k, c, kind, tp, horizon, work, row
     row[F_THD] = thd
     if work:
         _mdslip_work(p, t_lo, c, rd_td, rd, row)
+    if mu >= 0.0 and mdslip_slips(p, t_lo, mu, slope_at(kind, tp, y_toe)):
+        return TOE_SLIP
     if not (kind == FLAT and tp[3] == 0.0):
         cmin = min(math.cos(theta_td), math.cos(th))
         if _body_hits(p, t_lo, cmin, y_toe, z_toe, kind, tp):
@@ -377,5 +381,6 @@ def stride(z, ydot, y, theta_td, C0, C1, k, c, kind, tp, horizon):
     not enter the closed-form stance motion; it only sets the actuator effort.
     """
     row = np.empty(NFIELD)
-    fail = mdslip_into(z, ydot, y, theta_td, C0, C1, k, c, kind, tp, horizon, False, row)
+    fail = mdslip_into(z, ydot, y, theta_td, C0, C1, k, c, kind, tp, horizon, MU_OFF, False,
+                       row)
     return row[F_Z], row[F_YD], row[F_Y], fail, row[F_TST], row[F_TD], row[F_TUP]

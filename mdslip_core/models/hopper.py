@@ -21,6 +21,7 @@ from typing import Callable
 
 import numpy as np
 
+from mdslip_core.models.contact import check_mu, ground_slope, slips
 from mdslip_core.models.flight import apex_to_touchdown, liftoff_to_apex
 from mdslip_core.state import Apex, Failure, PolarState, StrideResult, polar_to_cartesian
 from mdslip_core.terrain import FLAT, Flat, Terrain
@@ -104,6 +105,8 @@ class StanceOutcome:
     work: dict = field(default_factory=dict)
     #: ``sample(t) -> (r, theta, rdot, thetadot)`` on arrays of stance times
     sample: Callable | None = None
+    #: ``forces(t, x) -> (F, tau)``: leg force and hip torque at stance times t, states x
+    forces: Callable | None = None
 
 
 class HopperModel:
@@ -136,7 +139,8 @@ class HopperModel:
                 for n in self.controls}
 
     def apex_map(self, apex: Apex, theta_td: float, terrain: Terrain = FLAT,
-                 trajectory: bool = False, **controls) -> StrideResult:
+                 trajectory: bool = False, mu: float | None = None,
+                 **controls) -> StrideResult:
         """One stride from ``apex`` with touchdown angle ``theta_td`` [rad] on ``terrain``.
 
         Valid inputs (ValueError naming the field outside them): ``apex.z`` in
@@ -148,34 +152,41 @@ class HopperModel:
         Runs on the compiled engine when it can (module doc): the bits of
         ``batch_apex_map``; the fields of :meth:`apex_map_reference`, which it matches
         to rounding (MD-SLIP ~1e-14, SLIP ~1e-12, TD-SLIP ~1e-8 relative).
+
+        ``mu``: None (default) is the paper's bilateral, frictionless contact; a friction
+        coefficient in [0, 1e3] makes the contact unilateral with Coulomb friction, and
+        a stance that needs ``|T| > mu N`` fails with ``Failure.TOE_SLIP``
+        (:mod:`mdslip_core.models.contact`).
         """
-        return self._map(apex, theta_td, terrain, trajectory, controls, not trajectory)
+        return self._map(apex, theta_td, terrain, trajectory, controls, not trajectory, mu)
 
     def apex_map_reference(self, apex: Apex, theta_td: float, terrain: Terrain = FLAT,
-                           trajectory: bool = False, **controls) -> StrideResult:
+                           trajectory: bool = False, mu: float | None = None,
+                           **controls) -> StrideResult:
         """:meth:`apex_map` on the Python path (scipy / closed form), never the engine:
         the independent reference the engine is tested against.  Same inputs, checks
         and result fields."""
-        return self._map(apex, theta_td, terrain, trajectory, controls, False)
+        return self._map(apex, theta_td, terrain, trajectory, controls, False, mu)
 
-    def _map(self, apex, theta_td, terrain, trajectory, controls, engine) -> StrideResult:
+    def _map(self, apex, theta_td, terrain, trajectory, controls, engine, mu=None):
         apex = check_apex(apex)
         theta_td = check_theta("theta_td", theta_td)
         ctrl = self._controls(controls)
+        mu = check_mu(mu)
         with quiet():
             if engine:
                 from mdslip_core.engine.api import stride_result  # engine is the layer above
 
-                res = stride_result(self, apex, theta_td, terrain, **ctrl)
+                res = stride_result(self, apex, theta_td, terrain, mu=mu, **ctrl)
             else:
-                res = self._apex_map(apex, theta_td, terrain, trajectory, ctrl)
+                res = self._apex_map(apex, theta_td, terrain, trajectory, ctrl, mu)
         if res.ok and not all_finite(res.apex, res.liftoff, res.touchdown, res.toe,
                                      res.t_flight_down, res.t_stance, res.t_flight_up,
                                      res.work):
             res.ok, res.failure, res.apex = False, Failure.NO_LIFTOFF, None
         return res
 
-    def _apex_map(self, apex, theta_td, terrain, trajectory, ctrl) -> StrideResult:
+    def _apex_map(self, apex, theta_td, terrain, trajectory, ctrl, mu=None) -> StrideResult:
         t_d, y_td, z_td, yd_td, zd_td, y_toe, z_toe, fail = apex_to_touchdown(
             apex, theta_td, terrain)
         if fail:
@@ -188,7 +199,10 @@ class HopperModel:
             st = StanceOutcome(Failure.NO_LIFTOFF)
         res = StrideResult(False, st.failure, touchdown=td, liftoff=st.liftoff,
                            toe=(y_toe, z_toe), t_flight_down=t_d, t_stance=st.t_lo, work=st.work)
-        if not st.failure and not isinstance(terrain, Flat):
+        if not st.failure and mu is not None and slips(
+                st.forces, st.sample, st.t_lo, ground_slope(terrain, y_toe), mu):
+            res.failure = Failure.TOE_SLIP
+        if not res.failure and not isinstance(terrain, Flat):
             res.failure = _body_clearance(st, y_toe, z_toe, terrain)
         if not res.failure:
             res.failure, res.apex, res.t_flight_up = _ascend(st.liftoff, y_toe, z_toe)

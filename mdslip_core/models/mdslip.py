@@ -168,6 +168,14 @@ class StanceLaw:
             return state(np.asarray(t, float), self.touchdown.theta, self.coef, self.k,
                          self.C0, self.C1)
 
+    def forces(self, t, x=None):
+        """(F, tau): leg force (eq 33) and hip torque (eq 21) at stance time(s) ``t``
+        on the predicted state (or on ``x``), as arrays."""
+        t = np.asarray(t, float)
+        x = self.predict(t) if x is None else x
+        return self.leg_force(t), control(t, x, self.coef, self.k, self.c, self.C0,
+                                          self.C1)[1]
+
     def leg_force(self, t):
         return leg_force(np.asarray(t, float), self.touchdown.theta, self.coef, self.k,
                          self.C0, self.C1)
@@ -240,7 +248,8 @@ class MDSLIP(HopperModel):
         if law.failure:
             return StanceOutcome(law.failure, sample=law.predict)
         lo = PolarState(*(float(x) for x in law.predict(law.t_liftoff)))
-        return StanceOutcome(Failure.NONE, law.t_liftoff, lo, law.work(), law.predict)
+        return StanceOutcome(Failure.NONE, law.t_liftoff, lo, law.work(), law.predict,
+                             law.forces)
 
     # symmetric gaits (Sect. 3.4, eqs 34-36) -------------------------------------
     def bottom_time(self, td: PolarState) -> float:

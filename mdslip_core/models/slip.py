@@ -74,11 +74,18 @@ def integrate_stance(k, c, td: PolarState, torque=None, gravity=1.0,
         return StanceOutcome(Failure.LEG_HORIZONTAL, sample=sample)
     if not sol.t_events[0].size:
         return StanceOutcome(Failure.NO_LIFTOFF, sample=sample)
+    def forces(t, x):  # leg force (eq 33) and hip torque on arrays of stance times
+        t = np.asarray(t, float)
+        tau = np.array([torque(v) for v in t.ravel()]).reshape(t.shape) \
+            if torque is not None else np.zeros_like(t)
+        return k * (1.0 - x[0]) - c * x[2], tau
+
     t_lo = float(sol.t_events[0][0])
     x = sol.y_events[0][0]
     work = {"leg": 0.0, "hip": float(x[4]), "damping": float(x[5]),
             "unload": (c * float(x[2])) ** 2 / (2.0 * k), "positive": float(x[6])}
-    return StanceOutcome(Failure.NONE, t_lo, PolarState(*map(float, x[:4])), work, sample)
+    return StanceOutcome(Failure.NONE, t_lo, PolarState(*map(float, x[:4])), work, sample,
+                         forces)
 
 
 class SLIP(HopperModel):
