@@ -41,6 +41,9 @@ SPECS = ROBOT + (
     Spec("fixed_C0", 0.0, "fixed-mode MD-SLIP C0 [m/s]", -1e3, 1e3),
     Spec("fixed_C1", 0.0, "fixed-mode MD-SLIP C1 [rad]", -1.5, 1.5),
     Spec("fixed_alpha", 0.0, "fixed-mode TD-SLIP alpha [W]", -1e6, 1e6),
+    Spec("friction", 0.0, "ground friction coefficient mu: plans only contact-feasible "
+         "strides (|T| <= mu N); 0 = off, the paper's bilateral contact", 0.0, 1e3,
+         read_only=True),
 )
 
 
@@ -89,7 +92,7 @@ class ApexPlanner(ManagedNode):
     def _make_planner(self, target: Apex) -> DeadbeatPlanner:
         mode = "terrain" if self.cfg["planner_mode"] == "terrain" else "blind"
         return DeadbeatPlanner(self.model, target, terrain=self.terrain, mode=mode,
-                               spare=self.cfg["spare"])
+                               spare=self.cfg["spare"], mu=self.cfg["friction"] or None)
 
     def check_target(self, target: Apex) -> str:
         """'' if ``target`` is a reachable periodic apex of the model, else the reason.

@@ -35,6 +35,12 @@ A target that is not reached to ``tol`` gives the best feasible plan with
 
 ``mode="blind"`` predicts on flat ground at height 0 (the paper's planner);
 ``mode="terrain"`` predicts on the terrain object given (the true map).
+
+``mu`` (a friction coefficient in [0, 1e3]; None: the paper's bilateral contact): every
+predicted stride runs with the unilateral contact check (``models.contact``), so a trial
+whose predicted stance needs N < 0 or |T| > mu N fails like any failing stride and only
+contact-feasible plans are returned; where none reaches the target, the closest feasible
+plan comes back with ``ok=False`` (``message`` names mu).
 """
 from __future__ import annotations
 
@@ -45,6 +51,7 @@ import numpy as np
 
 from mdslip_core.analysis.inverse import DEFAULT_BOUNDS, ApexError, solve_inverse
 from mdslip_core.engine.api import encode_or_none, stride_result, supports
+from mdslip_core.models.contact import check_mu
 from mdslip_core.models.hopper import HopperModel, check_apex
 from mdslip_core.models.mdslip import MDSLIP
 from mdslip_core.state import Apex, Failure
@@ -91,7 +98,8 @@ class DeadbeatPlanner:
     """
 
     def __init__(self, model, target: Apex, terrain: Terrain | None = None, mode: str = "blind",
-                 bounds: dict | None = None, spare: str = "symmetric", tol: float = TOL):
+                 bounds: dict | None = None, spare: str = "symmetric", tol: float = TOL,
+                 mu: float | None = None):
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         if spare not in SPARE_RULES:
@@ -104,6 +112,7 @@ class DeadbeatPlanner:
             raise ValueError(f"target.z must be > 0, got {target.z!r}")
         self.set_terrain(terrain)
         self.tol = check_finite("tol", tol, 0.0, 1.0)
+        self.mu = check_mu(mu)
         self.names = ("theta_td",) + tuple(model.controls)
         self.bounds = dict(DEFAULT_BOUNDS)
         for key, val in (bounds or {}).items():
@@ -140,14 +149,15 @@ class DeadbeatPlanner:
         work terms only with ``work``)."""
         ctrl = {n: values[n] for n in self.model.controls}
         return stride_result(self.model, self._observed(apex), values["theta_td"],
-                             self._predict_on, work, **ctrl)
+                             self._predict_on, work, self.mu, **ctrl)
 
     def error(self, apex: Apex, values: dict) -> np.ndarray | None:
         """Relative apex error e(u) of the prediction, or None if the stride fails."""
         return self._error_of(apex)(values)
 
     def _error_of(self, apex: Apex) -> ApexError:
-        return ApexError(self.model, self._observed(apex), self.target, self._predict_on)
+        return ApexError(self.model, self._observed(apex), self.target, self._predict_on,
+                         self.mu)
 
     # -- planning ------------------------------------------------------------
     def plan(self, apex: Apex) -> Plan:
@@ -188,6 +198,8 @@ class DeadbeatPlanner:
         msg = ("target reached" if ok else (
             f"target not reachable exactly; best feasible plan has residual {resid:.3g}"
             if res.ok else f"every trial stride failed ({Failure(res.failure).name})")) + note
+        if self.mu is not None:
+            msg += f" (contact-feasible plans only, mu = {self.mu:g})"
         return Plan(values["theta_td"], {n: values[n] for n in self.model.controls},
                     res.apex if res.ok else None, ok, resid if res.ok else math.inf, msg)
 
@@ -343,8 +355,9 @@ class ClosedLoopRun:
 
 
 def run_closed_loop(model, planner: DeadbeatPlanner, apex0: Apex, n_strides: int,
-                    terrain: Terrain | None = None) -> ClosedLoopRun:
-    """Fig 13 loop: plan at each apex, simulate the true stride on ``terrain``."""
+                    terrain: Terrain | None = None, mu: float | None = None) -> ClosedLoopRun:
+    """Fig 13 loop: plan at each apex, simulate the true stride on ``terrain`` (with the
+    unilateral contact of friction ``mu`` unless None)."""
     if int(n_strides) != n_strides or n_strides < 0:
         raise ValueError(f"n_strides must be a non-negative integer, got {n_strides!r}")
     terrain = terrain if terrain is not None else FLAT
@@ -356,7 +369,7 @@ def run_closed_loop(model, planner: DeadbeatPlanner, apex0: Apex, n_strides: int
         if not math.isfinite(plan.theta_td):
             run.failure = Failure.INVALID_CONTROL
             break
-        res = model.apex_map(apex, plan.theta_td, terrain=terrain, **plan.controls)
+        res = model.apex_map(apex, plan.theta_td, terrain=terrain, mu=mu, **plan.controls)
         if not res.ok:
             run.failure = Failure(res.failure)
             break

@@ -15,7 +15,8 @@ PLANNER_MODES = ("blind", "terrain")
 PLAN_TOL = 1e-6    #: max relative apex error |e| of a converged plan (its own prediction)
 
 
-def closed_loop(model, terr, z0, ydot0, target, n_strides: int, mode: str = "blind"):
+def closed_loop(model, terr, z0, ydot0, target, n_strides: int, mode: str = "blind",
+                mu: float | None = None):
     """Fig 13 loop for arrays of hoppers: each hopper has its own
     :class:`~mdslip_core.analysis.deadbeat.DeadbeatPlanner` (warm-started from its
     previous plan, tolerance :data:`PLAN_TOL`), and its strides run on the true map
@@ -29,6 +30,7 @@ def closed_loop(model, terr, z0, ydot0, target, n_strides: int, mode: str = "bli
     whose plan missed :data:`PLAN_TOL` of its own prediction; such a plan is the best the
     solver found and is applied, but the run is flagged).  A plan with no feasible stride
     at all (residual inf) is not applied: the run fails with ``INVALID_CONTROL``.
+    ``mu``: friction of the unilateral contact, in the plans and the true strides.
     """
     if mode not in PLANNER_MODES:
         raise ValueError(f"mode must be one of {PLANNER_MODES}, got {mode!r}")
@@ -40,9 +42,9 @@ def closed_loop(model, terr, z0, ydot0, target, n_strides: int, mode: str = "bli
     fail, worst, unconv = np.zeros(n, int), np.zeros(n), np.zeros(n, int)
     for j in range(n):
         planner = DeadbeatPlanner(model, Apex(zd[j], ydd[j]), terrain=terr, mode=mode,
-                                  tol=PLAN_TOL)
+                                  tol=PLAN_TOL, mu=mu)
         run = run_closed_loop(model, planner, Apex(float(z0[j]), float(ydot0[j]), 0.0),
-                              steps, terrain=terr)
+                              steps, terrain=terr, mu=mu)
         apexes = run.as_array()
         for col, key in enumerate(("z", "ydot", "y")):
             hist[key][j, :len(apexes)] = apexes[:, col]
@@ -69,7 +71,7 @@ def tracking_errors_rows(z, ydot, zd, ydd) -> dict:
 
 
 def deadbeat_task(chunk: dict, k: float = PAPER_K, c: float = PAPER_C, n_strides: int = 10,
-                  mode: str = "blind", family_seed: int = 0) -> dict:
+                  mode: str = "blind", family_seed: int = 0, mu: float | None = None) -> dict:
     """Chunk task of Table 7: rows ``model``, ``terrain``, start ``z0``, ``ydot0`` and
     target ``zd``, ``ydd``.  Returns P_z, P_ydot, P_a (over apexes 1..n), failure,
     strides completed and the worst plan residual per row."""
@@ -84,7 +86,7 @@ def deadbeat_task(chunk: dict, k: float = PAPER_K, c: float = PAPER_C, n_strides
         model = paper_model(MODELS[m], k, c)
         col = {key: np.asarray(chunk[key], float)[idx] for key in ("z0", "ydot0", "zd", "ydd")}
         run = closed_loop(model, terr, col["z0"], col["ydot0"],
-                          (col["zd"], col["ydd"]), n_strides, mode)
+                          (col["zd"], col["ydd"]), n_strides, mode, mu)
         err = tracking_errors_rows(run["z"][:, 1:], run["ydot"][:, 1:], col["zd"], col["ydd"])
         for key in ("P_z", "P_ydot", "P_a"):
             out[key][idx] = err[key]

@@ -24,15 +24,24 @@ from mdslip_core.state import Apex
 GAIT_KEYS = ("theta_td", "alpha", "C0", "C1", "residual", "rho")
 
 
-def gait(model, apex: Apex) -> dict:
+def gait(model, apex: Apex, mu: float | None = None) -> dict:
     """The campaign gait of ``model`` through ``apex``: ``theta_td`` [rad], ``alpha``,
     ``C0``, ``C1``, ``residual`` (max |F(w) - w|) and ``rho``; theta_td is nan (and rho
-    nan) where there is no fixed point or its Jacobian cannot be taken."""
+    nan) where there is no fixed point or its Jacobian cannot be taken.
+
+    ``mu`` (None: the paper's bilateral contact): only contact-feasible gaits count
+    (issue 19): MD-SLIP's most stable feasible family member (``optimise_gait(...,
+    mu)``); SLIP's and TD-SLIP's one fixed point is excluded (theta_td nan) where its
+    stride fails the map's contact check (``Failure.TOE_SLIP``)."""
     if isinstance(model, MDSLIP):
-        best = optimise_gait(model, apex)
+        best = optimise_gait(model, apex, mu=mu)
         st = None if best is None else best.stability
     else:
         st = stability_at(model, apex)
+        if st is not None and mu is not None:
+            fp = st.fixed_point
+            if not model.apex_map(fp.apex, fp.theta_td, mu=mu, **fp.controls).ok:
+                st = None
     out = dict.fromkeys(GAIT_KEYS, 0.0)
     if st is None:
         out.update(theta_td=np.nan, residual=np.inf, rho=np.nan)
@@ -42,16 +51,18 @@ def gait(model, apex: Apex) -> dict:
     return out
 
 
-def gait_controls(name: str, z, ydot, k: float = PAPER_K, c: float = PAPER_C) -> dict:
+def gait_controls(name: str, z, ydot, k: float = PAPER_K, c: float = PAPER_C,
+                  mu: float | None = None) -> dict:
     """:func:`gait` of model ``name`` (``paper_model(name, k, c)``) at every apex
     (z[i], ydot[i]): a dict of arrays keyed by :data:`GAIT_KEYS`."""
     z, ydot = np.asarray(z, float).ravel(), np.asarray(ydot, float).ravel()
     model = paper_model(name, k, c)
-    rows = [gait(model, Apex(float(a), float(b))) for a, b in zip(z, ydot, strict=True)]
+    rows = [gait(model, Apex(float(a), float(b)), mu) for a, b in zip(z, ydot, strict=True)]
     return {key: np.array([r[key] for r in rows], float) for key in GAIT_KEYS}
 
 
-def gait_controls_task(chunk: dict, k: float = PAPER_K, c: float = PAPER_C) -> dict:
+def gait_controls_task(chunk: dict, k: float = PAPER_K, c: float = PAPER_C,
+                       mu: float | None = None) -> dict:
     """Chunk task: :func:`gait_controls` for rows ``model`` (index), ``z0``, ``ydot0``."""
     n = len(chunk["z0"])
     out = {key: np.full(n, np.nan) for key in GAIT_KEYS}
@@ -59,7 +70,7 @@ def gait_controls_task(chunk: dict, k: float = PAPER_K, c: float = PAPER_C) -> d
     for m in np.unique(models):
         idx = np.flatnonzero(models == m)
         g = gait_controls(MODELS[m], np.asarray(chunk["z0"], float)[idx],
-                          np.asarray(chunk["ydot0"], float)[idx], k, c)
+                          np.asarray(chunk["ydot0"], float)[idx], k, c, mu)
         for key in GAIT_KEYS:
             out[key][idx] = g[key]
     return out

@@ -22,7 +22,7 @@ from mdslip_core.terrain import FLAT, paper_terrain
 
 
 def open_loop_task(chunk: dict, k: float = PAPER_K, c: float = PAPER_C, n_rough: int = 1000,
-                   n_flat: int = 1000, family_seed: int = 0) -> dict:
+                   n_flat: int = 1000, family_seed: int = 0, mu: float | None = None) -> dict:
     """Sect. 5.1 schedule for each row: ``n_rough`` strides on the row's terrain from
     y = 0, then ``n_flat`` on flat ground, with the row's fixed-point controls.
 
@@ -33,7 +33,8 @@ def open_loop_task(chunk: dict, k: float = PAPER_K, c: float = PAPER_C, n_rough:
     ``dist`` = ||w_f - w_i|| (nan if failed).  With a ``realization`` column (issue 9
     terrain family, seed ``family_seed``; -1 = the fixed paper terrain) the terrain is that
     realization, and ``stride`` (length of the gait's first flat stride [r0]) and
-    ``y_rough`` (distance covered on the terrain) are returned too.
+    ``y_rough`` (distance covered on the terrain) are returned too.  ``mu``: the
+    unilateral contact's friction coefficient in every stride (None: the paper's).
     """
     n = len(chunk["z0"])
     out = {"fail1": np.zeros(n, int), "step1": np.zeros(n, int), "fail2": np.zeros(n, int),
@@ -54,7 +55,7 @@ def open_loop_task(chunk: dict, k: float = PAPER_K, c: float = PAPER_C, n_rough:
         ctrl = model_controls(model, _row_controls(chunk, rows))
         z0, yd0 = np.asarray(chunk["z0"], float)[rows], np.asarray(chunk["ydot0"], float)[rows]
         z, yd, y, f1, s1 = simulate(model, terr, z0, yd0, np.zeros(rows.size), th[has],
-                                    ctrl, n_rough)
+                                    ctrl, n_rough, mu=mu)
         if fam:
             _, _, y1, _ = apex_step(model, z0, yd0, np.zeros(rows.size), th[has], FLAT, ctrl)
             out["stride"][rows], out["y_rough"][rows] = y1, y
@@ -62,7 +63,7 @@ def open_loop_task(chunk: dict, k: float = PAPER_K, c: float = PAPER_C, n_rough:
         ok = f1 == 0
         ctrl_ok = {n_: v[ok] for n_, v in ctrl.items()}
         z2, yd2, _, f2, s2 = simulate(model, FLAT, z[ok], yd[ok], y[ok], th[has][ok], ctrl_ok,
-                                      n_flat)
+                                      n_flat, mu=mu)
         sel = rows[ok]
         out["fail2"][sel], out["step2"][sel] = f2, s2
         out["z_f"][sel], out["ydot_f"][sel] = z2, yd2

@@ -19,6 +19,7 @@ import numpy as np
 from mdslip_core.campaigns import tasks as cp
 from mdslip_core.campaigns.runner import run_chunked
 from mdslip_core.cli.progress import factory
+from mdslip_core.models.contact import check_mu
 
 QUICK = {"grid": (10, 10), "strides": 100, "flat_strides": 100, "deadbeat_strides": 5,
          "doa_grid": (12, 12), "doa_strides": 100}
@@ -47,6 +48,11 @@ def add_commands(sub) -> None:
                         "10-90%% range of every entry and the share of realizations in which "
                         "the paper's claims hold")
     p.add_argument("--seed", type=int, default=0, help="seed of --terrain-family (default 0)")
+    p.add_argument("--mu", type=float, default=None,
+                   help="unilateral contact with friction coefficient mu in [0, 1000] (issue "
+                        "19): gaits, plans and strides must keep N >= 0 and |T| <= mu N "
+                        "(default: the paper's bilateral, frictionless contact); results in "
+                        "<out>-mu<mu>")
     p.set_defaults(func=run_campaign)
 
     p = sub.add_parser("doa", formatter_class=fmt,
@@ -117,7 +123,14 @@ def settings(args) -> dict:
     for flag, v in (("--workers", args.workers), ("--chunk", args.chunk)):
         if v is not None and v < 1:
             raise ValueError(f"{flag} must be >= 1, got {v}")
+    if getattr(args, "mu", None) is not None:  # only then: the paper runs' settings unchanged
+        s["mu"] = check_mu(args.mu)
     return s
+
+
+def _mu_kw(s) -> dict:
+    """{"mu": mu} for a run with --mu (tasks and chunk configs), else {}."""
+    return {"mu": s["mu"]} if "mu" in s else {}
 
 
 def _positive(flag, v, lo, strict=False):
@@ -127,7 +140,10 @@ def _positive(flag, v, lo, strict=False):
 
 
 def out_dir(args) -> Path:
-    return Path(args.out or ("out/reproduction-quick" if args.quick else "out/reproduction"))
+    mu = getattr(args, "mu", None)
+    tag = "" if mu is None else f"-mu{mu:g}"
+    return Path(args.out or ("out/reproduction-quick" if args.quick else "out/reproduction")
+                + tag)
 
 
 @contextmanager
@@ -174,9 +190,9 @@ def gaits(args, s, ex) -> dict:
     z, yd = cp.ic_grid(*s["grid"])
     table = {"model": np.repeat(np.arange(len(cp.MODELS)), z.size),
              "z0": np.tile(z, len(cp.MODELS)), "ydot0": np.tile(yd, len(cp.MODELS))}
-    cfg = {"stage": "gaits", "k": s["k"], "c": s["c"], "grid": s["grid"]}
-    res = _run(args, "gaits", partial(cp.gait_controls_task, k=s["k"], c=s["c"]), table, cfg,
-               "fixed points", ex)
+    cfg = {"stage": "gaits", "k": s["k"], "c": s["c"], "grid": s["grid"], **_mu_kw(s)}
+    res = _run(args, "gaits", partial(cp.gait_controls_task, k=s["k"], c=s["c"], **_mu_kw(s)),
+               table, cfg, "fixed points", ex)
     out = {}
     for m, name in enumerate(cp.MODELS):
         sel = table["model"] == m
@@ -189,6 +205,8 @@ def run_campaign(args) -> int:
     s = settings(args)
     t0 = time.perf_counter()
     if getattr(args, "terrain_family", None) is not None:
+        if "mu" in s:
+            raise ValueError("--mu is not supported with --terrain-family yet")
         return _run_family(args, s, t0)
     with executor(args) as ex:
         if args.table == 7:  # the planner needs no gait: it solves every stride itself
@@ -308,9 +326,9 @@ def _fp_summary(g) -> dict:
 def _open_loop(args, s, ex, g) -> dict:
     table = cp.open_loop_table(g)
     cfg = {"stage": "open_loop", **{k: s[k] for k in ("k", "c", "grid", "strides",
-                                                      "flat_strides")}}
+                                                      "flat_strides")}, **_mu_kw(s)}
     task = partial(cp.open_loop_task, k=s["k"], c=s["c"], n_rough=s["strides"],
-                   n_flat=s["flat_strides"])
+                   n_flat=s["flat_strides"], **_mu_kw(s))
     t0 = time.perf_counter()
     res = _run(args, "open_loop", task, table, cfg, "open loop", ex)
     np.savez_compressed(out_dir(args) / "open_loop.npz", **table, **res)
@@ -334,9 +352,9 @@ def _deadbeat(args, s, ex) -> dict:
     modes = cp.PLANNER_MODES if args.planner == "both" else (args.planner,)
     for mode in modes:
         cfg = {"stage": f"deadbeat_{mode}", **{k: s[k] for k in ("k", "c", "grid",
-                                                               "deadbeat_strides")}}
+                                                               "deadbeat_strides")}, **_mu_kw(s)}
         task = partial(cp.deadbeat_task, k=s["k"], c=s["c"], n_strides=s["deadbeat_strides"],
-                       mode=mode)
+                       mode=mode, **_mu_kw(s))
         t0 = time.perf_counter()
         res = _run(args, f"deadbeat_{mode}", task, table, cfg, f"deadbeat ({mode})", ex)
         summary["deadbeat_seconds"][mode] = time.perf_counter() - t0
