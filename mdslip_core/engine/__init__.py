@@ -24,6 +24,7 @@ Modules, bottom up:
 * :mod:`.terrain` terrain encoding, compiled ``height`` (bit-identical to Python);
 * :mod:`.flight` failure codes, stride record fields, brentq, descent and ascent;
 * :mod:`.closed_form` MD-SLIP closed-form stance (eqs 13-27), symmetric angle (eqs 34-36);
+* :mod:`.contact` the unilateral contact check (``|T| <= mu N``, ``Failure.TOE_SLIP``);
 * :mod:`.mdslip` MD-SLIP liftoff search, body clearance, work, the MD-SLIP stride;
 * :mod:`.stance_rhs` SLIP / TD-SLIP stance ODE (eqs 5-6, 10);
 * :mod:`.dop853` scipy's DOP853 tableau, step, error norm and dense output;

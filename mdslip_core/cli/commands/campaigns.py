@@ -51,8 +51,8 @@ def add_commands(sub) -> None:
     p.add_argument("--mu", type=float, default=None,
                    help="unilateral contact with friction coefficient mu in [0, 1000] (issue "
                         "19): gaits, plans and strides must keep N >= 0 and |T| <= mu N "
-                        "(default: the paper's bilateral, frictionless contact); results in "
-                        "<out>-mu<mu>")
+                        "(default: the paper's bilateral, frictionless contact); default "
+                        "folder out/reproduction[-quick]-mu<mu>")
     p.set_defaults(func=run_campaign)
 
     p = sub.add_parser("doa", formatter_class=fmt,
