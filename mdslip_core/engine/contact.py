@@ -9,9 +9,10 @@ stride fails with :data:`TOE_SLIP`.  With a finite mu the cone is always left be
 reaches 0, so a feasible stance never lifts off early (reference module doc).
 
 MD-SLIP evaluates F and tau algebraically from the closed form's projective pair
-(``closed_form.fast_state``: no atan2, no cos/sin of theta), not by the reference's
-numpy formulas; SLIP / TD-SLIP sample the converged stance's DOP853 dense output (from
-its recorded steps, or a rerun: the same bits), the reference scipy's dense output.
+(``closed_form.fast_state`` at the ends, the liftoff scan's recurrences inside: no atan2,
+no cos/sin of theta), not by the reference's numpy formulas; SLIP / TD-SLIP sample the
+converged stance's DOP853 dense output (from its recorded steps, or a rerun: the same
+bits), the reference scipy's dense output.
 ``mu < 0`` (:data:`MU_OFF`) switches the check off: the paper's bilateral contact.
 
 Units: dimensionless (paper Table 1), forces in m g.
@@ -60,17 +61,59 @@ def _cone_left(f, tau, r, sn, cs, slope, mu):
     return abs((gy + slope * gz) / q) > mu * ((gz - slope * gy) / q)
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _mdslip_left(p, r, rd0, cphi, sphi, thd, cw, sw, slope, mu):
+    """The cone test from the closed form's pieces at one stance time (``fast_state``)."""
+    a0, a1, b0, C0, k, cc1, sc1 = p[1], p[2], p[3], p[5], p[12], p[13], p[14]
+    sn = sphi * cc1 - cphi * sc1  # theta = phi - C1
+    cs = cphi * cc1 + sphi * sc1
+    f = cs - r * (thd * thd) - k * (a0 * cw + a1 * sw)  # eq 33
+    tau = 2.0 * r * (rd0 + C0) * thd - r * sn - b0 * r * r * sphi * thd  # eq 21
+    return _cone_left(f, tau, r, sn, cs, slope, mu)
+
+
 @njit(cache=True, error_model="numpy")
 def mdslip_slips(p, t_lo, mu, slope):
-    """True if the MD-SLIP stance (closed-form constants ``p``) leaves the cone."""
-    a0, a1, b0, C0, k, cc1, sc1 = p[1], p[2], p[3], p[5], p[12], p[13], p[14]
-    for j in range(CONTACT_SAMPLES):
-        r, rd0, cphi, sphi, thd, cw, sw, _, _ = fast_state(t_lo * _fraction(j), p)
-        sn = sphi * cc1 - cphi * sc1  # theta = phi - C1
-        cs = cphi * cc1 + sphi * sc1
-        f = cs - r * (thd * thd) - k * (a0 * cw + a1 * sw)  # eq 33
-        tau = 2.0 * r * (rd0 + C0) * thd - r * sn - b0 * r * r * sphi * thd  # eq 21
-        if _cone_left(f, tau, r, sn, cs, slope, mu):
+    """True if the MD-SLIP stance (closed-form constants ``p``) leaves the cone.
+
+    The two end samples in closed form; the interior ones ``t_j = j t_lo / (n - 1)`` by the
+    recurrences of the liftoff scan (``mdslip._scan_fast``: a rotation for ``w t``, the
+    Moebius step for theta's projective pair, renormalised each step), so a sample costs no
+    transcendental; where the step is not finite, every sample in closed form."""
+    n = CONTACT_SAMPLES - 1
+    for j in (0, n):
+        t = t_lo * _fraction(j)
+        r, rd0, cphi, sphi, thd, cw, sw, _, _ = fast_state(t, p)
+        if _mdslip_left(p, r, rd0, cphi, sphi, thd, cw, sw, slope, mu):
+            return True
+    w, a0, a1, b0, b1, C0, q = p[0], p[1], p[2], p[3], p[4], p[5], p[9]
+    h = t_lo / n
+    x = p[10] * h  # one Moebius step (riccati._cs at t = h), as mdslip._liftoff
+    if q > 0.0:
+        cm, sm = math.cos(x), h * (math.sin(x) / x if x != 0.0 else 1.0)
+    else:
+        cm, sm = 1.0, h * (math.tanh(x) / x if x != 0.0 else 1.0)
+    m12, m21 = p[7] * sm, -p[8] * sm
+    fast = math.isfinite(cm) and math.isfinite(m12) and math.isfinite(m21) \
+        and math.isfinite(p[11])
+    cr, sr = math.cos(w * h), math.sin(w * h)
+    cw, sw, num, den = 1.0, 0.0, p[11], 1.0  # at t = 0
+    for j in range(1, n):
+        t = h * j
+        if fast:
+            cw, sw = cw * cr - sw * sr, sw * cr + cw * sr
+            num, den = cm * num + m12 * den, m21 * num + cm * den
+            sc = 1.0 / math.sqrt(num * num + den * den)
+            num *= sc
+            den *= sc
+            cphi = den * den - num * num
+            sphi = 2.0 * num * den
+            r = 1.0 - a0 + a0 * cw + a1 * sw + C0 * t
+            rd0 = w * (a1 * cw - a0 * sw)
+            thd = b0 * cphi + b1
+        else:
+            r, rd0, cphi, sphi, thd, cw, sw, _, _ = fast_state(t, p)
+        if _mdslip_left(p, r, rd0, cphi, sphi, thd, cw, sw, slope, mu):
             return True
     return False
 
