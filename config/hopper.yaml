@@ -64,6 +64,7 @@
     fixed_C0: 0.0
     fixed_C1: 0.0
     fixed_alpha: 0.0
+    friction: 0.0                # ground mu: contact-feasible plans only; 0 = off (paper)
 
 /**/terrain:
   ros__parameters:
