@@ -199,9 +199,12 @@ class HopperModel:
             st = StanceOutcome(Failure.NO_LIFTOFF)
         res = StrideResult(False, st.failure, touchdown=td, liftoff=st.liftoff,
                            toe=(y_toe, z_toe), t_flight_down=t_d, t_stance=st.t_lo, work=st.work)
-        if not st.failure and mu is not None and slips(
-                st.forces, st.sample, st.t_lo, ground_slope(terrain, y_toe), mu):
-            res.failure = Failure.TOE_SLIP
+        if not st.failure and mu is not None:
+            if st.forces is None:
+                raise ValueError(f"mu: {self.name} does not give its stance forces; the "
+                                 "contact check runs for SLIP, TD-SLIP and MD-SLIP")
+            if slips(st.forces, st.sample, st.t_lo, ground_slope(terrain, y_toe), mu):
+                res.failure = Failure.TOE_SLIP
         if not res.failure and not isinstance(terrain, Flat):
             res.failure = _body_clearance(st, y_toe, z_toe, terrain)
         if not res.failure:

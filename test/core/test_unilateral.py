@@ -136,3 +136,11 @@ def test_bad_mu_is_refused_with_the_range(bad):
     for call in calls:
         with pytest.raises(ValueError, match=r"mu.*\[0\.0, 1000\.0\]"):
             call()
+
+
+def test_models_without_stance_forces_refuse_mu():
+    """Active SLIP does not expose its stance forces: mu is refused, not ignored."""
+    from mdslip_core import ActiveSLIP
+    with pytest.raises(ValueError, match="mu: active SLIP"):
+        ActiveSLIP(36.0, 0.5).apex_map(Apex(1.3, 1.0), 0.3, mu=0.8)
+    assert ActiveSLIP(36.0, 0.5).apex_map(Apex(1.3, 1.0), 0.3).failure is not None
