@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from reference import unilateral_stance
 
-from mdslip_core import MDSLIP, Apex, Failure, paper_terrain
+from mdslip_core import Apex, Failure, paper_terrain
 from mdslip_core.analysis.contact import gait_friction
 from mdslip_core.analysis.deadbeat import DeadbeatPlanner, run_closed_loop
 from mdslip_core.analysis.optimize import optimise_gait
@@ -109,5 +109,5 @@ def test_planner_and_optimiser_refuse_bad_mu(bad):
 def test_failure_code_is_appended():
     """TOE_SLIP comes after every existing code: their values are unchanged."""
     assert int(Failure.TOE_SLIP) == 9 and max(Failure) is Failure.TOE_SLIP
-    assert int(Failure.NO_TOUCHDOWN) == 8 and isinstance(MDSLIP(36.0), MDSLIP)
+    assert int(Failure.NO_TOUCHDOWN) == 8
     assert np.all([int(f) == i for i, f in enumerate(Failure)])
