@@ -4,6 +4,7 @@ from glob import glob
 from setuptools import find_packages, setup
 
 PACKAGE = "mdslip_ros"
+MUJOCO = ["mujoco>=3.2", "imageio>=2.30", "imageio-ffmpeg>=0.4.9"]
 
 setup(
     name=PACKAGE,
@@ -25,9 +26,12 @@ setup(
                 "ruamel.yaml>=0.17"],  # params-file checks (also a rosbags dependency)
         "plot": ["matplotlib>=3.7", "tqdm>=4.60"],
         "dask": ["dask[distributed]>=2023.1"],
+        # the MuJoCo plant (mujoco_driver) and its video: imageio + imageio-ffmpeg write MP4
+        # (H.264 through a bundled ffmpeg binary) and GIF from the same frames
+        "mujoco": MUJOCO,
         "test": ["pytest>=7", "hypothesis>=6", "ruff>=0.4", "matplotlib>=3.7", "tqdm>=4.60",
                  "pyyaml", "dask[distributed]>=2023.1", "colcon-core", "colcon-ros",
-                 "colcon-python-setup-py"],
+                 "colcon-python-setup-py", *MUJOCO],
     },
     zip_safe=True,
     maintainer="mdslip maintainers",
@@ -44,6 +48,7 @@ setup(
             "terrain = mdslip_ros.terrain_node:main",
             "recorder = mdslip_ros.recorder_node:main",
             "stack = mdslip_ros.stack:main",
+            "mujoco_driver = mdslip_ros.mujoco_driver_node:main",
         ],
     },
 )

@@ -30,9 +30,14 @@
 
   <link name="leg_link">
     <inertial>
-      <mass value="0.001"/>
-      <inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1e-6"/>
+      <origin xyz="0 0 -0.25" rpy="0 0 0"/>
+      <mass value="0.2"/>
+      <inertia ixx="0.0042" ixy="0" ixz="0" iyy="0.0042" iyz="0" izz="0.0001"/>
     </inertial>
+    <visual>
+      <origin xyz="0 0 -0.25" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.02" length="0.5"/></geometry>
+    </visual>
   </link>
   <joint name="hip" type="revolute">
     <parent link="base_link"/>
@@ -45,10 +50,18 @@
 
   <link name="toe_link">
     <inertial>
-      <mass value="0.001"/>
-      <inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1e-6"/>
+      <origin xyz="0 0 0.2" rpy="0 0 0"/>
+      <mass value="0.25"/>
+      <inertia ixx="0.0033" ixy="0" ixz="0" iyy="0.0033" iyz="0" izz="0.00005"/>
     </inertial>
-    <visual><geometry><sphere radius="0.02"/></geometry></visual>
+    <visual>
+      <origin xyz="0 0 0.2" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.012" length="0.4"/></geometry>
+    </visual>
+    <collision>
+      <origin xyz="0 0 0.02" rpy="0 0 0"/>
+      <geometry><sphere radius="0.02"/></geometry>
+    </collision>
   </link>
   <joint name="leg" type="prismatic">
     <parent link="leg_link"/>
@@ -60,8 +73,8 @@
 
   <link name="actuator_link">
     <inertial>
-      <mass value="0.001"/>
-      <inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1e-6"/>
+      <mass value="0.05"/>
+      <inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/>
     </inertial>
   </link>
   <joint name="leg_actuator" type="prismatic">
