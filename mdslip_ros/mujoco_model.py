@@ -62,7 +62,7 @@ class HopperSpec:
     servo_bandwidth: float = 40.0    #: leg actuator servo natural frequency [Hz]
     reflected_mass: float = 5.0      #: leg actuator reflected (armature) mass [kg]
     timestep: float = 2.5e-4         #: physics step [s]
-    contact_timeconst: float = 0.002  #: soft-contact time constant (solref[0]) [s]
+    contact_timeconst: float = 0.001  #: soft-contact time constant (solref[0]) [s]
     contact_dampratio: float = 1.0   #: soft-contact damping ratio (solref[1])
     urdf: str = str(URDF)
 
@@ -106,7 +106,7 @@ def uniform_profile(x, z) -> tuple[float, float, np.ndarray]:
 def _planar_base(parent: mujoco.MjSpec, spec: HopperSpec, inertials: dict):
     mass, _, inertia = inertials["base_link"]
     base = parent.worldbody.add_body(name="base_link", mass=mass, inertia=list(inertia),
-                                     pos=[0.0, 0.0, 1.2 * spec.rest_length])
+                                     pos=[0.0, 0.0, 0.0])  # slide positions = world x, z
     base.explicitinertial = True  # the URDF's mass, not the body geom's volume
     base.add_joint(name="base_x", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[1, 0, 0])
     base.add_joint(name="base_z", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1])
@@ -118,9 +118,7 @@ def _planar_base(parent: mujoco.MjSpec, spec: HopperSpec, inertials: dict):
 def _leg(parent: mujoco.MjSpec, base, spec: HopperSpec, inertials: dict):
     """Attach the URDF's leg under ``base`` with the stated (rescaled) masses."""
     child = mujoco.MjSpec.from_file(spec.urdf)
-    with warnings.catch_warnings():  # the URDF's own joint names are the contract's names
-        warnings.filterwarnings("ignore", "Attaching a spec with an empty prefix")
-        base.add_frame().attach_body(child.body("leg_link"), "", "")
+    base.add_frame().attach_body(child.body("leg_link"), "", "")  # the URDF's own names
     scale = spec.leg_mass_fraction * inertials["base_link"][0] / leg_mass(spec.urdf)
     L = spec.rest_length
     for name in LEG_LINKS:
@@ -208,6 +206,8 @@ def _scene(parent: mujoco.MjSpec, spec: HopperSpec):
     parent.option.timestep = spec.timestep
     parent.option.gravity = [0.0, 0.0, -spec.gravity]
     parent.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    parent.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC  # Coulomb's cone (the pyramid's
+    # approximation let the loaded toe's contact open mid-stance)
     parent.visual.global_.offwidth, parent.visual.global_.offheight = 1920, 1080
     parent.worldbody.add_light(pos=[0, -3, 4], dir=[0, 0.6, -0.8],
                                type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
@@ -238,7 +238,9 @@ def build_spec(spec: HopperSpec = HopperSpec(), profile=None) -> mujoco.MjSpec:
 
 def build_model(spec: HopperSpec = HopperSpec(), profile=None) -> mujoco.MjModel:
     """The compiled MuJoCo model (see the module docstring)."""
-    return build_spec(spec, profile).compile()
+    with warnings.catch_warnings():  # no prefix: the URDF's joint names are the contract's
+        warnings.filterwarnings("ignore", "Attaching a spec with an empty prefix")
+        return build_spec(spec, profile).compile()
 
 
 def ground_heights(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
