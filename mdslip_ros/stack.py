@@ -22,6 +22,7 @@ import os
 import sys
 import time
 
+import numpy as np
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
@@ -36,7 +37,7 @@ from mdslip_core.analysis.deadbeat import tracking_errors
 from mdslip_core.state import Apex
 
 from . import conversions as cv
-from . import paramfile, topics
+from . import paramfile, plants, topics
 from .apex_planner_node import ApexPlanner
 from .simulator_node import Simulator
 from .stance_controller_node import StanceController
@@ -120,8 +121,10 @@ class Stack:
     def __init__(self, params: dict | None = None, robot: dict | None = None,
                  model: str | None = "MDSLIP", context=None, bag: str | None = None,
                  defaults: dict | None = None, namespace: str | None = None,
-                 use_sim_time: bool | None = True, trail: bool = False):
+                 use_sim_time: bool | None = True, trail: bool = False,
+                 plant: str | None = "analytic"):
         self.context = context
+        self.plant_node = plants.PLANT_NODE.get(plant)  # None: an external driver
         self.nodes = {}
         params, defaults = params or {}, defaults or {}
         kw = {"context": context}
@@ -129,7 +132,7 @@ class Stack:
             kw.update(namespace=namespace, cli_args=clock_remap(namespace))
         self.trail = None
         try:
-            for name, cls in NODES.items():
+            for name, cls in plants.node_classes(NODES, plant).items():
                 values = {**(robot or {}), **params.get(name, {})}
                 if name in MODEL_NODES and model is not None:
                     values.setdefault("model", model)
@@ -166,7 +169,8 @@ class Stack:
 
     @property
     def simulator(self) -> Simulator:
-        return self.nodes["simulator"]
+        """The plant node (the simulator, or the MuJoCo driver)."""
+        return self.nodes[self.plant_node]
 
     def spin_until(self, done, timeout: float) -> bool:
         """Spin until ``done()`` or ``timeout`` wall seconds; returns done().  The check
@@ -176,7 +180,7 @@ class Stack:
         def check():
             if done() and not future.done():
                 future.set_result(True)
-        node = self.nodes["simulator"]
+        node = self.nodes[self.plant_node or "stance_controller"]
         timer = node.create_timer(0.02, check, clock=Clock(clock_type=ClockType.STEADY_TIME))
         try:
             check()
@@ -226,6 +230,7 @@ def parse_args(argv=None):
     ap.add_argument("--out", default="stack_out", help="output directory (bag, PNG, CSV)")
     ap.add_argument("--no-bag", action="store_true", help="do not record a bag")
     ap.add_argument("--timeout", type=float, default=600.0, help="wall-time limit [s]")
+    plants.add_arguments(ap)
     return ap.parse_args(argv)
 
 
@@ -327,8 +332,9 @@ def _plot_path(apexes, trail: Trail, toes, p, path):
     x = [q[1] for q in trail.path]
     z = [q[2] for q in trail.path]
     lo, hi = min(x) - 0.5, max(x) + 0.5
-    gx = [q[0] for q in trail.profile if lo <= q[0] <= hi]
-    gz = [q[1] for q in trail.profile if lo <= q[0] <= hi]
+    px, pz = [q[0] for q in trail.profile], [q[1] for q in trail.profile]
+    gx = [lo, *(v for v in px if lo < v < hi), hi]  # the window's ends too (level profiles)
+    gz = [float(v) for v in np.interp(gx, px, pz)]
     base = min(gz) - 0.1 * p.rest_length
     fig, ax = plt.subplots(figsize=(12, 3.6))
     ax.fill_between(gx, gz, base, color="0.85", label="ground (terrain/profile)")
@@ -369,6 +375,9 @@ def main(argv=None) -> int:
     if not paramfile.args_ok("stack", argv):  # before rcl reads the files (remove_ros_args)
         return 1
     a = parse_args(remove_ros_args(["stack", *argv])[1:])
+    if plants.check(a):
+        print(f"stack: {plants.check(a)}", file=sys.stderr)
+        return 2
     os.makedirs(a.out, exist_ok=True)
     bag = None if a.no_bag else os.path.join(a.out, "bag")
     if bag and os.path.exists(bag):
@@ -382,15 +391,19 @@ def main(argv=None) -> int:
         return 1
     stack = None
     try:
-        stack = Stack(_per_node(_given(a)), model=None, bag=bag, context=context,
-                      defaults=_per_node(JOB), trail=True, namespace=ros_namespace(argv))
+        stack = Stack(plants.plant_params(_per_node(_given(a)), a.plant, a), model=None, bag=bag,
+                      context=context, defaults=plants.plant_params(_per_node(JOB), a.plant),
+                      trail=True, namespace=ros_namespace(argv), plant=a.plant)
+        video = plants.attach_video(stack, a)
         t0 = time.monotonic()
         apexes = stack.run(a.timeout)
         wall = time.monotonic() - t0
+        if video is not None:
+            print(video.close())
         sim = stack.simulator
         target = stack.nodes["apex_planner"].target
         report(apexes, target, sim.p, a.out, stack.trail)
-        sim_s = cv.si(sim.plant.t, "time", sim.p)
+        sim_s = sim.sim_time_s() if a.plant == "mujoco" else cv.si(sim.plant.t, "time", sim.p)
         print(f"{len(apexes) - 1} strides, {sim.falls} falls, sim time {sim_s:.3f} s in "
               f"{wall:.2f} s wall; output in {a.out}")
         return 0 if sim.done and sim.falls == 0 else 1
