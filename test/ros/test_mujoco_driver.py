@@ -1,0 +1,150 @@
+"""mujoco_driver across processes: the project's controller and planner hop a MuJoCo robot
+through the stock ros2_control streams, deterministically; bad stream commands are dropped
+and reported; the offscreen video (issue 21).  Waits are on conditions, never on time."""
+from __future__ import annotations
+
+import math
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+pytest.importorskip("mujoco")
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+from ros_procs import Probe, logs, processes, ros_context, spin_until, start_node  # noqa: E402
+
+from mdslip_ros import topics  # noqa: E402
+
+TARGET_Z, TARGET_XDOT = 1.3, 4.70   # the issue's goal apex [m, m/s] = (1.3, 1.5) dimensionless
+STRIDES = 10
+WAIT = 240.0                        # wall-time limit of a wait (a failure if reached)
+
+
+def hop(tmp_path, tag: str) -> tuple[list, Probe, dict]:
+    """terrain (flat), stance_controller, apex_planner and mujoco_driver as four processes."""
+    params = {"terrain": {"terrain": "flat"},
+              "stance_controller": {},
+              "apex_planner": {"target_z": TARGET_Z, "target_xdot": TARGET_XDOT},
+              "mujoco_driver": {"initial_apex_z": TARGET_Z, "initial_apex_xdot": TARGET_XDOT,
+                                "max_strides": STRIDES, "terrain_timeout": WAIT}}
+    with ros_context() as (ctx, executor), processes() as procs:
+        node = rclpy.create_node("probe", context=ctx)
+        probe = Probe(node)
+        executor.add_node(node)
+        nodes = {n: start_node(procs, n, tmp_path / tag, p) for n, p in params.items()}
+        done = spin_until(executor, lambda: probe.reports("mujoco_driver/finished"), WAIT)
+        assert done, logs(nodes)
+        node.destroy_node()
+        return list(probe.apexes), probe, nodes
+
+
+def test_driver_with_the_project_controller_and_planner_hops_bit_identically(tmp_path):
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    first, probe, nodes = hop(tmp_path, "a")
+    assert len(first) == STRIDES + 1, logs(nodes)          # the initial apex + 10 strides
+    assert not probe.reports("mujoco_driver/fall"), logs(nodes)
+    assert not probe.reports("mujoco_driver/lockstep_timeout"), logs(nodes)
+    xs = [a for a in first[1:]]
+    assert all(abs(z / TARGET_Z - 1) < 0.05 for _, z, _ in xs)       # hopping at the height
+    assert all(0.7 * TARGET_XDOT < xd < 1.1 * TARGET_XDOT for _, _, xd in xs)  # and forward
+    assert [s for s, _, _ in first] == sorted({s for s, _, _ in first})
+    second, probe2, nodes2 = hop(tmp_path, "b")
+    assert not probe2.reports("mujoco_driver/lockstep_timeout"), logs(nodes2)
+    assert second == first                                  # bit for bit: stamps, z, xdot
+
+
+class Controller:
+    """The test's own controller: answers every sample of the driver on the three forward
+    command streams (and every apex with a plan stamp), sending bad commands when told."""
+
+    def __init__(self, node):
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import Float64MultiArray
+        self.node, self.F, self.JS = node, Float64MultiArray, JointState
+        self.samples, self.dr_seen, self.bad = 0, [], {}
+        q = topics.qos
+        self.pubs = {t: node.create_publisher(Float64MultiArray, t, q(t))
+                     for t in topics.CONTROLLER_COMMANDS}
+        self.plan = node.create_publisher(JointState, topics.PLAN, q(topics.PLAN))
+        for t in (topics.LEG_STATE, topics.TOUCHDOWN, topics.LIFTOFF):
+            node.create_subscription(JointState, t, self._sample, q(t))
+        from nav_msgs.msg import Odometry
+        node.create_subscription(Odometry, topics.APEX, self._apex, q(topics.APEX))
+
+    def _answer(self):
+        k = self.samples
+        values = {topics.LEG_ACTUATOR_COMMANDS: [0.02], topics.HIP_POSITION_COMMANDS: [0.1],
+                  topics.HIP_EFFORT_COMMANDS: [0.0], **self.bad.get(k, {})}
+        for t, v in values.items():
+            self.pubs[t].publish(self.F(data=v))
+        self.samples += 1
+
+    def _sample(self, m):
+        by = dict(zip(m.name, m.position, strict=True))
+        self.dr_seen.append(by["leg_actuator"])
+        self._answer()
+
+    def _apex(self, m):
+        self.plan.publish(self.JS(header=m.header, name=["theta_td", "C0", "C1"],
+                                  position=[0.1, 0.0, 0.0]))
+        self._answer()
+
+
+def test_bad_stream_commands_are_dropped_held_and_reported(tmp_path):
+    """NaN and wrong-length commands are dropped, as a stock ForwardCommandController drops
+    them: the last value keeps acting, the driver keeps running, /diagnostics says so."""
+    nan = math.nan
+    bad = {40: {topics.LEG_ACTUATOR_COMMANDS: [nan]},
+           41: {topics.LEG_ACTUATOR_COMMANDS: [0.5, 0.5], topics.HIP_POSITION_COMMANDS: [nan]},
+           42: {topics.HIP_EFFORT_COMMANDS: []}}
+    with ros_context() as (ctx, executor), processes() as procs:
+        node = rclpy.create_node("test_controller", context=ctx)
+        probe, ctl = Probe(node), Controller(node)
+        ctl.bad = bad
+        executor.add_node(node)
+        driver = start_node(procs, "mujoco_driver", tmp_path,
+                            {"initial_apex_z": 1.5, "terrain_timeout": 0.0})
+        assert spin_until(executor, lambda: ctl.samples > 120, WAIT), driver.output()[-3000:]
+        reports = probe.reports("mujoco_driver/bad_input")
+        topics_named = {r[2]["topic"] for r in reports}
+        assert topics_named == {topics.LEG_ACTUATOR_COMMANDS, topics.HIP_POSITION_COMMANDS,
+                                topics.HIP_EFFORT_COMMANDS}, reports
+        assert any("finite" in r[2]["reason"] for r in reports)
+        assert any("1 entry" in r[2]["reason"] for r in reports)
+        # the held 0.02 m kept acting through the bad commands (servo on it, no jump, no NaN)
+        late = ctl.dr_seen[60:]
+        assert all(math.isfinite(v) and abs(v - 0.02) < 1e-3 for v in late), late[:5]
+        assert not probe.reports("mujoco_driver/lockstep_timeout")
+        assert driver.alive()
+
+
+@pytest.mark.parametrize("suffix", ["mp4", "gif"])
+def test_video_has_the_expected_frames_and_size(tmp_path, suffix):
+    import imageio.v2 as imageio
+
+    from mdslip_ros.mujoco_model import HopperSpec
+    from mdslip_ros.mujoco_plant import MujocoHopper
+    from mdslip_ros.mujoco_video import VideoWriter
+
+    hopper = MujocoHopper(HopperSpec(), 1e-3)
+    hopper.reset(1.3, 1.0, 0.1)
+    path = str(tmp_path / f"run.{suffix}")
+    video = VideoWriter(path, fps=25, width=320, height=240)
+    video.prepare(hopper)
+    ticks = []
+    while hopper.t_ns < 300_000_000:
+        if hopper.advance() is None:
+            ticks.append(hopper.t_ns)
+            video.frame(hopper, hopper.t_ns)
+    summary = video.close()
+    expected, due = 0, 0                     # one frame per 40 ms of sim time, from the first
+    for ns in ticks:
+        if ns >= due:
+            expected, due = expected + 1, ns + 40_000_000
+    assert f"{expected} frames 320x240" in summary
+    reader = imageio.get_reader(path, format="FFMPEG" if suffix == "mp4" else "GIF")
+    frames = [f for f in reader]  # iterated: the ffmpeg reader's len() is inf
+    assert len(frames) == expected
+    assert all(f.shape[:2] == (240, 320) for f in frames)
+    assert len({f.tobytes() for f in frames}) > 1          # the hopper moves in the picture
