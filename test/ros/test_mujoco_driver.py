@@ -26,7 +26,7 @@ def hop(tmp_path, tag: str) -> tuple[list, Probe, dict]:
               "stance_controller": {},
               "apex_planner": {"target_z": TARGET_Z, "target_xdot": TARGET_XDOT},
               "mujoco_driver": {"initial_apex_z": TARGET_Z, "initial_apex_xdot": TARGET_XDOT,
-                                "max_strides": STRIDES, "terrain_timeout": WAIT}}
+                                "max_strides": STRIDES + 1, "terrain_timeout": WAIT}}
     with ros_context() as (ctx, executor), processes() as procs:
         node = rclpy.create_node("probe", context=ctx)
         probe = Probe(node)
