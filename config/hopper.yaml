@@ -76,3 +76,31 @@
     profile_start: -2.0
     profile_length: 400.0
     profile_spacing: 0.02
+
+/**/mujoco_driver:   # stack --plant mujoco / plant:=mujoco (the MuJoCo robot of urdf/hopper.urdf)
+  ros__parameters:
+    autostart: true
+    diagnostic_period: 1.0
+    control_rate: 1000.0  # Hz
+    real_time_factor: 0.0
+    lockstep_timeout: 1.0  # s
+    initial_apex_z: 1.5  # m
+    initial_apex_xdot: 6.89  # m/s
+    reset_on_fall: true
+    max_strides: 0
+    terrain_timeout: 2.0  # s
+    start_settle: 0.5  # s
+    state_rate: 200.0  # Hz
+    hip_mode: position_and_effort
+    leg_mass_fraction: 0.05
+    friction: 0.8
+    tau_max: 500.0  # N m
+    servo_bandwidth: 40.0  # Hz
+    reflected_mass: 5.0  # kg
+    hip_bandwidth: 15.0  # Hz
+    timestep: 0.00025  # s
+    contact_timeconst: 0.001  # s
+    contact_dampratio: 1.0
+    contact_threshold: 5.0  # N
+    debounce: 0.0  # s
+    event_stamp: contact

@@ -1,17 +1,18 @@
 """Launch the mdslip hopper graph (one process per node) with config/hopper.yaml.
 
     ros2 launch mdslip_ros hopper.launch.py [use_sim_time:=true] [namespace:=h1]
-        [params_file:=...] [record:=true] [bag:=<dir>]
+        [params_file:=...] [record:=true] [bag:=<dir>] [plant:=analytic|mujoco]
 
 Starts terrain, simulator, stance_controller and apex_planner (the same graph the
 ``stack`` executable runs in one process) as managed (lifecycle) nodes with
 ``autostart: false``, and drives each through configure and activate with
 launch_ros's lifecycle support (ChangeState events, OnStateTransition handlers).
-With ``record:=true`` the recorder runs too.  Every node reads its ``ros__parameters``
-from ``params_file`` and gets ``use_sim_time`` from the launch argument (default true:
-the simulator's /clock is the one time base; the simulator itself paces on the steady
-clock either way).  ``namespace`` puts the whole hopper in a namespace (topic names
-are relative) with its own /clock.
+With ``record:=true`` the recorder runs too.  ``plant:=mujoco`` runs ``mujoco_driver`` (the
+MuJoCo robot behind the ros2_control command streams) instead of the simulator.  Every node
+reads its ``ros__parameters`` from ``params_file`` and gets ``use_sim_time`` from the launch
+argument (default true: the simulator's /clock is the one time base; the simulator itself
+paces on the steady clock either way).  ``namespace`` puts the whole hopper in a namespace
+(topic names are relative) with its own /clock.
 
 Path arguments (``params_file``, ``bag``) are passed as strings, never re-typed by
 YAML (``bag:=2024`` is the directory "2024", not the integer 2024).
@@ -20,7 +21,7 @@ Needs the ROS ``launch`` / ``launch_ros`` packages (a ROS install; they are not 
 from launch.actions import DeclareLaunchArgument, EmitEvent, RegisterEventHandler
 from launch.conditions import IfCondition
 from launch.events import matches_action
-from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch.substitutions import EqualsSubstitution, LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import LifecycleNode, Node
 from launch_ros.event_handlers import OnStateTransition
 from launch_ros.events.lifecycle import ChangeState
@@ -33,6 +34,8 @@ from launch import LaunchDescription
 PACKAGE = "mdslip_ros"
 GRAPH = ("terrain", "simulator", "stance_controller", "apex_planner")
 """Executables of the hopper graph; each node is named after its executable."""
+PLANTS = {"analytic": "simulator", "mujoco": "mujoco_driver"}
+"""``plant:=`` choice -> the plant's executable (one of them runs)."""
 
 
 def _common():
@@ -41,14 +44,19 @@ def _common():
 
 
 def _managed(executable, params):
-    """A lifecycle node started unconfigured, then configured and activated by events."""
+    """A lifecycle node started unconfigured, then configured and activated by events (a
+    plant only when ``plant:=`` chose it)."""
+    plant = {exe: name for name, exe in PLANTS.items()}.get(executable)
+    when = {} if plant is None else {"condition": IfCondition(EqualsSubstitution(
+        LaunchConfiguration("plant"), plant))}
     node = LifecycleNode(package=PACKAGE, executable=executable, name=executable,
                          namespace=LaunchConfiguration("namespace"),
                          parameters=[params, {**_common(), "autostart": False}],
                          ros_arguments=["-r", ["/clock:=", _clock()]],
-                         output="screen", emulate_tty=True)
+                         output="screen", emulate_tty=True, **when)
     configure = EmitEvent(event=ChangeState(lifecycle_node_matcher=matches_action(node),
-                                            transition_id=Transition.TRANSITION_CONFIGURE))
+                                            transition_id=Transition.TRANSITION_CONFIGURE),
+                          **when)
     activate = RegisterEventHandler(OnStateTransition(
         target_lifecycle_node=node, goal_state="inactive",
         entities=[EmitEvent(event=ChangeState(lifecycle_node_matcher=matches_action(node),
@@ -78,8 +86,11 @@ def generate_launch_description():
                               description="also run the recorder (rosbag2, MCAP)"),
         DeclareLaunchArgument("bag", default_value="",
                               description="bag directory for the recorder (empty: mdslip_<time>)"),
+        DeclareLaunchArgument("plant", default_value="analytic", choices=list(PLANTS),
+                              description="the hopper: the analytic simulator or the MuJoCo "
+                              "robot (mujoco_driver, ros2_control command streams)"),
     ]
-    actions = [a for exe in GRAPH for a in _managed(exe, params)]
+    actions = [a for exe in (*GRAPH, PLANTS["mujoco"]) for a in _managed(exe, params)]
     recorder = Node(package=PACKAGE, executable="recorder", name="recorder",
                     namespace=LaunchConfiguration("namespace"),
                     parameters=[{**_common(),

@@ -44,9 +44,10 @@ from . import topics
 from .diagnostics import ERROR, OK, WARN
 from .entry import run
 from .managed import ManagedNode
-from .mujoco_model import HopperSpec
-from .mujoco_plant import APEX, FALL, LIFTOFF, STANCE, TOUCHDOWN, MujocoHopper
 from .params import ROBOT, Spec, robot_params
+
+# the events of mdslip_ros.mujoco_plant (imported at configure: the SPECS need no mujoco)
+TOUCHDOWN, LIFTOFF, APEX, FALL, STANCE = "touchdown", "liftoff", "apex", "fall", "stance"
 
 JOINTS = ("leg", "hip", "leg_actuator")  #: joint names of the URDF (the contract's names)
 RESET_SERVICE = "mujoco_driver/reset"
@@ -113,6 +114,8 @@ class MujocoDriver(ManagedNode):
 
     # -- lifecycle -----------------------------------------------------------------------------
     def configure(self):
+        from .mujoco_model import HopperSpec
+        from .mujoco_plant import MujocoHopper
         cfg = self.cfg
         self.p = robot_params(cfg)
         self.spec = HopperSpec(

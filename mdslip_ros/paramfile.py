@@ -48,12 +48,14 @@ def params_files(argv) -> list[str]:
 def node_specs() -> dict:
     """{node name: {parameter: Spec}} of every node of the stack (their declared SPECS)."""
     from .apex_planner_node import SPECS as planner
+    from .mujoco_driver_node import SPECS as mujoco_driver
     from .params import MANAGED
     from .simulator_node import SPECS as simulator
     from .stance_controller_node import SPECS as controller
     from .terrain_node import SPECS as terrain
     nodes = {"simulator": simulator + MANAGED, "stance_controller": controller + MANAGED,
-             "apex_planner": planner + MANAGED, "terrain": terrain + MANAGED}
+             "apex_planner": planner + MANAGED, "terrain": terrain + MANAGED,
+             "mujoco_driver": mujoco_driver + MANAGED}
     try:
         from .recorder_node import SPECS as recorder
         nodes["recorder"] = recorder

@@ -194,11 +194,13 @@ def _stand_in_launch(monkeypatch):
     c = {n: type(n, (Rec,), {}) for n in (
         "LaunchDescription", "DeclareLaunchArgument", "EmitEvent", "RegisterEventHandler",
         "IfCondition", "LaunchConfiguration", "PathJoinSubstitution", "Node", "LifecycleNode",
+        "EqualsSubstitution",
         "OnStateTransition", "ChangeState", "ParameterValue", "FindPackageShare")}
     mods = {"launch": ["LaunchDescription"],
             "launch.actions": ["DeclareLaunchArgument", "EmitEvent", "RegisterEventHandler"],
             "launch.conditions": ["IfCondition"], "launch.events": [],
-            "launch.substitutions": ["LaunchConfiguration", "PathJoinSubstitution"],
+            "launch.substitutions": ["LaunchConfiguration", "PathJoinSubstitution",
+                                     "EqualsSubstitution"],
             "launch_ros": [], "launch_ros.actions": ["Node", "LifecycleNode"],
             "launch_ros.event_handlers": ["OnStateTransition"], "launch_ros.events": [],
             "launch_ros.events.lifecycle": ["ChangeState"],
@@ -240,7 +242,16 @@ def test_launch_file_arguments_sim_time_and_lifecycle(monkeypatch):
     lc = c["LaunchConfiguration"]
     managed = [e for e in entities if isinstance(e, c["LifecycleNode"])]
     plain = [e for e in entities if isinstance(e, c["Node"])]
-    assert sorted(e.kwargs["executable"] for e in managed) == sorted(mod.GRAPH)
+    assert sorted(e.kwargs["executable"] for e in managed) == sorted(
+        set(mod.GRAPH) | set(mod.PLANTS.values()))
+    assert declared["plant"] == "analytic"  # the default graph stays the simulator's
+    for node in managed:  # exactly one plant runs: the one plant:= names
+        exe = node.kwargs["executable"]
+        plant = {v: k for k, v in mod.PLANTS.items()}.get(exe)
+        cond = node.kwargs.get("condition")
+        assert (cond is None) == (plant is None), exe
+        if plant is not None:
+            assert cond.args[0] == c["EqualsSubstitution"](lc("plant"), plant)
     sim_time = c["ParameterValue"](lc("use_sim_time"), value_type=bool)
     for node in managed + plain:
         params = node.kwargs["parameters"]
