@@ -23,10 +23,10 @@ the driver's own estimates:
 * **falls** (the core's ``Failure`` names): body geom touching the ground
   (``BODY_HIT_GROUND``), body at or below the toe in stance (``LEG_HORIZONTAL``), stance
   longer than the core's stance horizon (``NO_LIFTOFF``), liftoff moving backwards or down
-  (``FORWARD_REVERSAL``, ``NO_FLIGHT``), the toe still on the ground at the apex
-  (``APEX_BELOW_TOUCHDOWN``), a state that is not finite (``NON_FINITE_STATE``).  Touchdown
-  is armed by the apex: toe contact in the ascent (a scuff as the leg swings forward, the
-  chatter of the unloading toe) starts no stance.
+  (``FORWARD_REVERSAL``, ``NO_FLIGHT``), an apex moving backwards (``FORWARD_REVERSAL``),
+  the toe still on the ground at the apex (``APEX_BELOW_TOUCHDOWN``), a state that is not
+  finite (``NON_FINITE_STATE``).  Touchdown is armed by the apex: toe contact in the ascent
+  (a scuff as the leg swings forward, the chatter of the unloading toe) starts no stance.
 
 Time is an integer count of physics steps (``timestep``), so stamps are exact integers of
 nanoseconds and runs are bit-identical.
@@ -277,6 +277,8 @@ class MujocoHopper:
         self.phase = DESCENT
         if self.raw:
             return self._fall("APEX_BELOW_TOUCHDOWN")
+        if xd < 0.0:  # moving backwards (no apex of a forward hop: the planner refuses it)
+            return self._fall("FORWARD_REVERSAL")
         return APEX
 
     def _fall(self, name: str):
