@@ -92,12 +92,47 @@ def campaign(strides: int, quick: bool) -> dict:
     return out
 
 
+def plot(data: dict, path: str):
+    """The four sweeps (P_a and falls per 100 strides) in one figure."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    panels = (("leg_mass", "leg_mass_fraction", "leg mass / body mass", 100.0, "%"),
+              ("friction", "friction", "toe friction mu", 1.0, ""),
+              ("bandwidth", "servo_bandwidth", "leg servo bandwidth", 1.0, "Hz"),
+              ("debounce", "debounce", "touchdown debounce", 1000.0, "ms"))
+    fig, axes = plt.subplots(1, 4, figsize=(14, 3.4))
+    for ax, (key, param, label, scale, unit) in zip(axes, panels, strict=True):
+        rows = data[key]
+        for stamp, style in ((None, "o-"), ("detection", "o-"), ("contact", "s--")):
+            sel = [r for r in rows if r.get("event_stamp") == stamp]
+            if sel:
+                ax.plot([r[param] * scale for r in sel], [r["P_a"] for r in sel], style,
+                        label=f"P_a{'' if stamp is None else ', ' + stamp + ' stamp'}")
+                ax.plot([r[param] * scale for r in sel], [r["falls_per_100"] for r in sel],
+                        style, color="C3", alpha=0.6 if stamp != "contact" else 0.9,
+                        label="falls / 100 strides" if stamp != "contact" else None)
+        ax.set_xlabel(f"{label} [{unit}]" if unit else label)
+        ax.set_ylabel("%  |  falls per 100 strides")
+        ax.legend(fontsize=7)
+    fig.suptitle(f"MD-SLIP stack on the MuJoCo robot, flat ground, target (1.3, 1.5); "
+                 f"REDUCED: {data['meta']['strides']} strides a run", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--strides", type=int, default=12)
     ap.add_argument("--quick", action="store_true", help="terrains 1 and 3 only")
     ap.add_argument("--out", default=str(REPO / "docs" / "figures" / "robot.json"))
+    ap.add_argument("--plot-only", action="store_true", help="redraw the figure from --out")
     a = ap.parse_args(argv)
+    figure = str(REPO / "docs" / "figures" / "robot_sweeps.png")
+    if a.plot_only:
+        plot(json.loads(Path(a.out).read_text()), figure)
+        return 0
     meta = {"date": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
             "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
                        f"Python {platform.python_version()}",
@@ -105,7 +140,8 @@ def main(argv=None) -> int:
     results = campaign(a.strides, a.quick)
     meta["load_end"] = os.getloadavg()[0]
     Path(a.out).write_text(json.dumps({"meta": meta, **results}, indent=1))
-    print(f"wrote {a.out}")
+    plot({"meta": meta, **results}, figure)
+    print(f"wrote {a.out} and {figure}")
     return 0
 
 
