@@ -43,6 +43,7 @@ from . import conversions as cv
 from . import topics
 from .diagnostics import ERROR, OK, WARN
 from .entry import run
+from .float64_array import stream_value_from_raw
 from .managed import ManagedNode
 from .params import ROBOT, Spec, robot_params
 
@@ -63,7 +64,7 @@ SPECS = ROBOT + (
     Spec("reset_on_fall", True, "reset to the initial apex after a fall"),
     Spec("max_strides", 0, "stop after this many apexes (0 = run forever)", 0, 10**9),
     Spec("terrain_timeout", 2.0, "wall time to wait for terrain/profile before starting on "
-         "flat ground [s]", 0.0, 600.0),
+         "flat ground (lockstep: and never before the peers are matched) [s]", 0.0, 600.0),
     Spec("start_settle", 0.5, "lockstep: wall time the peers must stay matched before the "
          "first sample (the controller polls its stream subscribers) [s]", 0.0, 60.0),
     Spec("state_rate", 200.0, "rate of hopper/odom, hopper/contact and /clock in sim time [Hz]",
@@ -145,7 +146,7 @@ class MujocoDriver(ManagedNode):
             topics.APEX, topics.CLOCK)}
         self.raw = {n: self.raw_publish(self.pubs[n]) for n in (
             topics.LEG_STATE, topics.TOUCHDOWN, topics.LIFTOFF)}
-        self.subs = {t: self.subscription(t, lambda m, t=t: self._on_stream(t, m))
+        self.subs = {t: self.subscription(t, lambda m, t=t: self._on_stream(t, m), raw=True)
                      for t in self.streams}
         self.subs[topics.PLAN] = self.subscription(topics.PLAN, self._on_plan)
         self.subscription(topics.TERRAIN_PROFILE, self._on_terrain)
@@ -182,10 +183,10 @@ class MujocoDriver(ManagedNode):
         return self.hopper.t_ns * 1e-9
 
     # -- inputs ---------------------------------------------------------------------------------
-    def _on_stream(self, topic: str, msg):
+    def _on_stream(self, topic: str, raw: bytes):
         """Hold the stream's value (a bad one is dropped); it answers the awaited sample."""
         try:
-            value = cv.stream_value_from_msg(msg, topic)
+            value = stream_value_from_raw(raw, topic)
             limit = (self.p.rest_length if topic == topics.LEG_ACTUATOR_COMMANDS else
                      math.pi if topic == topics.HIP_POSITION_COMMANDS else math.inf)
             if not abs(value) < limit or (limit == math.pi and abs(value) == math.pi):
@@ -263,11 +264,11 @@ class MujocoDriver(ManagedNode):
         if not self.active:
             return
         now = time.monotonic()
-        if not self.started:
-            ready = self.terrain_ok and self._peers_ready()
+        if not self.started:  # peers matched and settled; the terrain, or its timeout
+            ready = self._peers_ready()
             self.ready_since = (self.ready_since or now) if ready else None
             settled = ready and now - self.ready_since >= self.cfg["start_settle"]
-            if settled or now - self.created >= self.cfg["terrain_timeout"]:
+            if settled and (self.terrain_ok or now - self.created >= self.cfg["terrain_timeout"]):
                 if not self.terrain_ok:
                     self.diag.report("terrain", WARN, "no terrain profile; flat ground at z = 0")
                 self.started = True

@@ -216,8 +216,8 @@ class MujocoHopper:
         return self.data.sensordata[self.sensor["toe_touch"]] > self.threshold
 
     def _check(self, before):
-        if not np.all(np.isfinite(self.data.qpos)) or not np.all(np.isfinite(self.data.qvel)):
-            return self._fall("NON_FINITE_STATE")
+        if self.tick_due and not math.isfinite(float(self.data.qpos.sum() + self.data.qvel.sum())):
+            return self._fall("NON_FINITE_STATE")  # checked once a tick (a sum: any NaN/inf)
         if self._body_on_ground():
             return self._fall("BODY_HIT_GROUND")
         raw = self._raw_contact()

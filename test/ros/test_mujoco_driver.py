@@ -104,7 +104,7 @@ def test_bad_stream_commands_are_dropped_held_and_reported(tmp_path):
         ctl.bad = bad
         executor.add_node(node)
         driver = start_node(procs, "mujoco_driver", tmp_path,
-                            {"initial_apex_z": 1.5, "terrain_timeout": 0.0})
+                            {"initial_apex_z": 1.5, "terrain_timeout": 0.0, "start_settle": 2.0})
         assert spin_until(executor, lambda: ctl.samples > 120, WAIT), driver.output()[-3000:]
         reports = probe.reports("mujoco_driver/bad_input")
         topics_named = {r[2]["topic"] for r in reports}
@@ -172,3 +172,35 @@ def test_config_yaml_section_matches_the_driver_parameters(ctx):
         node.destroy_node()
     for name in ("TOUCHDOWN", "LIFTOFF", "APEX", "FALL", "STANCE"):
         assert getattr(node_mod, name) == getattr(mujoco_plant, name)
+
+
+def test_raw_stream_value_agrees_with_the_message_reader():
+    """The driver's CDR reader of a stream message accepts and refuses what
+    conversions.stream_value_from_msg does, with the same reason."""
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+    from mdslip_ros import conversions as cv
+    from mdslip_ros.float64_array import stream_value_from_raw
+
+    def msg(data, dims=(), offset=0, labels=None):
+        m = Float64MultiArray(data=list(data))
+        m.layout.dim = [MultiArrayDimension(label=(labels or "x" * i), size=s, stride=s)
+                        for i, s in enumerate(dims)]
+        m.layout.data_offset = offset
+        return m
+    cases = [msg([0.25]), msg([-3.5], (1,)), msg([1e-300], (1, 1), labels="joints"),
+             msg([math.nan]), msg([math.inf], (1,)), msg([]), msg([1.0, 2.0]),
+             msg([1.0], (2,)), msg([1.0], (1,), offset=1), msg([7.0], (1,), labels="a" * 13)]
+    for m in cases:
+        try:
+            want = cv.stream_value_from_msg(m, "t")
+        except ValueError as e:
+            with pytest.raises(ValueError) as got:
+                stream_value_from_raw(serialize_message(m), "t")
+            assert str(got.value) == str(e)
+        else:
+            assert stream_value_from_raw(serialize_message(m), "t") == want
+    for junk in (b"", b"\x00\x01\x00\x00", b"\x07\x07garbage", serialize_message(msg([1.0]))[:-3]):
+        with pytest.raises(ValueError):
+            stream_value_from_raw(junk, "t")
