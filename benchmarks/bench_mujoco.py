@@ -37,7 +37,7 @@ Z, XDOT = 1.3, 1.5 * math.sqrt(9.81)
 def _job(strides: int) -> dict:
     job = _per_node({"terrain": 1, "target_z": Z, "target_ydot": XDOT, "strides": strides,
                      "model": "MDSLIP", "planner": "blind", "rate": 1000.0, "wait": 120.0})
-    return plants.plant_params(job, "mujoco")
+    return plants.plant_params(job, "mujoco", defaults=True)
 
 
 def in_process(strides: int) -> dict:
@@ -58,7 +58,9 @@ def in_process(strides: int) -> dict:
 
 
 def cross_process(strides: int) -> dict:
-    job = _job(strides + 2)
+    """The probe may miss the first apexes (discovery): the driver hops strides + 4 and the
+    factor is taken over the strides + 1 apexes received after the first one received."""
+    job = _job(strides + 4)
     with tempfile.TemporaryDirectory() as tmp, ros_context() as (ctx, executor), \
             processes() as procs:
         node = rclpy.create_node("bench_probe", context=ctx)
@@ -68,7 +70,7 @@ def cross_process(strides: int) -> dict:
             "terrain", "stance_controller", "apex_planner", "mujoco_driver")}
         pids = [p.popen.pid for p in procs]
         while len(marks) <= strides + 1 and spin_until(
-                executor, lambda: len(probe.apexes) > len(marks), 180.0):
+                executor, lambda: len(probe.apexes) > len(marks), 60.0):
             marks.append((time.monotonic(), probe.apexes[len(marks)][0] / 1e9, cpu_seconds(pids)))
         node.destroy_node()
         falls = len(probe.reports("mujoco_driver/fall"))

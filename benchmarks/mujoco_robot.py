@@ -40,7 +40,7 @@ def run(plant: str, model: str = "MDSLIP", terrain: int = 1, planner: str = "bli
     job = _per_node({"terrain": terrain, "target_z": Z, "target_ydot": XDOT,
                      "strides": strides, "model": model, "planner": planner, "rate": 1000.0,
                      "wait": 60.0})
-    params = plants.plant_params(job, plant)
+    params = plants.plant_params(job, plant, defaults=True)
     params.setdefault(plants.PLANT_NODE[plant], {}).update(driver)
     ctx = rclpy.Context()
     rclpy.init(context=ctx)

@@ -49,12 +49,22 @@ def node_classes(nodes: dict, plant: str | None) -> dict:
     return out
 
 
-def plant_params(per_node: dict, plant: str, a=None) -> dict:
+#: job defaults on the MuJoCo plant: in lockstep the driver counts one message per stream as
+#: a sample's answer (the streams carry no stamp), so the controller's steady-clock watchdog,
+#: whose safe command would answer a sample the controller has not, waits out any stall of a
+#: busy machine; a real robot keeps its own watchdog (the driver's, the command guard's)
+MUJOCO_DEFAULTS = {"stance_controller": {"watchdog_timeout": 30.0}}
+
+
+def plant_params(per_node: dict, plant: str, a=None, defaults: bool = False) -> dict:
     """Per-node parameters with the simulator's moved to the plant's node, plus the MuJoCo
-    options of ``a``."""
-    out = dict(per_node)
+    options of ``a`` (and, with ``defaults``, MUJOCO_DEFAULTS)."""
+    out = {k: dict(v) for k, v in per_node.items()}
     name = PLANT_NODE[plant]
     if name != "simulator":
+        if defaults:
+            for node, values in MUJOCO_DEFAULTS.items():
+                out.setdefault(node, {}).update(values)
         out[name] = dict(out.pop("simulator", {}))
         if a is not None and a.friction is not None:
             out[name]["friction"] = a.friction

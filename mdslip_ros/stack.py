@@ -391,9 +391,10 @@ def main(argv=None) -> int:
         return 1
     stack = None
     try:
+        job = plants.plant_params(_per_node(JOB), a.plant, defaults=True)
         stack = Stack(plants.plant_params(_per_node(_given(a)), a.plant, a), model=None, bag=bag,
-                      context=context, defaults=plants.plant_params(_per_node(JOB), a.plant),
-                      trail=True, namespace=ros_namespace(argv), plant=a.plant)
+                      context=context, defaults=job, trail=True,
+                      namespace=ros_namespace(argv), plant=a.plant)
         video = plants.attach_video(stack, a)
         t0 = time.monotonic()
         apexes = stack.run(a.timeout)

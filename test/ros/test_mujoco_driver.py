@@ -20,18 +20,39 @@ STRIDES = 10
 WAIT = 240.0                        # wall-time limit of a wait (a failure if reached)
 
 
+def transition(executor, node, target: str, transition_id: int):
+    """Drive lifecycle node ``target`` through ``transition_id`` (its change_state service)."""
+    from lifecycle_msgs.srv import ChangeState
+    cli = node.create_client(ChangeState, f"/{target}/change_state")
+    assert spin_until(executor, cli.service_is_ready, WAIT)
+    req = ChangeState.Request()
+    req.transition.id = transition_id
+    future = cli.call_async(req)
+    assert spin_until(executor, future.done, WAIT) and future.result().success
+    node.destroy_client(cli)
+
+
 def hop(tmp_path, tag: str) -> tuple[list, Probe, dict]:
-    """terrain (flat), stance_controller, apex_planner and mujoco_driver as four processes."""
+    """terrain (flat), stance_controller, apex_planner and mujoco_driver as four processes;
+    the driver is activated once the probe hears its apexes.  The controller's steady-clock
+    watchdog is set beyond any stall of a loaded machine: its safe command would answer a
+    lockstep sample that the controller has not (the streams carry no stamp)."""
+    from lifecycle_msgs.msg import Transition
     params = {"terrain": {"terrain": "flat"},
-              "stance_controller": {},
+              "stance_controller": {"watchdog_timeout": 30.0},
               "apex_planner": {"target_z": TARGET_Z, "target_xdot": TARGET_XDOT},
               "mujoco_driver": {"initial_apex_z": TARGET_Z, "initial_apex_xdot": TARGET_XDOT,
-                                "max_strides": STRIDES + 1, "terrain_timeout": WAIT}}
+                                "max_strides": STRIDES + 1, "terrain_timeout": WAIT,
+                                "autostart": False}}
     with ros_context() as (ctx, executor), processes() as procs:
         node = rclpy.create_node("probe", context=ctx)
         probe = Probe(node)
         executor.add_node(node)
         nodes = {n: start_node(procs, n, tmp_path / tag, p) for n, p in params.items()}
+        transition(executor, node, "mujoco_driver", Transition.TRANSITION_CONFIGURE)
+        assert spin_until(executor, lambda: node.count_subscribers("/" + topics.APEX) >= 2
+                          and node.count_publishers("/" + topics.APEX) >= 1, WAIT), logs(nodes)
+        transition(executor, node, "mujoco_driver", Transition.TRANSITION_ACTIVATE)
         done = spin_until(executor, lambda: probe.reports("mujoco_driver/finished"), WAIT)
         assert done, logs(nodes)
         node.destroy_node()
