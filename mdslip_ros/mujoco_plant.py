@@ -198,7 +198,7 @@ class MujocoHopper:
         d = self.data
         d.ctrl[self.act["leg_actuator"]] = self.dr_ref
         d.ctrl[self.act["hip"]] = self._hip_torque()
-        before = self.body()
+        before = self.body() if self.phase == ASCENT else None  # for the apex
         mujoco.mj_step(self.model, d)
         self.n += 1
         return before
@@ -228,8 +228,7 @@ class MujocoHopper:
                 and self.phase != ASCENT):  # touchdown is armed by the apex
             return self._touch_down() if raw else self._lift_off()
         if self.phase == STANCE:
-            x, z, _, _ = self.body()
-            if z <= self.toe()[1]:
+            if self.tick_due and self.body()[1] <= self.toe()[1]:  # checked once a tick
                 return self._fall("LEG_HORIZONTAL")
             if self.n - self.stance_start > self.stance_steps:
                 return self._fall("NO_LIFTOFF")
@@ -239,7 +238,7 @@ class MujocoHopper:
 
     def _body_on_ground(self) -> bool:
         d = self.data
-        for i in range(d.ncon):
+        for i in range(d.ncon):  # no contact at all in flight: no loop
             c = d.contact[i]
             if self.body_geom in (c.geom1, c.geom2):
                 return True
