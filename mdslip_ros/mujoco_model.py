@@ -238,9 +238,23 @@ def build_spec(spec: HopperSpec = HopperSpec(), profile=None) -> mujoco.MjSpec:
 
 def build_model(spec: HopperSpec = HopperSpec(), profile=None) -> mujoco.MjModel:
     """The compiled MuJoCo model (see the module docstring)."""
-    with warnings.catch_warnings():  # no prefix: the URDF's joint names are the contract's
-        warnings.filterwarnings("ignore", "Attaching a spec with an empty prefix")
-        return build_spec(spec, profile).compile()
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(_quiet_attach(previous))
+    try:
+        with warnings.catch_warnings():  # no prefix: the URDF's joint names are the contract's
+            warnings.filterwarnings("ignore", "Attaching a spec with an empty prefix")
+            return build_spec(spec, profile).compile()
+    finally:
+        mujoco.set_mju_user_warning(previous)
+
+
+def _quiet_attach(previous):
+    """MuJoCo's warning handler without the empty-prefix note of our attach (which MuJoCo
+    also appends to MUJOCO_LOG.TXT in the working directory)."""
+    def handler(text):
+        if "empty prefix" not in text:
+            (previous or print)(text)
+    return handler
 
 
 def ground_heights(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
