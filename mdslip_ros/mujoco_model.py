@@ -30,13 +30,18 @@ the leg (centres of mass, inertias) scale with the rest length.  Every value is 
 from __future__ import annotations
 
 import math
+import os
 import warnings
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
-import mujoco
-import numpy as np
+# offscreen rendering (the video) without a display: EGL unless the user chose (MuJoCo reads
+# MUJOCO_GL when it is first imported)
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
 
 URDF = Path(__file__).resolve().parent.parent / "urdf" / "hopper.urdf"
 LEG_LINKS = ("leg_link", "actuator_link", "toe_link")

@@ -4,10 +4,12 @@ and reported; the offscreen video (issue 21).  Waits are on conditions, never on
 from __future__ import annotations
 
 import math
+import os
 
 import pytest
 
 rclpy = pytest.importorskip("rclpy")
+os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen, headless (before mujoco is imported)
 pytest.importorskip("mujoco")
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 

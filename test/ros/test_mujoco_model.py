@@ -2,12 +2,14 @@
 from __future__ import annotations
 
 import math
+import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen, headless (before mujoco is imported)
 mujoco = pytest.importorskip("mujoco")
 
 from mdslip_core.terrain import paper_terrain  # noqa: E402
