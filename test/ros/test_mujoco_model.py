@@ -103,3 +103,31 @@ def test_height_field_matches_the_terrain_profile():
     before = mujoco.mj_ray(m, d, np.array([x[0] - 3.0, 0, 5.0]), down, None, 1, -1, geomid)
     assert 5.0 - before == pytest.approx(z[0], abs=1e-9)            # held level beyond the end
     assert math.isfinite(before)
+
+
+def test_debounced_touchdown_is_late_by_the_debounce_and_its_state_is_the_bodys():
+    """A 5 ms debounce detects the touchdown 5 ms (20 physics steps) late; stamped at the
+    contact (event_stamp contact) it carries the true instant and the state there, the same as
+    without debounce; stamped at the detection, the detection's time.  The touchdown state is
+    the body's motion about the toe (the paper's polar state: r = r0, rdot = the body's
+    approach speed), not the leg encoder's rate, which reads near zero at impact."""
+    from mdslip_ros.mujoco_plant import FALL, TOUCHDOWN, MujocoHopper
+
+    def touchdown(debounce, stamp):
+        h = MujocoHopper(HopperSpec(), 1e-3, debounce=debounce, event_stamp=stamp)
+        h.reset(1.3, 2.0, 0.2)
+        while (event := h.advance()) != TOUCHDOWN:
+            assert event != FALL, h.failure
+        return h.event, h.t_ns, h.joints()
+    (ns0, state0), now0, enc0 = touchdown(0.0, "contact")
+    (ns1, state1), now1, _ = touchdown(0.005, "contact")
+    (ns2, state2), now2, _ = touchdown(0.005, "detection")
+    assert ns0 == now0                                   # no debounce: detected at contact
+    assert ns1 == ns0 and state1 == state0               # the true instant, bit for bit
+    assert now1 == ns0 + 5_000_000 and ns2 == now2 == now1  # detected 5 ms late
+    assert state2 != state0
+    r, theta, rdot, _, _, _ = state0
+    assert r == pytest.approx(1.0, abs=2e-3) and theta == pytest.approx(0.2, abs=5e-3)
+    z_fall = math.sqrt(2 * 9.81 * (1.3 - math.cos(0.2)))  # vertical speed at touchdown
+    assert rdot == pytest.approx(-(z_fall * math.cos(0.2) + 2.0 * math.sin(0.2)), rel=0.02)
+    assert abs(enc0[2]) < 0.2 * abs(rdot)                # the encoder: near zero at impact
