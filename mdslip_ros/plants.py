@@ -44,6 +44,12 @@ def node_classes(nodes: dict, plant: str | None) -> dict:
     if plant == "mujoco":
         from .mujoco_driver_node import MujocoDriver
         out["mujoco_driver"] = MujocoDriver
+        try:  # issue 18: the command guard publishes the streams (/work/notes/guard_contract.md)
+            from .command_guard_node import CommandGuard
+        except ImportError:  # before issue 18: the stance controller publishes them
+            pass
+        else:
+            out["command_guard"] = CommandGuard
     elif plant is not None:
         out["simulator"] = nodes["simulator"]
     return out
@@ -52,8 +58,9 @@ def node_classes(nodes: dict, plant: str | None) -> dict:
 #: job defaults on the MuJoCo plant: in lockstep the driver counts one message per stream as
 #: a sample's answer (the streams carry no stamp), so the controller's steady-clock watchdog,
 #: whose safe command would answer a sample the controller has not, waits out any stall of a
-#: busy machine; a real robot keeps its own watchdog (the driver's, the command guard's)
-MUJOCO_DEFAULTS = {"stance_controller": {"watchdog_timeout": 30.0}}
+#: busy machine (the issue 18 guard's take-over alike); a real robot keeps its own watchdogs
+MUJOCO_DEFAULTS = {"stance_controller": {"watchdog_timeout": 30.0},
+                   "command_guard": {"command_timeout": 30.0}}  # the same for the guard
 
 
 def plant_params(per_node: dict, plant: str, a=None, defaults: bool = False) -> dict:
