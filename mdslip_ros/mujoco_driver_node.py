@@ -184,7 +184,11 @@ class MujocoDriver(ManagedNode):
 
     # -- inputs ---------------------------------------------------------------------------------
     def _on_stream(self, topic: str, raw: bytes):
-        """Hold the stream's value (a bad one is dropped); it answers the awaited sample."""
+        """Hold the stream's value (a bad one is dropped); it answers the awaited sample.
+        Inactive, the driver holds the safe command and takes no command (as a deactivated
+        ros2_control hardware interface)."""
+        if not self.active:
+            return
         try:
             value = stream_value_from_raw(raw, topic)
             limit = (self.p.rest_length if topic == topics.LEG_ACTUATOR_COMMANDS else
