@@ -89,7 +89,7 @@
     reset_on_fall: true
     max_strides: 0
     terrain_timeout: 2.0  # s
-    start_settle: 0.5  # s
+    start_settle: 1.0  # s
     state_rate: 200.0  # Hz
     hip_mode: position_and_effort
     leg_mass_fraction: 0.05

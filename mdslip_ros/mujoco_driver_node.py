@@ -65,8 +65,9 @@ SPECS = ROBOT + (
     Spec("max_strides", 0, "stop after this many apexes (0 = run forever)", 0, 10**9),
     Spec("terrain_timeout", 2.0, "wall time to wait for terrain/profile before starting on "
          "flat ground (lockstep: and never before the peers are matched) [s]", 0.0, 600.0),
-    Spec("start_settle", 0.5, "lockstep: wall time the peers must stay matched before the "
-         "first sample (the controller polls its stream subscribers) [s]", 0.0, 60.0),
+    Spec("start_settle", 1.0, "lockstep: wall time the peers must stay matched before the "
+         "first sample (discovery is asymmetric, and the controller polls its stream "
+         "subscribers) [s]", 0.0, 60.0),
     Spec("state_rate", 200.0, "rate of hopper/odom, hopper/contact and /clock in sim time [Hz]",
          1e-3, 1e6),
     Spec("hip_mode", "position_and_effort", "hip command interface(s): position_and_effort = "
@@ -260,9 +261,11 @@ class MujocoDriver(ManagedNode):
         if not self.lockstep:
             return True
         listened = (topics.APEX, topics.LEG_STATE, topics.TOUCHDOWN, topics.LIFTOFF)
-        return (all(self.pubs[t].get_subscription_count() > 0 for t in listened)
+        plan = self.resolve_topic_name(topics.PLAN)  # heard by the controller too (the apex's
+        return (all(self.pubs[t].get_subscription_count() > 0 for t in listened)  # answer)
                 and all(self.subs[t].get_publisher_count() > 0 for t in (*self.streams,
-                                                                           topics.PLAN)))
+                                                                           topics.PLAN))
+                and self.count_subscribers(plan) >= 2)
 
     def _watch(self):
         if not self.active:

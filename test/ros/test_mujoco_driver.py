@@ -45,15 +45,20 @@ def hop(tmp_path, tag: str) -> tuple[list, Probe, dict]:
               "apex_planner": {"target_z": TARGET_Z, "target_xdot": TARGET_XDOT},
               "mujoco_driver": {"initial_apex_z": TARGET_Z, "initial_apex_xdot": TARGET_XDOT,
                                 "max_strides": STRIDES + 1, "terrain_timeout": WAIT,
-                                "autostart": False}}
+                                "autostart": False, "start_settle": 2.0}}
     with ros_context() as (ctx, executor), processes() as procs:
         node = rclpy.create_node("probe", context=ctx)
         probe = Probe(node)
         executor.add_node(node)
         nodes = {n: start_node(procs, n, tmp_path / tag, p) for n, p in params.items()}
         transition(executor, node, "mujoco_driver", Transition.TRANSITION_CONFIGURE)
-        assert spin_until(executor, lambda: node.count_subscribers("/" + topics.APEX) >= 2
-                          and node.count_publishers("/" + topics.APEX) >= 1, WAIT), logs(nodes)
+        def linked():  # every lockstep link of the graph, as the probe sees it
+            n = {t: (node.count_publishers("/" + t), node.count_subscribers("/" + t))
+                 for t in (topics.APEX, topics.PLAN, topics.LEG_STATE, *topics.CONTROLLER_COMMANDS)}
+            need = {topics.APEX: (1, 2), topics.PLAN: (1, 2)}  # (publishers, subscribers)
+            return all(got[0] >= need.get(t, (1, 1))[0] and got[1] >= need.get(t, (1, 1))[1]
+                       for t, got in n.items())
+        assert spin_until(executor, linked, WAIT), logs(nodes)
         transition(executor, node, "mujoco_driver", Transition.TRANSITION_ACTIVATE)
         done = spin_until(executor, lambda: probe.reports("mujoco_driver/finished"), WAIT)
         assert done, logs(nodes)
