@@ -178,30 +178,6 @@ def test_video_has_the_expected_frames_and_size(tmp_path, suffix):
     assert len({f.tobytes() for f in frames}) > 1          # the hopper moves in the picture
 
 
-def test_config_yaml_section_matches_the_driver_parameters(ctx):
-    """config/hopper.yaml's /**/mujoco_driver sets exactly the driver's declared parameters,
-    all accepted; the driver's event names are the plant's."""
-    import pathlib
-
-    import yaml
-    from rclpy.parameter import Parameter
-
-    from mdslip_ros import mujoco_driver_node as node_mod
-    from mdslip_ros import mujoco_plant
-    cfg = yaml.safe_load((pathlib.Path(__file__).parents[2] / "config/hopper.yaml").read_text())
-    common, own = cfg["/**"]["ros__parameters"], cfg["/**/mujoco_driver"]["ros__parameters"]
-    node = node_mod.MujocoDriver(context=ctx, parameter_overrides=[
-        Parameter(k, value=v) for k, v in {**common, **own, "autostart": False}.items()])
-    try:
-        declared = {n for n in node._parameters if not n.startswith("qos_overrides.")} - {
-            "use_sim_time", "start_type_description_service"}
-        assert declared == set(common) | set(own)
-    finally:
-        node.destroy_node()
-    for name in ("TOUCHDOWN", "LIFTOFF", "APEX", "FALL", "STANCE"):
-        assert getattr(node_mod, name) == getattr(mujoco_plant, name)
-
-
 def test_raw_stream_value_agrees_with_the_message_reader():
     """The driver's CDR reader of a stream message accepts and refuses what
     conversions.stream_value_from_msg does, with the same reason."""

@@ -131,3 +131,12 @@ def test_debounced_touchdown_is_late_by_the_debounce_and_its_state_is_the_bodys(
     z_fall = math.sqrt(2 * 9.81 * (1.3 - math.cos(0.2)))  # vertical speed at touchdown
     assert rdot == pytest.approx(-(z_fall * math.cos(0.2) + 2.0 * math.sin(0.2)), rel=0.02)
     assert abs(enc0[2]) < 0.2 * abs(rdot)                # the encoder: near zero at impact
+
+
+def test_the_driver_names_the_plants_events():
+    """mujoco_driver_node names the plant's events without importing MuJoCo (its SPECS serve
+    the params-file checks on machines without it)."""
+    from mdslip_ros import mujoco_driver_node as node_mod
+    from mdslip_ros import mujoco_plant
+    for name in ("TOUCHDOWN", "LIFTOFF", "APEX", "FALL", "STANCE"):
+        assert getattr(node_mod, name) == getattr(mujoco_plant, name)

@@ -535,11 +535,12 @@ def test_config_yaml_matches_declared_parameters(ctx):
     import yaml
 
     from mdslip_ros.params import ROBOT
+    from mdslip_ros.plants import node_classes
     from mdslip_ros.stack import NODES
     cfg = yaml.safe_load((pathlib.Path(__file__).parents[2] / "config/hopper.yaml").read_text())
     common = cfg["/**"]["ros__parameters"]
     assert set(common) == {s.name for s in ROBOT}
-    for name, cls in NODES.items():
+    for name, cls in {**NODES, **node_classes(NODES, "mujoco")}.items():  # and the MuJoCo plant
         own = cfg[f"/**/{name}"]["ros__parameters"]  # any namespace
         node = cls(name, context=ctx, parameter_overrides=[
             Parameter(k, value=v) for k, v in {**common, **own}.items()])
