@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import os
 
+import numpy as np
+
 from mdslip_core.analysis.deadbeat import tracking_errors
 from mdslip_core.state import Apex
 
@@ -73,8 +75,9 @@ def _plot_path(apexes, trail, toes, p, path):
     x = [q[1] for q in trail.path]
     z = [q[2] for q in trail.path]
     lo, hi = min(x) - 0.5, max(x) + 0.5
-    gx = [q[0] for q in trail.profile if lo <= q[0] <= hi]
-    gz = [q[1] for q in trail.profile if lo <= q[0] <= hi]
+    px, pz = [q[0] for q in trail.profile], [q[1] for q in trail.profile]
+    gx = [lo, *(v for v in px if lo < v < hi), hi]  # the window's ends too (level profiles)
+    gz = [float(v) for v in np.interp(gx, px, pz)]
     base = min(gz) - 0.1 * p.rest_length
     fig, ax = plt.subplots(figsize=(12, 3.6))
     ax.fill_between(gx, gz, base, color="0.85", label="ground (terrain/profile)")

@@ -35,7 +35,7 @@ from rclpy.utilities import remove_ros_args
 from mdslip_core.state import Apex
 
 from . import conversions as cv
-from . import paramfile, topics
+from . import paramfile, plants, topics
 from .apex_planner_node import ApexPlanner
 from .command_guard_node import CommandGuard
 from .job_report import report
@@ -124,8 +124,9 @@ class Stack:
                  model: str | None = "MDSLIP", context=None, bag: str | None = None,
                  defaults: dict | None = None, namespace: str | None = None,
                  use_sim_time: bool | None = True, trail: bool = False,
-                 cli: dict | None = None):
+                 cli: dict | None = None, plant: str | None = "analytic"):
         self.context = context
+        self.plant_node = plants.PLANT_NODE.get(plant)  # None: an external driver
         self.nodes = {}
         params, defaults = params or {}, defaults or {}
         kw = {"context": context}
@@ -133,7 +134,7 @@ class Stack:
             kw.update(namespace=namespace, cli_args=clock_remap(namespace))
         self.trail = None
         try:
-            for name, cls in NODES.items():
+            for name, cls in plants.node_classes(NODES, plant).items():
                 values = {**(robot or {}), **(cli or {}), **params.get(name, {})}
                 if name in MODEL_NODES and model is not None:
                     values.setdefault("model", model)
@@ -141,7 +142,8 @@ class Stack:
                     values.setdefault("use_sim_time", use_sim_time)
                 self.nodes[name] = cls(name, parameter_overrides=_overrides(values),
                                        defaults=defaults.get(name), **kw)
-            if self.nodes["simulator"].cfg["command_source"] == "ros2_control":
+            sim = self.nodes.get("simulator")  # the MuJoCo plant brings its guard along
+            if sim is not None and sim.cfg["command_source"] == "ros2_control":
                 self._guard(params, defaults, use_sim_time, kw)
             self.recorder = self._recorder(bag, use_sim_time, kw)
             if trail:
@@ -181,7 +183,8 @@ class Stack:
 
     @property
     def simulator(self) -> Simulator:
-        return self.nodes["simulator"]
+        """The plant node (the simulator, or the MuJoCo driver)."""
+        return self.nodes[self.plant_node]
 
     def spin_until(self, done, timeout: float) -> bool:
         """Spin until ``done()`` or ``timeout`` wall seconds; returns done().  The check
@@ -191,7 +194,7 @@ class Stack:
         def check():
             if done() and not future.done():
                 future.set_result(True)
-        node = self.nodes["simulator"]
+        node = self.nodes[self.plant_node or "stance_controller"]
         timer = node.create_timer(0.02, check, clock=Clock(clock_type=ClockType.STEADY_TIME))
         try:
             check()
@@ -241,6 +244,7 @@ def parse_args(argv=None):
     ap.add_argument("--out", default="stack_out", help="output directory (bag, PNG, CSV)")
     ap.add_argument("--no-bag", action="store_true", help="do not record a bag")
     ap.add_argument("--timeout", type=float, default=600.0, help="wall-time limit [s]")
+    plants.add_arguments(ap)
     return ap.parse_args(argv)
 
 
@@ -299,6 +303,9 @@ def main(argv=None) -> int:
     if not paramfile.args_ok("stack", argv):  # before rcl reads the files (remove_ros_args)
         return 1
     a = parse_args(remove_ros_args(["stack", *argv])[1:])
+    if plants.check(a):
+        print(f"stack: {plants.check(a)}", file=sys.stderr)
+        return 2
     os.makedirs(a.out, exist_ok=True)
     bag = None if a.no_bag else os.path.join(a.out, "bag")
     if bag and os.path.exists(bag):
@@ -314,16 +321,21 @@ def main(argv=None) -> int:
         return 1
     stack = None
     try:
-        stack = Stack(_per_node(_given(a)), model=None, bag=bag, context=context,
-                      defaults=_per_node(JOB), trail=True, namespace=ros_namespace(argv),
-                      cli=paramfile.cli_parameters(argv))
+        job = plants.plant_params(_per_node(JOB), a.plant, defaults=True)
+        stack = Stack(plants.plant_params(_per_node(_given(a)), a.plant, a), model=None, bag=bag,
+                      context=context, defaults=job, trail=True,
+                      namespace=ros_namespace(argv), cli=paramfile.cli_parameters(argv),
+                      plant=a.plant)
+        video = plants.attach_video(stack, a)
         t0 = time.monotonic()
         apexes = stack.run(a.timeout)
         wall = time.monotonic() - t0
+        if video is not None:
+            print(video.close())
         sim = stack.simulator
         target = stack.nodes["apex_planner"].target
         report(apexes, target, sim.p, a.out, stack.trail)
-        sim_s = cv.si(sim.plant.t, "time", sim.p)
+        sim_s = sim.sim_time_s() if a.plant == "mujoco" else cv.si(sim.plant.t, "time", sim.p)
         print(f"{len(apexes) - 1} strides, {sim.falls} falls, sim time {sim_s:.3f} s in "
               f"{wall:.2f} s wall; output in {a.out}")
         return 0 if sim.done and sim.falls == 0 else 1
