@@ -34,18 +34,24 @@ def transition(executor, node, target: str, transition_id: int):
     node.destroy_client(cli)
 
 
-def hop(tmp_path, tag: str) -> tuple[list, Probe, dict]:
-    """terrain (flat), stance_controller, apex_planner and mujoco_driver as four processes;
+def hop(tmp_path, tag: str, extra: dict | None = None, until=None) -> tuple[list, Probe, dict]:
+    """terrain (flat), stance_controller, command_guard (the only publisher of the streams),
+    apex_planner and mujoco_driver as five processes;
     the driver is activated once the probe hears its apexes.  The controller's steady-clock
     watchdog is set beyond any stall of a loaded machine: its safe command would answer a
-    lockstep sample that the controller has not (the streams carry no stamp)."""
+    lockstep sample that the controller has not (the streams carry no stamp).  ``extra``
+    updates the nodes' parameters; ``until(executor, node, probe, nodes)`` replaces the wait
+    for the driver's ``finished`` report."""
     from lifecycle_msgs.msg import Transition
     params = {"terrain": {"terrain": "flat"},
               "stance_controller": {"watchdog_timeout": 30.0},
+              "command_guard": {},
               "apex_planner": {"target_z": TARGET_Z, "target_xdot": TARGET_XDOT},
               "mujoco_driver": {"initial_apex_z": TARGET_Z, "initial_apex_xdot": TARGET_XDOT,
                                 "max_strides": STRIDES + 1, "terrain_timeout": WAIT,
                                 "autostart": False, "start_settle": 2.0}}
+    for name, values in params.items():  # one time base: the driver's /clock (as launched)
+        values.update({"use_sim_time": True, **(extra or {}).get(name, {})})
     with ros_context() as (ctx, executor), processes() as procs:
         node = rclpy.create_node("probe", context=ctx)
         probe = Probe(node)
@@ -60,8 +66,11 @@ def hop(tmp_path, tag: str) -> tuple[list, Probe, dict]:
                        for t, got in n.items())
         assert spin_until(executor, linked, WAIT), logs(nodes)
         transition(executor, node, "mujoco_driver", Transition.TRANSITION_ACTIVATE)
-        done = spin_until(executor, lambda: probe.reports("mujoco_driver/finished"), WAIT)
-        assert done, logs(nodes)
+        if until is not None:
+            until(executor, node, probe, nodes)
+        else:
+            done = spin_until(executor, lambda: probe.reports("mujoco_driver/finished"), WAIT)
+            assert done, logs(nodes)
         node.destroy_node()
         return list(probe.apexes), probe, nodes
 
@@ -208,3 +217,39 @@ def test_raw_stream_value_agrees_with_the_message_reader():
     for junk in (b"", b"\x00\x01\x00\x00", b"\x07\x07garbage", serialize_message(msg([1.0]))[:-3]):
         with pytest.raises(ValueError):
             stream_value_from_raw(junk, "t")
+
+
+def test_sigkilled_controller_leaves_the_mujoco_hip_safe_within_command_timeout(tmp_path):
+    """SIGKILL the stance controller while the MuJoCo robot hops: the driver holds the last
+    stream values forever (stock ros2_control), so only the command guard can make them
+    safe.  In lockstep sim time the driver advances unanswered samples after its
+    ``lockstep_timeout``; the guard must take over at the first leg state stamped more than
+    ``command_timeout`` (sim time) past the controller's last command, and from then on the
+    streams the driver holds carry the safe command: hip torque 0."""
+    import re
+
+    from std_msgs.msg import Float64MultiArray
+    timeout = 0.05
+    seen = {t: [] for t in topics.CONTROLLER_COMMANDS}
+
+    def kill_and_watch(executor, node, probe, nodes):
+        for t in seen:  # the driver's view: the same reliable streams, in the same order
+            node.create_subscription(Float64MultiArray, t, lambda m, t=t: seen[t].append(
+                float(m.data[0])), topics.qos(t))
+        assert spin_until(executor, lambda: len(probe.apexes) >= 3, WAIT), logs(nodes)
+        nodes["stance_controller"].kill()
+        report = "command_guard/command_timeout"
+        assert spin_until(executor, lambda: probe.reports(report), WAIT), logs(nodes)
+        lag = re.search(r"leg state (\d+\.\d+) s past", probe.reports(report)[0][1])
+        assert lag, probe.reports(report)  # by stamps (sim time), not the steady clock
+        assert timeout < float(lag.group(1)) <= timeout + 0.0015  # the first state past it
+        mark = len(seen[topics.HIP_EFFORT_COMMANDS])
+        assert spin_until(executor, lambda: len(seen[topics.HIP_EFFORT_COMMANDS]) > mark + 20,
+                          WAIT), logs(nodes)
+        assert set(seen[topics.HIP_EFFORT_COMMANDS][mark:]) == {0.0}  # tau 0, held
+        assert len(set(seen[topics.LEG_ACTUATOR_COMMANDS][-20:])) == 1  # dr_act held
+
+    (tmp_path / "kill").mkdir()
+    hop(tmp_path, "kill", extra={"command_guard": {"command_timeout": timeout},
+                                 "mujoco_driver": {"lockstep_timeout": 0.02}},
+        until=kill_and_watch)
