@@ -46,6 +46,7 @@ from .entry import run
 from .float64_array import stream_value_from_raw
 from .managed import ManagedNode
 from .params import ROBOT, Spec, robot_params
+from .plant_run import PlantRun
 
 # the events of mdslip_ros.mujoco_plant (imported at configure: the SPECS need no mujoco)
 TOUCHDOWN, LIFTOFF, APEX, FALL, STANCE = "touchdown", "liftoff", "apex", "fall", "stance"
@@ -100,7 +101,7 @@ SPECS = ROBOT + (
 )
 
 
-class MujocoDriver(ManagedNode):
+class MujocoDriver(PlantRun, ManagedNode):
     """The driver node; ``apexes`` (dimensionless Apex list) and ``falls`` record the run;
     ``frame_hook(hopper, ns)``, if set, is called after every control tick (video)."""
 
@@ -334,17 +335,7 @@ class MujocoDriver(ManagedNode):
         name = self.hopper.failure
         self.diag.report("fall", ERROR, f"fall: {name} at t = {self.hopper.t_ns * 1e-9:.4f} s",
                          failure=name, stamp_ns=self.hopper.t_ns)
-        if self.cfg["reset_on_fall"]:
-            self.reset()
-        else:
-            self._finish("stopped after a fall (reset_on_fall is false)")
-
-    def _finish(self, why: str):
-        self.done, self.awaiting = True, None
-        self.diag.report("finished", OK, f"{why}: {len(self.apexes) - 1} strides, {self.falls} "
-                         "falls", log=True)
-        if not self.finished.done():
-            self.finished.set_result(True)
+        self._after_fall()
 
     # -- outputs --------------------------------------------------------------------------------
     def _joint_bytes(self, ns: int, leg_hip=None) -> bytes:

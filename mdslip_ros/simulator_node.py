@@ -39,6 +39,7 @@ from .diagnostics import ERROR, OK, WARN
 from .entry import run
 from .managed import ManagedNode
 from .params import JOINTS, ROBOT, Spec, joint_names, robot_params
+from .plant_run import PlantRun
 from .simulator_io import SimulatorIO
 
 #: ticks per real-time timer call at most: a timer call that comes late (a loaded machine)
@@ -77,7 +78,7 @@ SPECS = ROBOT + JOINTS + (
 )
 
 
-class Simulator(SimulatorIO, ManagedNode):
+class Simulator(SimulatorIO, PlantRun, ManagedNode):
     """The simulator node; ``apexes`` (dimensionless Apex list) and ``falls`` record the run."""
 
     SPECS = SPECS
@@ -379,17 +380,7 @@ class Simulator(SimulatorIO, ManagedNode):
             self.plant.t = self.tick * self.dt
         t = cv.si(self.plant.t, "time", self.p)
         self.diag.report("fall", ERROR, f"fall: {name} at t = {t:.4f} s", failure=name)
-        if self.cfg["reset_on_fall"]:
-            self.reset()
-        else:
-            self._finish("stopped after a fall (reset_on_fall is false)")
-
-    def _finish(self, why: str):
-        self.done, self.awaiting = True, None
-        self.diag.report("finished", OK, f"{why}: {len(self.apexes) - 1} strides, "
-                         f"{self.falls} falls", log=True)
-        if not self.finished.done():
-            self.finished.set_result(True)
+        self._after_fall()
 
 
 def main(args=None) -> int:

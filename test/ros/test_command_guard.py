@@ -204,20 +204,27 @@ def test_effort_only_hip_is_refused_at_configure(ctx):
                                                                      value="effort")])
 
 
+def _guard_and_listener(ctx, **params):
+    """A guard with ``params`` and a node subscribed to its streams (someone to guard),
+    spinning, once the guard sees the subscriber: (guard, listener, executor)."""
+    guard = CommandGuard(context=ctx, parameter_overrides=[
+        Parameter(k, value=v) for k, v in params.items()])
+    listener = Node("stream_listener", context=ctx)
+    for t in STREAMS[:2]:
+        listener.create_subscription(Float64MultiArray, t, lambda m: None, topics.qos(t))
+    ex = _spin(ctx, guard, listener)
+    assert spin_until(ex, lambda: guard.streams[topics.LEG_ACTUATOR_COMMANDS]
+                      .get_subscription_count() > 0, WAIT)
+    return guard, listener, ex
+
+
 def test_guard_takes_over_when_commands_lag_the_leg_states(ctx):
     """Lost commands while the driver runs: the leg states' stamps move on past the newest
     command's stamp by more than command_timeout, so the guard takes over although its
     steady-clock timeout has not run out; a command older than that is not forwarded, a
     fresh one resumes.  (Callbacks called directly: no timing involved.)"""
     from rclpy.serialization import serialize_message
-    guard = CommandGuard(context=ctx, parameter_overrides=[
-        Parameter("command_timeout", value=30.0)])
-    driver = Node("lag_driver", context=ctx)  # a stream subscriber: someone to guard
-    for t in STREAMS[:2]:
-        driver.create_subscription(Float64MultiArray, t, lambda m: None, topics.qos(t))
-    ex = _spin(ctx, guard, driver)
-    assert spin_until(ex, lambda: guard.streams[topics.LEG_ACTUATOR_COMMANDS]
-                      .get_subscription_count() > 0, WAIT)
+    guard, driver, ex = _guard_and_listener(ctx, command_timeout=30.0)
     try:
         def command(ns, dr, theta, tau):
             msg = JointState(name=list(topics.COMMAND_JOINTS), position=[dr, theta],
@@ -256,14 +263,7 @@ def test_steady_clock_rule_guards_robot_time_only(ctx, sim_time):
     import time
 
     from rclpy.serialization import serialize_message
-    guard = CommandGuard(context=ctx, parameter_overrides=[
-        Parameter("command_timeout", value=0.05), Parameter("use_sim_time", value=sim_time)])
-    driver = Node("steady_driver", context=ctx)
-    for t in STREAMS[:2]:
-        driver.create_subscription(Float64MultiArray, t, lambda m: None, topics.qos(t))
-    ex = _spin(ctx, guard, driver)
-    assert spin_until(ex, lambda: guard.streams[topics.LEG_ACTUATOR_COMMANDS]
-                      .get_subscription_count() > 0, WAIT)
+    guard, driver, ex = _guard_and_listener(ctx, command_timeout=0.05, use_sim_time=sim_time)
     try:
         msg = JointState(name=list(topics.COMMAND_JOINTS), position=[-0.02, 0.3],
                          effort=[0.0, 5.0])

@@ -590,7 +590,9 @@ def test_config_yaml_matches_declared_parameters(ctx):
         try:
             declared = {n for n in node._parameters if not n.startswith("qos_overrides.")} - {
                 "use_sim_time", "start_type_description_service"}
-            assert declared == set(common) | set(own)
+            robot = declared & set(common)  # the guard holds no model: no robot block
+            assert robot in (set(), set(common)), name
+            assert declared == robot | set(own)
         finally:
             node.destroy_node()
 
