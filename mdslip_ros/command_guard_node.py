@@ -132,11 +132,14 @@ class CommandGuard(ManagedNode):
             if self.held is not None:
                 self.take_over("bad command")
             return
-        if ns < self.cmd_ns or self.estop:
-            return  # reordered (an older answer) or stopped
+        if self.estop:
+            return
         if self.state_ns - ns > self.timeout_ns:
             return  # too old to act on: the leg state it answers is past command_timeout
-        self.cmd_ns, self.last_rx = ns, time.monotonic()
+        # forwarded in arrival order, the controller's decision order, even when stamped
+        # before the previous command: the answer to a late touchdown (a debounced contact)
+        # is the first stance command, and a counting lockstep driver waits for it
+        self.cmd_ns, self.last_rx = max(self.cmd_ns, ns), time.monotonic()
         self.publish(dr, theta, tau)
         self.forwarded += 1
         if self.guarding is not None:

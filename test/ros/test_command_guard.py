@@ -280,3 +280,28 @@ def test_steady_clock_rule_guards_robot_time_only(ctx, sim_time):
         ex.shutdown()
         guard.destroy_node()
         driver.destroy_node()
+
+
+def test_answer_to_a_late_event_is_forwarded(ctx):
+    """The controller answers a late touchdown (stamped before samples it already answered)
+    with the first stance command: the guard forwards it in arrival order (a counting
+    lockstep driver waits for it), while a command older than command_timeout is not."""
+    from rclpy.serialization import serialize_message
+    guard, listener, ex = _guard_and_listener(ctx, command_timeout=0.05)
+    try:
+        def command(ns, tau):
+            msg = JointState(name=list(topics.COMMAND_JOINTS), position=[-0.01, 0.3],
+                             effort=[0.0, tau])
+            msg.header.stamp = cv.to_stamp(ns)
+            return serialize_message(msg)
+        ms = 10**6
+        guard._on_state(serialize_message(leg_state(1010 * ms, 0.3)))
+        guard._on_command(command(1010 * ms, 0.0))   # the last flight answer
+        guard._on_command(command(1006 * ms, 7.5))   # the late touchdown's answer
+        assert guard.held == (-0.01, 0.3, 7.5) and guard.cmd_ns == 1010 * ms
+        guard._on_command(command(900 * ms, 9.0))    # 110 ms behind the leg state: dropped
+        assert guard.held == (-0.01, 0.3, 7.5)
+    finally:
+        ex.shutdown()
+        guard.destroy_node()
+        listener.destroy_node()

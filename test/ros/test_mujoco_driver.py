@@ -253,3 +253,15 @@ def test_sigkilled_controller_leaves_the_mujoco_hip_safe_within_command_timeout(
     hop(tmp_path, "kill", extra={"command_guard": {"command_timeout": timeout},
                                  "mujoco_driver": {"lockstep_timeout": 0.02}},
         until=kill_and_watch)
+
+
+def test_debounced_contact_stamped_touchdowns_are_answered_and_it_hops(tmp_path):
+    """A touchdown and liftoff sensed with a 4 ms debounce and stamped at the contact's true
+    instant reach the controller after the ticks they precede: every one is still answered
+    (through the guard: no lockstep sample waits out its timeout) and the robot hops."""
+    (tmp_path / "late").mkdir()
+    apexes, probe, nodes = hop(tmp_path, "late", extra={
+        "mujoco_driver": {"debounce": 0.004, "event_stamp": "contact"}})
+    assert len(apexes) == STRIDES + 1, logs(nodes)
+    assert not probe.reports("mujoco_driver/lockstep_timeout"), logs(nodes)
+    assert not probe.reports("mujoco_driver/fall"), logs(nodes)
