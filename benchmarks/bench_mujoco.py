@@ -3,12 +3,12 @@
     ./dev python benchmarks/bench_mujoco.py [--strides 10] [--repeat 3]
 
 Modes: ``in_process`` (``Stack(plant="mujoco")`` on one EventsExecutor) and
-``cross_process`` (terrain, stance_controller, apex_planner and mujoco_driver as four
-installed executables, watched by a probe node).  Flat ground, MD-SLIP, blind deadbeat
-planner, target apex 1.3 m at 4.70 m/s (1 m leg, 10 kg), 1 kHz control, MuJoCo step
-0.25 ms.  The factor is (sim time between apexes) / (wall time between them) over
+``cross_process`` (terrain, stance_controller, command_guard, apex_planner and mujoco_driver
+as five installed executables on sim time, watched by a probe node). Flat ground, MD-SLIP,
+blind deadbeat planner, target apex 1.3 m at 4.70 m/s (1 m leg, 10 kg), 1 kHz control,
+MuJoCo step 0.25 ms. The factor is (sim time between apexes) / (wall time between them) over
 ``--strides`` strides after the first (start-up not counted), as in bench_ros.py; the CPU
-column is the factor against the CPU time of the stack's processes.  Goal (issue 21): >= 2x
+column is the factor against the CPU time of the stack's processes. Goal (issue 21): >= 2x
 across processes.
 """
 from __future__ import annotations
@@ -66,17 +66,23 @@ def cross_process(strides: int) -> dict:
         node = rclpy.create_node("bench_probe", context=ctx)
         executor.add_node(node)
         probe, marks = Probe(node), []
-        nodes = {n: start_node(procs, n, tmp, job[n]) for n in (
-            "terrain", "stance_controller", "apex_planner", "mujoco_driver")}
+        nodes = {n: start_node(procs, n, tmp, {**job.get(n, {}), "use_sim_time": True})
+                 for n in ("terrain", "stance_controller", "command_guard", "apex_planner",
+                           "mujoco_driver")}  # one time base, as launched
         pids = [p.popen.pid for p in procs]
+        per_node = []  # CPU [s] of each node at the factor's first and last apex
         while len(marks) <= strides + 1 and spin_until(
                 executor, lambda: len(probe.apexes) > len(marks), 60.0):
             marks.append((time.monotonic(), probe.apexes[len(marks)][0] / 1e9, cpu_seconds(pids)))
+            if len(marks) in (2, strides + 2):
+                per_node.append({n: cpu_seconds([p.popen.pid]) for n, p in nodes.items()})
         node.destroy_node()
         falls = len(probe.reports("mujoco_driver/fall"))
         if len(marks) <= strides + 1:
             raise RuntimeError(f"only {len(marks)} apex events\n{logs(nodes)}")
-    return _factor(marks[1:], falls)
+    out = _factor(marks[1:], falls)
+    out["per_node"] = {n: per_node[1][n] - per_node[0][n] for n in nodes}  # CPU [s] per node
+    return out
 
 
 def main(argv=None) -> int:
@@ -104,6 +110,9 @@ def main(argv=None) -> int:
         c = sorted(r["cpu_factor"] for r in rs)
         print(f"| {mode} | {len(rs)} | {f[len(f) // 2]:.2f}x | {f[-1]:.2f}x | "
               f"{c[len(c) // 2]:.2f}x |")
+    per = results["cross_process"][-1]["per_node"]
+    print("cross_process CPU per node over the last run's strides [s]: " + ", ".join(
+        f"{n} {c:.2f}" for n, c in per.items()))
     print(f"load average {os.getloadavg()[0]:.2f} at the end")
     return 0
 

@@ -38,6 +38,7 @@ from . import conversions as cv
 from . import topics
 from .diagnostics import ERROR, OK
 from .entry import run
+from .float64_array import StreamWriter
 from .managed import ManagedNode
 from .params import JOINTS, Spec, joint_names
 
@@ -77,6 +78,7 @@ class CommandGuard(ManagedNode):
         self.safe = None          # the safe command of the current take-over
         self.estop = False
         self.forwarded = self.takeovers = 0
+        self.writer = StreamWriter()
         self.streams = {t: self.publisher(t) for t in (
             topics.LEG_ACTUATOR_COMMANDS, *topics.HIP_MODES[cfg["hip_mode"]])}
         self.subscription(topics.LEG_COMMAND, self._on_command, raw=True)
@@ -99,7 +101,7 @@ class CommandGuard(ManagedNode):
         values = {topics.LEG_ACTUATOR_COMMANDS: dr_act, topics.HIP_POSITION_COMMANDS: theta,
                   topics.HIP_EFFORT_COMMANDS: tau}
         for topic, pub in self.streams.items():
-            pub.publish(cv.stream_msg(values[topic]))
+            pub.publish(self.writer.encode(values[topic]))  # stream_msg's bytes
         self.held = (dr_act, theta, tau)
 
     def safe_values(self) -> tuple[float, float, float]:

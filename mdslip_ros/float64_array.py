@@ -1,4 +1,4 @@
-"""The one value of a forward command stream message, read from its CDR bytes.
+"""The one value of a forward command stream message, read from and written as CDR bytes.
 
 A ``std_msgs/Float64MultiArray`` on the wire (classic CDR, alignment relative to byte 4):
 encapsulation header (4 bytes), ``layout.dim`` (uint32 count, then per dimension: label
@@ -7,7 +7,10 @@ string (uint32 length with the NUL, bytes), ``size`` uint32, ``stride`` uint32),
 bytes skips building message objects per sample (the driver takes three streams per tick);
 the checks are :func:`mdslip_ros.conversions.stream_value_from_msg`'s, with the same
 messages, so a raw and a message subscription accept and refuse the same commands
-(``test_raw_stream_value_agrees_with_the_message_reader``).
+(``test_raw_stream_value_agrees_with_the_message_reader``).  :class:`StreamWriter` writes
+the bytes rclpy serializes for :func:`mdslip_ros.conversions.stream_msg` (its template,
+with the value patched in), so the guard publishes three streams per sample without
+building messages (``test_stream_writer_bytes_are_rclpys``).
 """
 from __future__ import annotations
 
@@ -54,3 +57,23 @@ def stream_value_from_raw(data: bytes, topic: str) -> float:
     if not math.isfinite(values[0]):
         raise ValueError(f"{topic}.data[0] must be finite, got {values[0]!r}")
     return values[0]
+
+
+class StreamWriter:
+    """``encode(value)``: the CDR bytes of ``conversions.stream_msg(value)``, from a template
+    that rclpy serialized once (the double found by a sentinel, so no layout is assumed)."""
+
+    _SENTINEL = -1.2345678901234567e-300
+
+    def __init__(self):
+        from rclpy.serialization import serialize_message
+
+        from .conversions import stream_msg
+        self._template = bytes(serialize_message(stream_msg(self._SENTINEL)))
+        order = _ORDER[self._template[:2]]
+        self._pack = struct.Struct(order + "d")
+        self._at = self._template.index(self._pack.pack(self._SENTINEL))
+
+    def encode(self, value: float) -> bytes:
+        v = self._pack.pack(float(value))
+        return self._template[:self._at] + v + self._template[self._at + 8:]

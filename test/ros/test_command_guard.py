@@ -305,3 +305,19 @@ def test_answer_to_a_late_event_is_forwarded(ctx):
         ex.shutdown()
         guard.destroy_node()
         listener.destroy_node()
+
+
+def test_stream_writer_bytes_are_rclpys():
+    """The guard's stream bytes equal rclpy's serialization of ``stream_msg(value)``, and an
+    independent deserializer (rosbags' typestore) reads the value back."""
+    from rclpy.serialization import serialize_message
+    from rosbags.typesys import Stores, get_typestore
+
+    from mdslip_ros.float64_array import StreamWriter
+    store = get_typestore(Stores.ROS2_JAZZY)
+    writer = StreamWriter()
+    for v in (0.0, -0.0, 0.25, -3.75e-5, 1e-310, 150.0, -math.pi, 1.7976931348623157e308):
+        raw = writer.encode(v)
+        assert raw == bytes(serialize_message(cv.stream_msg(v)))
+        msg = store.deserialize_cdr(raw, "std_msgs/msg/Float64MultiArray")
+        assert list(msg.data) == [v] and [d.size for d in msg.layout.dim] == [1]
