@@ -223,10 +223,8 @@ class MujocoDriver(PlantRun, ManagedNode):
         h.tau = 0.0 if self.estop else self.held[topics.HIP_EFFORT_COMMANDS]
 
     def _on_plan(self, msg):
-        try:
-            ns = cv.from_stamp(msg.header.stamp)
-        except ValueError as e:
-            self.diag.bad_input(topics.PLAN, e, "plan ignored")
+        ns = self._plan_stamp(msg)
+        if ns is None:
             return
         if self.awaiting is not None and ns == self.need_plan:
             self.need_plan = None

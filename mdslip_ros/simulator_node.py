@@ -205,10 +205,8 @@ class Simulator(SimulatorIO, PlantRun, ManagedNode):
                     cv.core(self.cfg["initial_apex_xdot"], "velocity", self.p))
 
     def _on_plan(self, msg):
-        try:
-            ns = cv.from_stamp(msg.header.stamp)
-        except ValueError as e:
-            self.diag.bad_input(topics.PLAN, e, "plan ignored")
+        ns = self._plan_stamp(msg)
+        if ns is None:
             return
         if self.active and self.awaiting is not None and ns == self.awaiting[0]:
             self.answer["plan"] = True
