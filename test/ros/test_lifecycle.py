@@ -45,10 +45,15 @@ def graph():
 def call(executor, probe, service, srv_type, request):
     cli = probe.create_client(srv_type, service)
     assert spin_until(executor, cli.service_is_ready, 60), f"{service} never appeared"
-    future = cli.call_async(request)
-    assert spin_until(executor, future.done, 60), f"{service} never answered"
+    futures = []  # a request sent just after discovery can be lost: resend, take the first
+    for _ in range(6):  # answer (a repeated transition is refused and changes nothing)
+        futures.append(cli.call_async(request))
+        if spin_until(executor, lambda: any(f.done() for f in futures), 10):
+            break
+    done = [f for f in futures if f.done()]
+    assert done, f"{service} never answered"
     probe.destroy_client(cli)
-    return future.result()
+    return done[0].result()
 
 
 def transition(executor, probe, node_name, transition_id) -> bool:
