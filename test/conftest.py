@@ -1,5 +1,43 @@
-"""Shared test set-up: plots render off-screen (Agg).  ROS tests set up their environment
-in test/ros/conftest.py."""
+"""Shared test set-up: plots render off-screen (Agg); the stride engine's kernels are
+compiled once, before the first test (``mdslip_core.cli.warmup``; ``MDSLIP_NO_WARMUP=1``
+skips it), and the summary names any test that still compiled a kernel itself.  ROS tests
+set up their environment in test/ros/conftest.py."""
 import os
 
+import pytest
+
 os.environ.setdefault("MPLBACKEND", "Agg")
+
+_compiled_in = {}
+
+
+def _reporter(config):
+    return config.pluginmanager.get_plugin("terminalreporter")
+
+
+def pytest_collection_finish(session):
+    if os.environ.get("MDSLIP_NO_WARMUP") or session.config.option.collectonly \
+            or not session.items:
+        return
+    from mdslip_core.cli.warmup import compile_kernels
+    reporter = _reporter(session.config)
+    compile_kernels(say=reporter.write_line if reporter else print)
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_call(item):
+    import numba.core.event as numba_event
+
+    from mdslip_core.cli.warmup import CompileCounter
+    counter = CompileCounter()
+    with numba_event.install_listener("numba:compile", counter):
+        yield
+    if counter.count:
+        _compiled_in[item.nodeid] = counter.count
+
+
+def pytest_terminal_summary(terminalreporter):
+    if _compiled_in:
+        terminalreporter.write_line(
+            f"kernels compiled inside tests (not by the warm-up): {sum(_compiled_in.values())}"
+            f" in {len(_compiled_in)} tests, e.g. {sorted(_compiled_in)[:3]}")
