@@ -19,6 +19,7 @@ import math
 
 from rcl_interfaces.msg import SetParametersResult
 
+from mdslip_core.analysis.contact import required_friction
 from mdslip_core.analysis.deadbeat import DeadbeatPlanner
 from mdslip_core.state import Apex
 
@@ -109,10 +110,17 @@ class ApexPlanner(ManagedNode):
         except ValueError as e:  # the core refuses the target (outside its range)
             return str(e)
         exact = len(self.model.controls) >= 1
+        where = (f"{self.model_name} at z = {cv.si(target.z, 'length', self.p):.4g} m, xdot = "
+                 f"{cv.si(target.ydot, 'velocity', self.p):.4g} m/s")
         if plan.predicted is None or (exact and not plan.ok):
-            return (f"no periodic gait of {self.model_name} at z = "
-                    f"{cv.si(target.z, 'length', self.p):.4g} m, xdot = "
-                    f"{cv.si(target.ydot, 'velocity', self.p):.4g} m/s ({plan.message})")
+            return f"no periodic gait of {where} ({plan.message})"
+        mu = self.cfg["friction"]
+        if mu and exact and not DeadbeatPlanner(self.model, target, mu=mu).plan(target).ok:
+            need = required_friction(self.model, target, mu_max=1e3)
+            needs = (f"needs friction mu >= {need:.3g}" if need is not None else
+                     "needs a ground that pulls the toe (N < 0)")
+            return (f"the periodic gait of {where} {needs}; parameter friction is {mu:g} "
+                    "(the ground would let the toe slip)")
         return ""
 
     def set_target(self, target: Apex, source: str) -> bool:

@@ -241,6 +241,9 @@ def parse_args(argv=None):
     ap.add_argument("--planner", choices=("blind", "terrain", "fixed"), help="planner mode "
                     "(default blind)")
     ap.add_argument("--rate", type=float, help="control rate [Hz] (default 1000)")
+    ap.add_argument("--plan-friction", type=float, help="the planner's ground friction mu: "
+                    "contact-feasible plans only, a target whose gait needs more is refused "
+                    "(default 0 = off, the paper's bilateral contact)")
     ap.add_argument("--out", default="stack_out", help="output directory (bag, PNG, CSV)")
     ap.add_argument("--no-bag", action="store_true", help="do not record a bag")
     ap.add_argument("--timeout", type=float, default=600.0, help="wall-time limit [s]")
@@ -250,7 +253,8 @@ def parse_args(argv=None):
 
 def _given(a) -> dict:
     """The job options given on the command line (argparse leaves the others None)."""
-    keys = ("terrain", "target_z", "target_ydot", "strides", "model", "planner", "rate")
+    keys = ("terrain", "target_z", "target_ydot", "strides", "model", "planner", "rate",
+            "plan_friction")
     return {k: getattr(a, k) for k in keys if getattr(a, k) is not None}
 
 
@@ -273,6 +277,7 @@ def _per_node(v: dict) -> dict:
                             ("target_z", "simulator", "initial_apex_z"),
                             ("target_ydot", "simulator", "initial_apex_xdot"),
                             ("rate", "simulator", "control_rate"),
+                            ("plan_friction", "apex_planner", "friction"),
                             ("strides", "simulator", "max_strides")):
         if key in v:
             out[node][name] = v[key]

@@ -97,3 +97,24 @@ def gait_friction(model, apex: Apex, theta_td: float, C0: float = 0.0,
     if td is None:
         return None
     return stance_friction(model.stance_law(td, C0=C0, C1=C1))
+
+
+def required_friction(model, target: Apex, mu_max: float = 10.0, tol: float = 1e-3,
+                      **planner) -> float | None:
+    """Smallest friction coefficient at which :class:`DeadbeatPlanner` ``(model, target,
+    mu=...)`` finds an exact plan from ``target`` back to itself (the target's periodic
+    gait, contact-feasible), by bisection to ``tol`` over [0, ``mu_max``]; None when even
+    ``mu_max`` has none (the gait needs a pulling ground, or there is no periodic gait).
+    ``planner``: further DeadbeatPlanner options (``mode``, ``terrain``, ``spare``)."""
+    from mdslip_core.analysis.deadbeat import DeadbeatPlanner
+
+    def feasible(mu: float) -> bool:
+        return DeadbeatPlanner(model, target, mu=mu, **planner).plan(target).ok
+
+    if not feasible(mu_max):
+        return None
+    lo, hi = 0.0, mu_max
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if feasible(mid) else (mid, hi)
+    return hi

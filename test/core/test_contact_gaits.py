@@ -11,7 +11,7 @@ import pytest
 from reference import unilateral_stance
 
 from mdslip_core import Apex, Failure, paper_terrain
-from mdslip_core.analysis.contact import gait_friction
+from mdslip_core.analysis.contact import gait_friction, required_friction
 from mdslip_core.analysis.deadbeat import DeadbeatPlanner, run_closed_loop
 from mdslip_core.analysis.optimize import optimise_gait
 from mdslip_core.campaigns.gaits import gait
@@ -96,6 +96,19 @@ def test_planner_returns_only_feasible_plans_and_flags_the_closest():
         assert _holds(Apex(1.45, 2.1), p.theta_td, p.controls, 0.2)
     free = DeadbeatPlanner(MODEL, target).plan(Apex(1.45, 2.1))
     assert free.ok
+
+
+@pytest.mark.parametrize("apex", [Apex(1.5, 2.2), Apex(1.3, 1.5)])
+def test_required_friction_is_the_periodic_gaits_dense_demand(apex):
+    """The bisection over the planner (the map's 65-sample check) finds the friction the
+    target's periodic gait needs: the symmetric gait's max |T/N| of the dense 2000-sample
+    demand (an independent evaluation), within the bisection's 1e-3; the planner reaches
+    the target from itself just above it and not below."""
+    need = required_friction(MODEL, apex)
+    dense = gait_friction(MODEL, apex, MODEL.symmetric_theta_td(apex)).mu_max
+    assert abs(need - dense) < 2e-3
+    assert DeadbeatPlanner(MODEL, apex, mu=need).plan(apex).ok
+    assert not DeadbeatPlanner(MODEL, apex, mu=dense - 5e-3).plan(apex).ok
 
 
 @pytest.mark.parametrize("bad", [-1.0, math.nan, math.inf])

@@ -40,3 +40,16 @@ def test_friction_makes_the_planner_return_only_feasible_plans(ctx):
 def test_negative_friction_is_refused_with_the_range(ctx):
     with pytest.raises(InvalidParameterValueException, match="Min: 0.0"):
         ApexPlanner(context=ctx, parameter_overrides=[Parameter("friction", value=-0.5)])
+
+
+def test_a_target_whose_gait_needs_more_friction_is_refused_naming_it(ctx):
+    """The README's target (1.5 m, 6.89 m/s): its periodic MD-SLIP gait needs |T/N| up to
+    1.17, so friction 0.8 refuses it at configure, naming the friction needed; 1.2 takes it."""
+    target = [Parameter("target_z", value=1.5), Parameter("target_xdot", value=6.891)]
+    with pytest.raises(ValueError, match=r"needs friction mu >= 1\.17.*friction is 0\.8"):
+        ApexPlanner(context=ctx, parameter_overrides=target + [Parameter("friction", value=0.8)])
+    node = ApexPlanner(context=ctx, parameter_overrides=target + [Parameter("friction", value=1.2)])
+    try:
+        assert node.active and node.planner.mu == 1.2
+    finally:
+        node.destroy_node()
