@@ -50,6 +50,7 @@
     theta_td_default: 0.25
     watchdog_timeout: 0.25
     hip_mode: position_and_effort  # position_and_effort | position (SLIP); effort is refused
+    flight_retract: 0.0  # [m] leg shortened from liftoff to apex (a leg with mass); 0 = the paper
 
 /**/command_guard:
   ros__parameters:
@@ -75,6 +76,7 @@
     fixed_C1: 0.0
     fixed_alpha: 0.0
     friction: 0.0                # ground mu: contact-feasible plans only; 0 = off (paper)
+    apex_correction: 0.0         # gain of the aim correction by the apex misses; 0 = off
 
 /**/terrain:
   ros__parameters:

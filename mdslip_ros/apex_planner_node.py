@@ -19,6 +19,7 @@ import math
 
 from rcl_interfaces.msg import SetParametersResult
 
+from mdslip_core.analysis.apex_correction import ApexCorrection
 from mdslip_core.analysis.contact import required_friction
 from mdslip_core.analysis.deadbeat import DeadbeatPlanner
 from mdslip_core.state import Apex
@@ -45,6 +46,9 @@ SPECS = ROBOT + (
     Spec("friction", 0.0, "ground friction coefficient mu: plans only contact-feasible "
          "strides (|T| <= mu N); 0 = off, the paper's bilateral contact", 0.0, 1e3,
          read_only=True),
+    Spec("apex_correction", 0.0, "gain of the apex-to-apex correction of the aim by the "
+         "integrated misses of the predicted apexes, for a plant the model does not describe "
+         "exactly (mdslip_core.analysis.apex_correction); 0 = off", 0.0, 1.0, read_only=True),
 )
 
 
@@ -92,8 +96,10 @@ class ApexPlanner(ManagedNode):
 
     def _make_planner(self, target: Apex) -> DeadbeatPlanner:
         mode = "terrain" if self.cfg["planner_mode"] == "terrain" else "blind"
-        return DeadbeatPlanner(self.model, target, terrain=self.terrain, mode=mode,
-                               spare=self.cfg["spare"], mu=self.cfg["friction"] or None)
+        planner = DeadbeatPlanner(self.model, target, terrain=self.terrain, mode=mode,
+                                  spare=self.cfg["spare"], mu=self.cfg["friction"] or None)
+        gain = self.cfg["apex_correction"]
+        return ApexCorrection(planner, gain) if gain else planner
 
     def check_target(self, target: Apex) -> str:
         """'' if ``target`` is a reachable periodic apex of the model, else the reason.

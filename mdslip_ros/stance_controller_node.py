@@ -6,7 +6,8 @@
   ``SLIP.stance_law(td)``) and answers with its command at stance time 0;
 * leg state in stance: ``law(t - t_td, x) -> (dr_act, tau)``;
 * leg state in flight, liftoff event, new plan: the leg angle command theta_td
-  with no torque and dr_act = 0.
+  with no torque and dr_act = 0, or ``-flight_retract`` from the liftoff to the next plan
+  (the apex) for a leg with mass (:func:`mdslip_core.models.flight.flight_leg_command`).
 
 **Events by their own stamps**: the phase of a sample is decided by its stamp, not by
 arrival order.  A stance is the interval [touchdown stamp, liftoff stamp); a touchdown
@@ -37,6 +38,7 @@ from collections import deque
 
 from rclpy.clock import Clock, ClockType
 
+from mdslip_core.models.flight import flight_leg_command
 from mdslip_core.state import Command
 
 from . import conversions as cv
@@ -56,6 +58,10 @@ SPECS = ROBOT + JOINTS + (
          "position_and_effort = hip position in flight (theta_ref) and effort in stance "
          "(tau); effort = torque only (refused: no flight hold law); position = angle only "
          "(SLIP: no stance torque)", choices=tuple(topics.HIP_MODES), read_only=True),
+    Spec("flight_retract", 0.0, "leg shortening from liftoff to the apex, so the toe of a leg "
+         "with mass clears the ground while the hip swings to theta_td; back to the rest "
+         "length from the apex (the plan) on [m]; 0 = the paper's massless leg", 0.0, 0.5,
+         read_only=True),
 )
 
 
@@ -88,6 +94,8 @@ class StanceController(ManagedNode):
         self.law = None           # stance law of the latest stance (None: none yet)
         self.t0_ns = -1           # its touchdown stamp
         self.tlo_ns = -1          # its liftoff stamp (None while the stance lasts)
+        self.plan_ns = -1         # stamp of the newest plan (the apex it answers)
+        self.retract = cv.core(cfg["flight_retract"], "length", self.p)
         self.last_dr = 0.0        # dr_act of the newest command sent (held by the safe one)
         self.theta_now = None     # measured leg angle of the newest sample (held likewise)
         self.last_ns = -1         # newest sample stamp
@@ -136,7 +144,11 @@ class StanceController(ManagedNode):
 
     # -- commands ------------------------------------------------------------------------------
     def flight_command(self) -> Command:
-        return Command(0.0, 0.0, self.theta_td)
+        """Hip to theta_td, no torque; the leg retracted by ``flight_retract`` in the ascent
+        (after the newest liftoff, before the plan of the next apex)."""
+        ascending = self.law is not None and self.tlo_ns is not None \
+            and self.tlo_ns > self.plan_ns
+        return flight_leg_command(self.theta_td, self.retract, ascending)
 
     def safe_command(self) -> Command:
         """No torque; dr_act and the leg angle held where they are (the newest command's
@@ -259,6 +271,7 @@ class StanceController(ManagedNode):
             self.theta_td, self.controls = cv.plan_from_msg(msg, self.model_name, self.p)
         except ValueError as e:
             self.diag.bad_input(topics.PLAN, e, "previous plan kept")
+        self.plan_ns = max(self.plan_ns, ns)
         if self.in_stance and ns > self.t0_ns:
             self.tlo_ns = ns  # the stance ended without a liftoff (fall, reset)
         if not self.in_stance and ns >= self.last_ns:

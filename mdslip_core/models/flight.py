@@ -13,7 +13,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.optimize import brentq
 
-from mdslip_core.state import Apex, Failure
+from mdslip_core.state import Apex, Command, Failure
 from mdslip_core.terrain import Flat, Terrain
 
 FLIGHT_HORIZON = 50.0  #: longest descent searched on unbounded terrain [sqrt(r0/g)]
@@ -100,3 +100,15 @@ def liftoff_to_apex(y, z, ydot, zdot) -> tuple[Apex, float]:
     """Ascent from a liftoff state with ``zdot > 0``: (next apex, flight time)."""
     t = zdot
     return Apex(z=float(z + 0.5 * zdot * zdot), ydot=float(ydot), y=float(y + ydot * t)), float(t)
+
+
+def flight_leg_command(theta_td: float, retract: float = 0.0, ascending: bool = False):
+    """The leg's command in flight: hip held at ``theta_td`` [rad], no torque, and
+    ``dr_act = -retract`` [r0] while ``ascending`` (from liftoff to the apex), 0 after.
+
+    The flight maps above assume the leg clears the ground in the ascent and is at its rest
+    length, at ``theta_td``, from the apex on.  A real leg has mass and a finite hip speed:
+    swung forward at full length right after liftoff, its toe passes below the hip while the
+    body is still low and scuffs the ground.  ``retract`` > 0 shortens it by that much until
+    the apex (the toe clears the ground by ``retract`` more); 0 is the paper's leg."""
+    return Command(-retract if ascending else 0.0, 0.0, theta_td)

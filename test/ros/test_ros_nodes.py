@@ -281,11 +281,13 @@ class Probe(Node):
 
 
 @pytest.fixture
-def controller(ctx):
+def controller(ctx, request):
     # watchdog 0.5 s: long enough that a loaded machine's pause between two sends of a
-    # test does not trip it (a tripped watchdog's safe command would be taken for the answer)
+    # test does not trip it (a tripped watchdog's safe command would be taken for the answer);
+    # indirect parametrisation adds parameters: {"name": value}
+    extra = [Parameter(k, value=v) for k, v in getattr(request, "param", {}).items()]
     ctrl = StanceController(context=ctx, parameter_overrides=[
-        Parameter("watchdog_timeout", value=0.5)])
+        Parameter("watchdog_timeout", value=0.5), *extra])
     probe = Probe(ctx)
     ex = EventsExecutor(context=ctx)
     ex.add_node(ctrl)
@@ -413,6 +415,24 @@ def test_late_touchdown_still_starts_its_stance(controller):
     assert command(ans).tau == pytest.approx(
         law(cv.core(5.5e-3, "time", P), xs[5].as_array())[1], abs=1e-9)
     assert "bad_input" not in ctrl.diag.counts
+
+
+@pytest.mark.parametrize("controller", [{"flight_retract": 0.1}], indirect=True)
+def test_flight_retract_shortens_the_leg_from_liftoff_to_the_plan(controller):
+    """flight_retract 0.1 m (r0 = 1 m): the liftoff and every flight sample before the next
+    plan (the apex) are answered with dr_act = -0.1, no torque and the hip at theta_td; the
+    plan and the samples after it with dr_act = 0, the rest length the touchdown assumes."""
+    ctrl, send, _ = controller
+    in_stance(send)
+    x = PolarState(1.0, -0.2, 0.5, -1.1)
+    for topic, ns in ((topics.LIFTOFF, 3_000_000), (topics.LEG_STATE, 4_000_000)):
+        (ans,) = send(topic, leg(x, ns))
+        assert (command(ans).dr_act, command(ans).tau) == (pytest.approx(-0.1), 0.0)
+        assert command(ans).theta == pytest.approx(ctrl.theta_td)
+    (ans,) = send(topics.PLAN, cv.plan_msg("MDSLIP", 0.3, {"C0": 0.0, "C1": 0.0}, 5_000_000, P))
+    assert (command(ans).dr_act, command(ans).theta) == (0.0, pytest.approx(0.3))
+    (ans,) = send(topics.LEG_STATE, leg(x, 6_000_000))
+    assert (command(ans).dr_act, command(ans).tau) == (0.0, 0.0)
 
 
 def test_controller_bad_plan_keeps_previous(controller):
