@@ -50,6 +50,7 @@ setup(
             "recorder = mdslip_ros.recorder_node:main",
             "stack = mdslip_ros.stack:main",
             "mujoco_driver = mdslip_ros.mujoco_driver_node:main",
+            "mujoco_robot = mdslip_ros.mujoco_driver_node:robot_main",
         ],
     },
 )

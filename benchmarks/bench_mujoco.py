@@ -2,9 +2,10 @@
 
     ./dev python benchmarks/bench_mujoco.py [--strides 10] [--repeat 3]
 
-Modes: ``in_process`` (``Stack(plant="mujoco")`` on one EventsExecutor) and
+Modes: ``in_process`` (``Stack(plant="mujoco")`` on one EventsExecutor),
 ``cross_process`` (terrain, stance_controller, command_guard, apex_planner and mujoco_driver
-as five installed executables on sim time, watched by a probe node). Flat ground, MD-SLIP,
+as five installed executables on sim time, watched by a probe node) and ``robot_process``
+(the same with the guard in the driver's process: ``mujoco_robot``, four executables). Flat ground, MD-SLIP,
 blind deadbeat planner, target apex 1.3 m at 4.70 m/s (1 m leg, 10 kg), 1 kHz control,
 MuJoCo step 0.25 ms. The factor is (sim time between apexes) / (wall time between them) over
 ``--strides`` strides after the first (start-up not counted), as in bench_ros.py; the CPU
@@ -57,18 +58,22 @@ def in_process(strides: int) -> dict:
     return _factor(marks[1:strides + 2], drv.falls)
 
 
-def cross_process(strides: int) -> dict:
+def cross_process(strides: int, robot: bool = False) -> dict:
     """The probe may miss the first apexes (discovery): the driver hops strides + 4 and the
-    factor is taken over the strides + 1 apexes received after the first one received."""
+    factor is taken over the strides + 1 apexes received after the first one received.
+    ``robot``: the guard and the driver in one process (``mujoco_robot``), four in all."""
     job = _job(strides + 4)
+    names = ("terrain", "stance_controller", "command_guard", "apex_planner", "mujoco_driver")
+    if robot:
+        job["mujoco_robot"] = {**job.get("command_guard", {}), **job.get("mujoco_driver", {})}
+        names = ("terrain", "stance_controller", "apex_planner", "mujoco_robot")
     with tempfile.TemporaryDirectory() as tmp, ros_context() as (ctx, executor), \
             processes() as procs:
         node = rclpy.create_node("bench_probe", context=ctx)
         executor.add_node(node)
         probe, marks = Probe(node), []
         nodes = {n: start_node(procs, n, tmp, {**job.get(n, {}), "use_sim_time": True})
-                 for n in ("terrain", "stance_controller", "command_guard", "apex_planner",
-                           "mujoco_driver")}  # one time base, as launched
+                 for n in names}  # one time base, as launched
         pids = [p.popen.pid for p in procs]
         per_node = []  # CPU [s] of each node at the factor's first and last apex
         while len(marks) <= strides + 1 and spin_until(
@@ -94,9 +99,11 @@ def main(argv=None) -> int:
           f"{os.getloadavg()[0]:.2f} at the start")
     print("| mode | strides | sim time [s] | wall time [s] | sim/wall | CPU time [s] | sim/CPU "
           "| falls |\n|---|---|---|---|---|---|---|---|")
-    results = {"in_process": [], "cross_process": []}
+    results = {"in_process": [], "cross_process": [], "robot_process": []}
+    modes = (("in_process", in_process), ("cross_process", cross_process),
+             ("robot_process", lambda n: cross_process(n, robot=True)))
     for _ in range(a.repeat):
-        for mode, fn in (("in_process", in_process), ("cross_process", cross_process)):
+        for mode, fn in modes:
             with private_domain():
                 r = fn(a.strides)
             results[mode].append(r)
@@ -110,9 +117,10 @@ def main(argv=None) -> int:
         c = sorted(r["cpu_factor"] for r in rs)
         print(f"| {mode} | {len(rs)} | {f[len(f) // 2]:.2f}x | {f[-1]:.2f}x | "
               f"{c[len(c) // 2]:.2f}x |")
-    per = results["cross_process"][-1]["per_node"]
-    print("cross_process CPU per node over the last run's strides [s]: " + ", ".join(
-        f"{n} {c:.2f}" for n, c in per.items()))
+    for mode in ("cross_process", "robot_process"):
+        per = results[mode][-1]["per_node"]
+        print(f"{mode} CPU per process over the last run's strides [s]: " + ", ".join(
+            f"{n} {c:.2f}" for n, c in per.items()))
     print(f"load average {os.getloadavg()[0]:.2f} at the end")
     return 0
 

@@ -42,7 +42,7 @@ from mdslip_core.state import Apex
 from . import conversions as cv
 from . import topics
 from .diagnostics import ERROR, OK, WARN
-from .entry import run
+from .entry import run, run_nodes
 from .float64_array import stream_value_from_raw
 from .managed import ManagedNode
 from .params import ROBOT, Spec, robot_params
@@ -381,6 +381,14 @@ class MujocoDriver(PlantRun, ManagedNode):
 
 def main(args=None) -> int:
     return run(MujocoDriver, args)
+
+
+def robot_main(args=None) -> int:
+    """``mujoco_robot``: the driver and its ``command_guard`` in one process, as a
+    ros2_control hardware interface and its controllers share the controller manager's
+    (a sample then crosses two processes, not three; the guard dies only with the robot)."""
+    from .command_guard_node import CommandGuard
+    return run_nodes([MujocoDriver, CommandGuard], args)
 
 
 if __name__ == "__main__":

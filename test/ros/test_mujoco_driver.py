@@ -34,9 +34,11 @@ def transition(executor, node, target: str, transition_id: int):
     node.destroy_client(cli)
 
 
-def hop(tmp_path, tag: str, extra: dict | None = None, until=None) -> tuple[list, Probe, dict]:
+def hop(tmp_path, tag: str, extra: dict | None = None, until=None,
+        robot: bool = False) -> tuple[list, Probe, dict]:
     """terrain (flat), stance_controller, command_guard (the only publisher of the streams),
-    apex_planner and mujoco_driver as five processes;
+    apex_planner and mujoco_driver as five processes (``robot``: four, the guard and the
+    driver in one, the ``mujoco_robot`` executable);
     the driver is activated once the probe hears its apexes.  The controller's steady-clock
     watchdog is set beyond any stall of a loaded machine: its safe command would answer a
     lockstep sample that the controller has not (the streams carry no stamp).  ``extra``
@@ -56,7 +58,13 @@ def hop(tmp_path, tag: str, extra: dict | None = None, until=None) -> tuple[list
         node = rclpy.create_node("probe", context=ctx)
         probe = Probe(node)
         executor.add_node(node)
+        if robot:
+            params["mujoco_robot"] = {**params.pop("command_guard"),
+                                      **params.pop("mujoco_driver")}
         nodes = {n: start_node(procs, n, tmp_path / tag, p) for n, p in params.items()}
+        if robot:  # one process, one set of -p: the guard waits for its transitions too
+            for t in (Transition.TRANSITION_CONFIGURE, Transition.TRANSITION_ACTIVATE):
+                transition(executor, node, "command_guard", t)
         transition(executor, node, "mujoco_driver", Transition.TRANSITION_CONFIGURE)
         def linked():  # every lockstep link of the graph, as the probe sees it
             n = {t: (node.count_publishers("/" + t), node.count_subscribers("/" + t))
@@ -76,6 +84,9 @@ def hop(tmp_path, tag: str, extra: dict | None = None, until=None) -> tuple[list
 
 
 def test_driver_with_the_project_controller_and_planner_hops_bit_identically(tmp_path):
+    """Five processes, then the same graph with the guard in the driver's process
+    (``mujoco_robot``): the apexes are bit-identical (lockstep: the process layout changes
+    no message and no order)."""
     (tmp_path / "a").mkdir()
     (tmp_path / "b").mkdir()
     first, probe, nodes = hop(tmp_path, "a")
@@ -86,7 +97,7 @@ def test_driver_with_the_project_controller_and_planner_hops_bit_identically(tmp
     assert all(abs(z / TARGET_Z - 1) < 0.05 for _, z, _ in xs)       # hopping at the height
     assert all(0.7 * TARGET_XDOT < xd < 1.1 * TARGET_XDOT for _, _, xd in xs)  # and forward
     assert [s for s, _, _ in first] == sorted({s for s, _, _ in first})
-    second, probe2, nodes2 = hop(tmp_path, "b")
+    second, probe2, nodes2 = hop(tmp_path, "b", robot=True)
     assert not probe2.reports("mujoco_driver/lockstep_timeout"), logs(nodes2)
     assert second == first                                  # bit for bit: stamps, z, xdot
 
