@@ -2,12 +2,12 @@
 
     ./dev python benchmarks/bench_mujoco.py [--strides 10] [--repeat 3]
 
-Modes: ``in_process`` (``Stack(plant="mujoco")`` on one EventsExecutor),
-``cross_process`` (terrain, stance_controller, command_guard, apex_planner and mujoco_driver
-as five installed executables on sim time, watched by a probe node) and ``robot_process``
-(the same with the guard in the driver's process: ``mujoco_robot``, four executables).
-Flat ground, MD-SLIP, blind deadbeat planner, target apex 1.3 m at 4.70 m/s (1 m leg, 10 kg),
-1 kHz control, MuJoCo step 0.25 ms. The factor is (sim time between apexes) / (wall time between them) over
+Modes: ``in_process`` (``Stack(plant="mujoco")`` on one EventsExecutor), ``cross_process``
+(terrain, stance_controller, command_guard, apex_planner and mujoco_driver as five installed
+executables on sim time, watched by a probe node) and ``robot_process`` (the same with the
+guard in the driver's process: ``mujoco_robot``, four executables). Flat ground, MD-SLIP,
+blind deadbeat planner, target apex 1.3 m at 4.70 m/s (1 m leg, 10 kg), 1 kHz control, MuJoCo
+step 0.25 ms. The factor is (sim time between apexes) / (wall time between them) over
 ``--strides`` strides after the first (start-up not counted), as in bench_ros.py; the CPU
 column is the factor against the CPU time of the stack's processes. Goal (issue 21): >= 2x
 across processes.
