@@ -9,7 +9,6 @@ from mdslip_core.analysis.deadbeat import DeadbeatPlanner, run_closed_loop
 from mdslip_core.campaigns.common import DEADBEAT_TERRAINS, MODELS, _groups, campaign_terrain
 from mdslip_core.models import PAPER_C, PAPER_K, paper_model
 from mdslip_core.state import Apex
-from mdslip_core.terrain import paper_terrain
 
 PLANNER_MODES = ("blind", "terrain")
 PLAN_TOL = 1e-6    #: max relative apex error |e| of a converged plan (its own prediction)
@@ -71,10 +70,12 @@ def tracking_errors_rows(z, ydot, zd, ydd) -> dict:
 
 
 def deadbeat_task(chunk: dict, k: float = PAPER_K, c: float = PAPER_C, n_strides: int = 10,
-                  mode: str = "blind", family_seed: int = 0, mu: float | None = None) -> dict:
+                  mode: str = "blind", family_seed: int = 0, mu: float | None = None,
+                  centred: bool = False) -> dict:
     """Chunk task of Table 7: rows ``model``, ``terrain``, start ``z0``, ``ydot0`` and
     target ``zd``, ``ydd``.  Returns P_z, P_ydot, P_a (over apexes 1..n), failure,
-    strides completed and the worst plan residual per row."""
+    strides completed and the worst plan residual per row.  ``centred`` (an ablation):
+    each paper terrain minus its mean height (:func:`common.zero_mean`)."""
     n = len(chunk["z0"])
     out = {key: np.full(n, np.nan) for key in ("P_z", "P_ydot", "P_a", "plan_residual")}
     out["failure"], out["strides"] = np.zeros(n, int), np.zeros(n, int)
@@ -82,7 +83,8 @@ def deadbeat_task(chunk: dict, k: float = PAPER_K, c: float = PAPER_C, n_strides
     fam = "realization" in chunk  # issue 9 terrain family (-1 = the fixed paper terrain)
     for key, idx in _groups(chunk):
         m, t = key[:2]
-        terr = campaign_terrain(t, key[2], family_seed) if fam else paper_terrain(t)
+        terr = campaign_terrain(t, key[2], family_seed) if fam else \
+            campaign_terrain(t, centred=centred)
         model = paper_model(MODELS[m], k, c)
         col = {key: np.asarray(chunk[key], float)[idx] for key in ("z0", "ydot0", "zd", "ydd")}
         run = closed_loop(model, terr, col["z0"], col["ydot0"],

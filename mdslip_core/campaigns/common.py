@@ -18,6 +18,7 @@ DEADBEAT_TERRAINS = tuple(range(2, 8))   #: Table 7
 Z_RANGE, YDOT_RANGE = (1.01, 2.0), (0.032, 3.2)
 GAIT_TOL = 1e-4                          #: ||w_i - w_f|| threshold of Table 6
 NO_FIXED_POINT = -1
+APEX_OUTSIDE_BOX = -2  #: ablation only: an apex left the IC box (``simulate(box=...)``)
 CONTROL_NAMES = ("theta_td", "alpha", "C0", "C1")
 
 
@@ -60,7 +61,7 @@ def model_controls(model, row_controls: dict) -> dict:
 
 
 def simulate(model, terr, z, ydot, y, theta_td, controls: dict, n_strides: int,
-             shortcut: bool = True, threads=None, mu=None):
+             shortcut: bool = True, threads=None, mu=None, box=None):
     """``n_strides`` open-loop strides with fixed controls per hopper, in compiled code
     (``engine.api.model_run``: one kernel call, no Python per stride).
 
@@ -72,7 +73,10 @@ def simulate(model, terr, z, ydot, y, theta_td, controls: dict, n_strides: int,
     is on a cycle of the map and its remaining strides are skipped; z, ydot, the failure
     code and stride are those of the full run bit for bit, y is continued along the cycle
     (to rounding).  ``mu``: None (the paper's bilateral contact) or the friction
-    coefficient of the unilateral contact (``Failure.TOE_SLIP``).
+    coefficient of the unilateral contact (``Failure.TOE_SLIP``).  ``box`` (an ablation,
+    never the paper's rule): ``(z_lo, z_hi, ydot_lo, ydot_hi, margin)``; the first apex
+    outside the box by more than ``margin`` fails with :data:`APEX_OUTSIDE_BOX` (every
+    apex is recorded, so the shortcut is off).
     """
     mu = check_mu(mu)
     z, ydot, y, theta_td = (np.array(a, float).ravel() for a in (z, ydot, y, theta_td))
@@ -92,21 +96,45 @@ def simulate(model, terr, z, ydot, y, theta_td, controls: dict, n_strides: int,
     if ok.any():
         run = model_run(model, z[ok], ydot[ok], theta_td[ok], int(n_strides), terrain=terr,
                         y=y[ok], shortcut=shortcut, threads=threads, mu=mu,
-                        **{n: v[ok] for n, v in ctrl.items()})
+                        record=box is not None, **{n: v[ok] for n, v in ctrl.items()})
         fail[ok] = run.failure
         step[ok] = run.failed_stride + 1
         out[:, ok] = run.z, run.ydot, run.y
+        if box is not None:
+            fail[ok], step[ok] = _box_cut(run.apexes, box, fail[ok], step[ok])
     failed = fail != 0
     out[:, failed] = np.nan
     return out[0], out[1], out[2], fail, step
 
 
-def campaign_terrain(number: int, realization: int = -1, seed: int = 0):
+def _box_cut(apexes, box, fail, step):
+    """(failure, stride) with :data:`APEX_OUTSIDE_BOX` at the first recorded apex (strides
+    1..n, before any engine failure) that leaves ``box`` by more than its margin."""
+    z_lo, z_hi, yd_lo, yd_hi, margin = (float(v) for v in box)
+    z, yd = apexes[:, 1:, 0], apexes[:, 1:, 1]
+    out = (z < z_lo - margin) | (z > z_hi + margin) | (yd < yd_lo - margin) | \
+        (yd > yd_hi + margin)  # nan (after a failure) compares False
+    first = np.where(out.any(axis=1), out.argmax(axis=1) + 1, 0)
+    hit = (first > 0) & ((fail == 0) | (first < step))
+    return np.where(hit, APEX_OUTSIDE_BOX, fail), np.where(hit, first, step)
+
+
+def zero_mean(terrain):
+    """``terrain`` minus its exact mean height (same shape; flat ground unchanged)."""
+    if not hasattr(terrain, "moments"):
+        return terrain
+    return terrain.affine(1.0, -terrain.moments()[0])
+
+
+def campaign_terrain(number: int, realization: int = -1, seed: int = 0,
+                     centred: bool = False):
     """Paper terrain ``number`` (realization < 0) or realization ``realization`` of its
-    seeded Table 3 family (issue 9, :mod:`mdslip_core.terrain.family`)."""
+    seeded Table 3 family (issue 9, :mod:`mdslip_core.terrain.family`); ``centred``: the
+    paper terrain minus its mean (:func:`zero_mean`, an ablation)."""
     if realization < 0:
         from mdslip_core.terrain import paper_terrain
-        return paper_terrain(int(number))
+        terr = paper_terrain(int(number))
+        return zero_mean(terr) if centred else terr
     from mdslip_core.terrain.family import family_realization
     return family_realization(int(number), int(realization), int(seed))
 

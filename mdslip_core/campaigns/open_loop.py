@@ -22,7 +22,8 @@ from mdslip_core.terrain import FLAT, paper_terrain
 
 
 def open_loop_task(chunk: dict, k: float = PAPER_K, c: float = PAPER_C, n_rough: int = 1000,
-                   n_flat: int = 1000, family_seed: int = 0, mu: float | None = None) -> dict:
+                   n_flat: int = 1000, family_seed: int = 0, mu: float | None = None,
+                   above_ground: bool = False, box=None) -> dict:
     """Sect. 5.1 schedule for each row: ``n_rough`` strides on the row's terrain from
     y = 0, then ``n_flat`` on flat ground, with the row's fixed-point controls.
 
@@ -35,6 +36,11 @@ def open_loop_task(chunk: dict, k: float = PAPER_K, c: float = PAPER_C, n_rough:
     realization, and ``stride`` (length of the gait's first flat stride [r0]) and
     ``y_rough`` (distance covered on the terrain) are returned too.  ``mu``: the
     unilateral contact's friction coefficient in every stride (None: the paper's).
+
+    Ablations (:mod:`mdslip_core.campaigns.ablations`; off by default): a ``y0`` column
+    starts the row there instead of y = 0; ``above_ground``: z0 is the height above the
+    ground under the body (start at z0 + h(y0), and the flat phase starts at the last
+    apex's height above the ground under it); ``box``: :func:`simulate`'s IC-box rule.
     """
     n = len(chunk["z0"])
     out = {"fail1": np.zeros(n, int), "step1": np.zeros(n, int), "fail2": np.zeros(n, int),
@@ -54,16 +60,19 @@ def open_loop_task(chunk: dict, k: float = PAPER_K, c: float = PAPER_C, n_rough:
             continue
         ctrl = model_controls(model, _row_controls(chunk, rows))
         z0, yd0 = np.asarray(chunk["z0"], float)[rows], np.asarray(chunk["ydot0"], float)[rows]
-        z, yd, y, f1, s1 = simulate(model, terr, z0, yd0, np.zeros(rows.size), th[has],
-                                    ctrl, n_rough, mu=mu)
+        y0 = np.asarray(chunk["y0"], float)[rows] if "y0" in chunk else np.zeros(rows.size)
+        z_start = z0 + terr.height(y0) if above_ground else z0
+        z, yd, y, f1, s1 = simulate(model, terr, z_start, yd0, y0, th[has],
+                                    ctrl, n_rough, mu=mu, box=box)
         if fam:
             _, _, y1, _ = apex_step(model, z0, yd0, np.zeros(rows.size), th[has], FLAT, ctrl)
             out["stride"][rows], out["y_rough"][rows] = y1, y
         out["fail1"][rows], out["step1"][rows] = f1, s1
         ok = f1 == 0
         ctrl_ok = {n_: v[ok] for n_, v in ctrl.items()}
-        z2, yd2, _, f2, s2 = simulate(model, FLAT, z[ok], yd[ok], y[ok], th[has][ok], ctrl_ok,
-                                      n_flat, mu=mu)
+        z_flat = z[ok] - terr.height(y[ok]) if above_ground else z[ok]
+        z2, yd2, _, f2, s2 = simulate(model, FLAT, z_flat, yd[ok], y[ok], th[has][ok],
+                                      ctrl_ok, n_flat, mu=mu, box=box)
         sel = rows[ok]
         out["fail2"][sel], out["step2"][sel] = f2, s2
         out["z_f"][sel], out["ydot_f"][sel] = z2, yd2

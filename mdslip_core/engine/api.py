@@ -214,6 +214,11 @@ def batch_mdslip(z, ydot, theta_td, k=36.0, c=0.0, C0=0.0, C1=0.0, y=0.0, terrai
                        col(_h.F_TST), col(_h.F_TD), col(_h.F_TUP))
 
 
+def _apex_record(n: int, n_strides: int, record: bool) -> np.ndarray:
+    """The kernels' apex record: (n, n_strides + 1, 3) of nan, or an empty (0, 1, 3)."""
+    return np.full((n, n_strides + 1, 3), np.nan) if record else np.empty((0, 1, 3))
+
+
 def run_strides(z, ydot, theta_td, n_strides, k=36.0, c=0.0, C0=0.0, C1=0.0, y=0.0,
                 terrain=None, horizon=STANCE_HORIZON, record=False,
                 threads=None) -> EngineRun:
@@ -229,7 +234,7 @@ def run_strides(z, ydot, theta_td, n_strides, k=36.0, c=0.0, C0=0.0, C1=0.0, y=0
     n = a["z"].size
     out = np.empty((4, n))
     fail = np.empty((3, n), np.int64)
-    rec = np.full((n, n_strides + 1, 3), np.nan) if record else np.empty((0, 1, 3))
+    rec = _apex_record(n, n_strides, record)
     launch(_h.run_batch, _h.run_serial, threads, _h.MDSLIP, a["z"], a["ydot"], a["y"],
            a["theta_td"], a["C0"], a["C1"], a["k"], a["c"], kind, params, h, MU_OFF,
            n_strides, False, out, fail, rec)
@@ -329,23 +334,26 @@ def model_stride(model, z, ydot, theta_td, terrain=None, y=0.0, work=False, mu=N
 
 
 def model_run(model, z, ydot, theta_td, n_strides, terrain=None, y=0.0, shortcut=True,
-              threads=None, mu=None, **controls) -> EngineRun:
+              threads=None, mu=None, record=False, **controls) -> EngineRun:
     """Up to ``n_strides`` strides per hopper of ``model`` with fixed controls, all in
     compiled code (see :func:`run_strides`; flat float64 arrays of one size, or scalars).
 
     ``shortcut``: on flat ground stop a hopper whose apex (z, ydot) repeats bit for bit
     (``hopper`` module doc): final z, ydot and failure codes are the full run's bits;
     y and time continue along the cycle to rounding.  ``EngineRun.computed`` holds the
-    strides actually computed per hopper.
+    strides actually computed per hopper.  ``record``: keep every apex in
+    ``EngineRun.apexes`` (n, n_strides + 1, 3) (the shortcut is then off).
     """
     n_strides = check_count("n_strides", n_strides)
     args = _model_arrays(model, z, ydot, y, theta_td, terrain, controls)
     n = args[1].size
     out = np.empty((4, n))
     fail = np.empty((3, n), np.int64)
+    rec = _apex_record(n, n_strides, record)
     launch(_h.run_batch, _h.run_serial, threads, *args, float(model.stance_horizon),
-           _mu(mu), n_strides, bool(shortcut), out, fail, np.empty((0, 1, 3)))
-    res = EngineRun(out[0], out[1], out[2], fail[0], fail[1], out[3], n_strides)
+           _mu(mu), n_strides, bool(shortcut), out, fail, rec)
+    res = EngineRun(out[0], out[1], out[2], fail[0], fail[1], out[3], n_strides,
+                    rec if record else None)
     res.computed = fail[2]
     return res
 
