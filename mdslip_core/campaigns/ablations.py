@@ -17,7 +17,7 @@ import numpy as np
 from mdslip_core.analysis.fixed_points import FP_TOL, _alpha_guess, _solve_fixed
 from mdslip_core.campaigns.closed_loop import deadbeat_summary
 from mdslip_core.campaigns.common import MODELS, ic_grid
-from mdslip_core.campaigns.open_loop import open_loop_table, open_loop_tables
+from mdslip_core.campaigns.open_loop import open_loop_tables
 from mdslip_core.models import PAPER_C, PAPER_K, paper_model
 from mdslip_core.state import Apex
 
