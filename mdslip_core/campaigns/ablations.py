@@ -178,3 +178,33 @@ def deadbeat_pa(rows: dict, res: dict) -> dict:
     summ = deadbeat_summary(rows, res)
     return {m: {t: (cell["P_a"][0], cell["failed"], cell["n"]) for t, cell in per.items()}
             for m, per in summ.items()}
+
+
+def literal_window_stats(terrain, samples: int = 800, window: float = 8.0):
+    """(mean, Bessel-corrected variance, power) of every ``window`` r0 window of one
+    period, each from ``samples`` point samples y = 8 j + i window / samples (Table 3's
+    "800 samples per 8 r0" taken literally, not the exact moments)."""
+    W = max(1, round(terrain.period / window))
+    y = (np.arange(W)[:, None] * window + np.arange(samples)[None, :] * (window / samples))
+    z = terrain.height(y.ravel()).reshape(W, samples)
+    return z.mean(axis=1), z.var(axis=1, ddof=1), (z * z).mean(axis=1)
+
+
+def literal_table3(K: int = 8, seed: int = 0, numbers=range(2, 8)) -> dict:
+    """Item 3: {terrain: {slot: [windows, windows missing a printed Table 3 digit]}} of
+    the issue 9 family under :func:`literal_window_stats` (a window misses when any of
+    mean, variance, power rounded to 5 decimals differs from the printed value)."""
+    from mdslip_core.terrain.family import SLOTS, family_realization
+    from mdslip_core.terrain.paper import PAPER_TABLE3
+
+    out = {}
+    for n in numbers:
+        out[int(n)] = {}
+        for i in range(K):
+            t = family_realization(int(n), i, seed)
+            stats = literal_window_stats(t)
+            miss = np.zeros(stats[0].shape, bool)
+            for got, want in zip(stats, PAPER_TABLE3[int(n)], strict=True):
+                miss |= np.round(got + 0.0, 5) + 0.0 != want
+            out[int(n)][SLOTS[i % len(SLOTS)]] = [int(miss.size), int(miss.sum())]
+    return out

@@ -27,6 +27,7 @@ from mdslip_core.models import PAPER_C, PAPER_K
 
 TABLE7 = {"t7_blind": False, "t7_blind_zero_mean": True}  #: name -> centred terrains
 DRIFT = [ab.DRIFT_VARIANT.format(seed=s) for s in ab.DRIFT_SEEDS]
+TABLE3 = "table3_literal"  #: item 3: the family's Table 3 digits, 800 samples per window
 
 
 def add_commands(sub) -> None:
@@ -43,7 +44,7 @@ def add_commands(sub) -> None:
     p.add_argument("--deadbeat-strides", type=bounded(int, 1, 1000), default=10,
                    help="strides per Table 7 run")
     p.add_argument("--only", nargs="+", default=None, metavar="NAME",
-                   help="run only these: " + ", ".join([*ab.OPEN_LOOP, *DRIFT, *TABLE7]))
+                   help="run only these: " + ", ".join([*ab.OPEN_LOOP, *DRIFT, *TABLE7, TABLE3]))
     p.add_argument("--workers", type=bounded(int, 1, 4096), default=1,
                    help="worker processes (1 = in this process)")
     p.add_argument("--report", action="store_true",
@@ -56,8 +57,8 @@ def run_ablations(args) -> int:
         from mdslip_core.cli.ablations_report import report
         print(report(Path(args.json)))
         return 0
-    names = args.only or [*ab.OPEN_LOOP, *DRIFT, *TABLE7]
-    known = {*ab.OPEN_LOOP, *DRIFT, *TABLE7}
+    names = args.only or [*ab.OPEN_LOOP, *DRIFT, *TABLE7, TABLE3]
+    known = {*ab.OPEN_LOOP, *DRIFT, *TABLE7, TABLE3}
     bad = [n for n in names if n not in known]
     if bad:
         raise ValueError(f"--only: unknown names {bad}; known: {sorted(known)}")
@@ -70,8 +71,12 @@ def run_ablations(args) -> int:
         t0 = time.perf_counter()
         print(f"ablation {name} (REDUCED: {size['grid'][0]} x {size['grid'][1]} ICs)",
               flush=True)
-        summary = _table7(run, name, z, yd, args) if name in TABLE7 else \
-            _open_loop(run, name, z, yd, args)
+        if name == TABLE3:
+            summary = {"windows": ab.literal_table3()}
+        elif name in TABLE7:
+            summary = _table7(run, name, z, yd, args)
+        else:
+            summary = _open_loop(run, name, z, yd, args)
         summary.update(name=name, size=size, seconds=time.perf_counter() - t0,
                        machine=_machine())
         _save(Path(args.json) / f"{name}.json", summary)
