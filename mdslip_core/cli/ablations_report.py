@@ -123,7 +123,9 @@ def _table3(runs: dict) -> str:
     r = runs.get("table3_literal")
     if r is None:
         return ""
-    slots = list(next(iter(r["windows"].values())))
+    from mdslip_core.terrain.family import SLOTS
+
+    slots = [s for s in SLOTS if s in next(iter(r["windows"].values()))]
     lines = ["Terrain family (K = 8, seed 0), every 8 r0 window sampled literally at 800 "
              "points: windows missing a printed Table 3 digit / windows, per terrain:", "",
              "| slot | " + " | ".join(f"T{t}" for t in r["windows"]) + " | worst share |",

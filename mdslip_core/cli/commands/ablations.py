@@ -69,8 +69,9 @@ def run_ablations(args) -> int:
     run = partial(_run, args)
     for name in names:
         t0 = time.perf_counter()
-        print(f"ablation {name} (REDUCED: {size['grid'][0]} x {size['grid'][1]} ICs)",
-              flush=True)
+        what = "terrain statistics" if name == TABLE3 else \
+            f"REDUCED: {size['grid'][0]} x {size['grid'][1]} ICs"
+        print(f"ablation {name} ({what})", flush=True)
         if name == TABLE3:
             summary = {"windows": ab.literal_table3()}
         elif name in TABLE7:
