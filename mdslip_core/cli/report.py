@@ -422,6 +422,10 @@ def _stride_count_note(ol) -> str:
 
 def _deviations(ol, db) -> list[str]:
     lines = ["## Deviations from the paper and why", "",
+             "* **What does not explain the Tables 4-5 offset** (start position, toe vs body "
+             "ground, apex convention, inexact fixed points, TD-SLIP with theta_td held), what "
+             "narrows it (an unstated IC-box rule, never our default), Table 7 on zero-mean "
+             "terrains and SLIP's rounding drift: REDUCED ablations in docs/ablations.md.",
              "* **Terrain shapes.** Table 3 fixes only the mean, variance and average power of "
              "terrains 2-7; the profiles are ours (see docs/terrains.md). Failure rates depend "
              "on slopes and step heights that Table 3 does not fix, so the numbers per terrain "
