@@ -56,6 +56,9 @@ def _entry(run: dict, key: str, model: str, t: int):
 
 
 def _gaps(run: dict, model=None) -> float:
+    """Mean (ours - paper) over Tables 4-5 [points]; nan for "all" unless every model ran."""
+    if model is None and any(not run["tables"]["4"].get(m) for m in MODELS):
+        return float("nan")
     d = [_entry(run, k, m, t) - PAPER_456[k][m][t - 1] for k in ("4", "5")
          for m in (MODELS if model is None else (model,)) for t in range(1, 8)
          if _entry(run, k, m, t) is not None]
@@ -65,7 +68,8 @@ def _gaps(run: dict, model=None) -> float:
 def _gap_table(runs: dict) -> str:
     lines = ["Mean offset to the paper (ours - paper) over the Table 4 and 5 entries "
              "[points]; TD-SLIP T1: Table 4 on flat ground (paper 35.29):", "",
-             "| run | all | SLIP | TD-SLIP | MD-SLIP | TD-SLIP T1 |", "|---|---:|---:|---:|---:|---:|"]
+             "| run | all | SLIP | TD-SLIP | MD-SLIP | TD-SLIP T1 |",
+             "|---|---:|---:|---:|---:|---:|"]
     for name in ["baseline", *_variants(runs)]:
         r = runs[name]
         cells = [_cell(_gaps(r))] + [_cell(_gaps(r, m)) for m in MODELS]
