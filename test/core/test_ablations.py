@@ -113,3 +113,18 @@ def test_tdslip_theta_held_solves_alpha_only(rows):
         assert max(abs(nxt.z - z), abs(nxt.ydot - yd)) == pytest.approx(r, rel=1e-6, abs=1e-14)
     out = ab.tdslip_held_rows(rows, held)
     np.testing.assert_array_equal(out["alpha"], np.tile(held["alpha"], 3))
+
+
+def test_report_gaps_agree_with_the_runs_own_summaries():
+    """The report recomputes each run's mean offset from its saved tables; it must agree
+    with the gap the run computed from its results (docs/ablations/*.json, committed)."""
+    from pathlib import Path
+
+    from mdslip_core.cli.ablations_report import _gaps, load, report
+
+    runs = load(Path(__file__).resolve().parents[2] / "docs" / "ablations")
+    assert "baseline" in runs and runs["baseline"]["size"]["reduced"] is True
+    for name, r in runs.items():
+        if "tables" in r and all(r["tables"]["4"].get(m) for m in ab.MODELS):
+            assert _gaps(r) == pytest.approx(r["mean_gap_45"], abs=1e-9), name
+    assert "| baseline |" in report(Path(__file__).resolve().parents[2] / "docs" / "ablations")
