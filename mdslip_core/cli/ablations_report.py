@@ -67,7 +67,8 @@ def _gaps(run: dict, model=None) -> float:
 
 def _gap_table(runs: dict) -> str:
     lines = ["Mean offset to the paper (ours - paper) over the Table 4 and 5 entries "
-             "[points]; TD-SLIP T1: Table 4 on flat ground (paper 35.29):", "",
+             "[points]; TD-SLIP T1: Table 4 on flat ground (paper 35.29); (e) runs TD-SLIP only:",
+             "",
              "| run | all | SLIP | TD-SLIP | MD-SLIP | TD-SLIP T1 |",
              "|---|---:|---:|---:|---:|---:|"]
     for name in ["baseline", *_variants(runs)]:
