@@ -18,7 +18,9 @@ realizations with period 8 or 8/k satisfy this trivially; the *windowed* ones (p
 8 W, W = 2, 3 or :data:`LONG_WINDOWS`) are normalised window by window, continuously
 across the seams (see :class:`WindowedTerrain`).  ``W = LONG_WINDOWS`` gives a period
 of 16384 r0, longer than any campaign run (1000 strides of at most ~12 r0), so such a
-realization is non-periodic over the whole run.
+realization is non-periodic over the whole run.  "Exactly" means the exact moments (of the
+piecewise-linear interpolant for the windowed slots): 800 point samples per window taken
+literally miss a printed digit in most windows of slots 3-7 (docs/ablations.md, item 3).
 
 Slots (realization ``i`` uses slot ``i % 8``; ``i >= 8`` repeat them with new draws)::
 

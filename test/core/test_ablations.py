@@ -128,3 +128,14 @@ def test_report_gaps_agree_with_the_runs_own_summaries():
         if "tables" in r and all(r["tables"]["4"].get(m) for m in ab.MODELS):
             assert _gaps(r) == pytest.approx(r["mean_gap_45"], abs=1e-9), name
     assert "| baseline |" in report(Path(__file__).resolve().parents[2] / "docs" / "ablations")
+
+
+def test_literal_sampling_of_a_multisine_gives_its_exact_moments():
+    """800 samples of one 8 r0 period of terrain 2 (harmonics 2, 5, 11 < 400) average every
+    harmonic to zero, so the sample mean and mean square equal the closed-form moments."""
+    t = paper_terrain(2)
+    m, v, p = ab.literal_window_stats(t)
+    em, ep = t.moments()
+    assert m.shape == (1,)
+    assert m[0] == pytest.approx(em, abs=1e-15) and p[0] == pytest.approx(ep, abs=1e-15)
+    assert v[0] == pytest.approx((ep - em * em) * 800 / 799, rel=1e-12)
