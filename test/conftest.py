@@ -16,7 +16,7 @@ def _reporter(config):
 
 
 def pytest_collection_finish(session):
-    if os.environ.get("MDSLIP_NO_WARMUP") or session.config.option.collectonly \
+    if os.environ.get("MDSLIP_NO_WARMUP") == "1" or session.config.option.collectonly \
             or not session.items:
         return
     from mdslip_core.cli.warmup import compile_kernels
@@ -33,11 +33,13 @@ def pytest_runtest_call(item):
     with numba_event.install_listener("numba:compile", counter):
         yield
     if counter.count:
-        _compiled_in[item.nodeid] = counter.count
+        _compiled_in[item.nodeid] = (counter.count, sorted(counter.kernels))
 
 
 def pytest_terminal_summary(terminalreporter):
     if _compiled_in:
         terminalreporter.write_line(
-            f"kernels compiled inside tests (not by the warm-up): {sum(_compiled_in.values())}"
-            f" in {len(_compiled_in)} tests, e.g. {sorted(_compiled_in)[:3]}")
+            f"kernels compiled inside tests (not by the warm-up): "
+            f"{sum(n for n, _ in _compiled_in.values())} in {len(_compiled_in)} tests:")
+        for nodeid, (n, kernels) in sorted(_compiled_in.items()):
+            terminalreporter.write_line(f"  {nodeid}: {n} ({', '.join(kernels)})")

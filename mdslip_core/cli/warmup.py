@@ -23,13 +23,16 @@ class CompileCounter(numba_event.Listener):
     """Counts numba compilations (one per kernel and signature) while installed."""
 
     def __init__(self):
-        self.count = 0
+        self.count, self.kernels = 0, set()
 
     def on_start(self, event):
         pass
 
     def on_end(self, event):
         self.count += 1
+        dispatcher = (event.data or {}).get("dispatcher")
+        self.kernels.add(getattr(dispatcher, "__qualname__", None)
+                         or getattr(getattr(dispatcher, "py_func", None), "__qualname__", "?"))
 
 
 def _campaigns(folder: str):
