@@ -27,24 +27,8 @@ from . import topics
 from .diagnostics import ERROR, OK, WARN
 from .entry import run
 from .managed import ManagedNode
-from .params import MODEL, ROBOT, Spec, make_model, robot_params
-
-SPECS = ROBOT + (
-    MODEL,
-    Spec("planner_mode", "blind", "deadbeat on flat ground, deadbeat on the terrain profile, "
-         "or fixed open-loop controls", choices=("blind", "terrain", "fixed")),
-    Spec("spare", "symmetric", "MD-SLIP spare degree of freedom rule",
-         choices=("symmetric", "C0=0", "C1=0", "min-change"), read_only=True),
-    Spec("target_z", 1.2, "target apex height above z = 0 [m]", 1e-3, 1e3),
-    Spec("target_xdot", 3.13, "target apex forward speed [m/s]", 1e-3, 1e3),
-    Spec("fixed_theta_td", 0.25, "fixed-mode touchdown angle [rad]", -1.5, 1.5),
-    Spec("fixed_C0", 0.0, "fixed-mode MD-SLIP C0 [m/s]", -1e3, 1e3),
-    Spec("fixed_C1", 0.0, "fixed-mode MD-SLIP C1 [rad]", -1.5, 1.5),
-    Spec("fixed_alpha", 0.0, "fixed-mode TD-SLIP alpha [W]", -1e6, 1e6),
-    Spec("friction", 0.0, "ground friction coefficient mu: plans only contact-feasible "
-         "strides (|T| <= mu N); 0 = off, the paper's bilateral contact", 0.0, 1e3,
-         read_only=True),
-)
+from .params import make_model, robot_params
+from .specs import APEX_PLANNER as SPECS
 
 
 class ApexPlanner(ManagedNode):

@@ -40,18 +40,8 @@ from .diagnostics import ERROR, OK
 from .entry import run
 from .float64_array import StreamWriter
 from .managed import ManagedNode
-from .params import JOINTS, Spec, joint_names
-
-GUARD_HIP_MODES = ("position_and_effort", "position")
-SPECS = JOINTS + (
-    Spec("command_timeout", 0.05, "a silent controller (no new hopper/leg_command for this "
-         "long, steady clock, robot time only; or leg states this far past the newest "
-         "command's stamp, in the time base) gets the safe command on the streams [s]",
-         1e-3, 60.0, read_only=True),
-    Spec("hip_mode", "position_and_effort", "hip forward command stream(s) to publish: both "
-         "(position in flight, effort in stance) or position only (SLIP)",
-         choices=GUARD_HIP_MODES, read_only=True),
-)
+from .params import joint_names
+from .specs import COMMAND_GUARD as SPECS
 
 
 class CommandGuard(ManagedNode):

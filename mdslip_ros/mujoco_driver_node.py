@@ -45,8 +45,9 @@ from .diagnostics import ERROR, OK, WARN
 from .entry import run
 from .float64_array import stream_value_from_raw
 from .managed import ManagedNode
-from .params import ROBOT, Spec, robot_params
+from .params import robot_params
 from .plant_run import PlantRun
+from .specs import MUJOCO_DRIVER as SPECS
 
 # the events of mdslip_ros.mujoco_plant (imported at configure: the SPECS need no mujoco)
 TOUCHDOWN, LIFTOFF, APEX, FALL, STANCE = "touchdown", "liftoff", "apex", "fall", "stance"
@@ -54,51 +55,6 @@ TOUCHDOWN, LIFTOFF, APEX, FALL, STANCE = "touchdown", "liftoff", "apex", "fall",
 JOINTS = ("leg", "hip", "leg_actuator")  #: joint names of the URDF (the contract's names)
 RESET_SERVICE = "mujoco_driver/reset"
 
-SPECS = ROBOT + (
-    Spec("control_rate", 1000.0, "control (sample) rate [Hz]", 1.0, 1e5, read_only=True),
-    Spec("real_time_factor", 0.0, "0 = lockstep sim time; > 0 follow the wall clock scaled "
-         "by this factor with the held commands", 0.0, 1000.0, read_only=True),
-    Spec("lockstep_timeout", 1.0, "wall time a lockstep sample waits for its answer [s]",
-         1e-3, 600.0),
-    Spec("initial_apex_z", 1.2, "initial (and reset) apex height above z = 0 [m]", 1e-3, 1e3),
-    Spec("initial_apex_xdot", 3.13, "initial (and reset) apex forward speed [m/s]", 0.0, 1e3),
-    Spec("reset_on_fall", True, "reset to the initial apex after a fall"),
-    Spec("max_strides", 0, "stop after this many apexes (0 = run forever)", 0, 10**9),
-    Spec("terrain_timeout", 2.0, "wall time to wait for terrain/profile before starting on "
-         "flat ground (lockstep: and never before the peers are matched) [s]", 0.0, 600.0),
-    Spec("start_settle", 1.0, "lockstep: wall time the peers must stay matched before the "
-         "first sample (discovery is asymmetric, and the controller polls its stream "
-         "subscribers) [s]", 0.0, 60.0),
-    Spec("state_rate", 200.0, "rate of hopper/odom, hopper/contact and /clock in sim time [Hz]",
-         1e-3, 1e6),
-    Spec("hip_mode", "position_and_effort", "hip command interface(s): position_and_effort = "
-         "position servo in flight, effort in stance (own contact sensing); effort; position",
-         choices=tuple(topics.HIP_MODES), read_only=True),
-    Spec("leg_mass_fraction", 0.05, "mass below the hip / body mass (URDF links rescaled)",
-         1e-3, 0.5, read_only=True),
-    Spec("friction", 0.8, "toe-ground Coulomb friction coefficient mu", 1e-3, 10.0,
-         read_only=True),
-    Spec("tau_max", 500.0, "hip motor torque limit [N m]", 1e-3, 1e6, read_only=True),
-    Spec("servo_bandwidth", 40.0, "leg actuator position servo natural frequency (critically "
-         "damped) [Hz]", 0.01, 1e4, read_only=True),
-    Spec("reflected_mass", 5.0, "leg actuator reflected (armature) mass [kg]", 1e-4, 1e5,
-         read_only=True),
-    Spec("hip_bandwidth", 15.0, "hip position servo natural frequency in flight [Hz]", 0.01,
-         1e4, read_only=True),
-    Spec("timestep", 2.5e-4, "MuJoCo physics step [s] (the control period must be a whole "
-         "number of them)", 1e-6, 0.01, read_only=True),
-    Spec("contact_timeconst", 0.001, "soft contact time constant (MuJoCo solref[0]) [s]", 1e-5,
-         1.0, read_only=True),
-    Spec("contact_dampratio", 1.0, "soft contact damping ratio (MuJoCo solref[1])", 0.01, 100.0,
-         read_only=True),
-    Spec("contact_threshold", 5.0, "toe touch force that counts as contact [N]", 0.0, 1e6,
-         read_only=True),
-    Spec("debounce", 0.0, "a contact change counts once it held this long [s]", 0.0, 1.0,
-         read_only=True),
-    Spec("event_stamp", "contact", "touchdown/liftoff stamp and state: the contact's true "
-         "instant (buffered) or the detection", choices=("contact", "detection"),
-         read_only=True),
-)
 
 
 class MujocoDriver(PlantRun, ManagedNode):

@@ -16,6 +16,8 @@ from __future__ import annotations
 import math
 import sys
 
+from .specs import node_specs
+
 MAX_BYTES = 1 << 20  #: larger params files are refused (config/hopper.yaml is ~5 KB)
 #: parameters rclpy declares on every node
 BUILTIN = {"use_sim_time": False, "start_type_description_service": True}
@@ -68,26 +70,6 @@ def cli_parameters(argv) -> dict:
             if ":" not in name:
                 found[name] = parameter_value_to_python(get_parameter_value(value))
     return found
-
-
-def node_specs() -> dict:
-    """{node name: {parameter: Spec}} of every node of the stack (their declared SPECS)."""
-    from .apex_planner_node import SPECS as planner
-    from .command_guard_node import SPECS as guard
-    from .mujoco_driver_node import SPECS as mujoco_driver
-    from .params import MANAGED
-    from .simulator_node import SPECS as simulator
-    from .stance_controller_node import SPECS as controller
-    from .terrain_node import SPECS as terrain
-    nodes = {"simulator": simulator + MANAGED, "stance_controller": controller + MANAGED,
-             "apex_planner": planner + MANAGED, "terrain": terrain + MANAGED,
-             "command_guard": guard + MANAGED, "mujoco_driver": mujoco_driver + MANAGED}
-    try:
-        from .recorder_node import SPECS as recorder
-        nodes["recorder"] = recorder
-    except ImportError:  # the recorder (rosbags) is optional
-        pass
-    return {n: {s.name: s for s in specs} for n, specs in nodes.items()}
 
 
 def check_args(argv) -> None:

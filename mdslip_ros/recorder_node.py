@@ -29,32 +29,14 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.validate_full_topic_name import validate_full_topic_name
 from rclpy.validate_topic_name import validate_topic_name
 
-from mdslip_ros import paramfile, topics
-from mdslip_ros.bag import STORAGES, BagWriter, qos_from_rclpy
+from mdslip_ros import paramfile
+from mdslip_ros.bag import BagWriter, qos_from_rclpy
 from mdslip_ros.bag import main as bag_main
 from mdslip_ros.diagnostics import Diagnostics
-from mdslip_ros.params import Spec, declare
+from mdslip_ros.params import declare
+from mdslip_ros.specs import recorder_specs
 
-SPECS = (
-    Spec("output", "", "bag directory to create (must not exist); empty: mdslip_<UTC time>",
-         read_only=True),
-    Spec("storage", "mcap", "rosbag2 storage plugin", choices=tuple(sorted(STORAGES)),
-         read_only=True),
-    Spec("topics", list(topics.RECORDED), "topics to record (relative names are resolved)",
-         read_only=True),
-    Spec("all_topics", False, "record every topic in the graph instead of 'topics'",
-         read_only=True),
-    Spec("discovery_period", 0.1, "graph poll period for late topics [s]", 0.01, 10.0,
-         read_only=True),
-    Spec("queue_depth", 1000, "subscription history depth per topic [messages]", 1, 100000,
-         read_only=True),
-    Spec("drain_quiet", 0.3, "on shutdown, stop after this long with no new message [s]",
-         0.0, 10.0, read_only=True),
-    Spec("flush_period", 0.5, "put what was recorded on disk this often (steady clock), so a "
-         "killed recorder's bag can be reindexed [s]", 0.01, 3600.0, read_only=True),
-    Spec("diagnostic_period", 1.0, "period of the heartbeat status on /diagnostics [s]",
-         1e-3, 60.0, read_only=True),
-)
+SPECS = recorder_specs()
 _SKIPPED = ("/rosout", "/parameter_events")  # per-node infrastructure, never bagged
 
 

@@ -38,44 +38,15 @@ from . import topics
 from .diagnostics import ERROR, OK, WARN
 from .entry import run
 from .managed import ManagedNode
-from .params import JOINTS, ROBOT, Spec, joint_names, robot_params
+from .params import joint_names, robot_params
 from .plant_run import PlantRun
 from .simulator_io import SimulatorIO
+from .specs import SIMULATOR as SPECS
 
 #: ticks per real-time timer call at most: a timer call that comes late (a loaded machine)
 #: catches up a few ticks, so the mean rate is control_rate; never a long burst
 RT_MAX_TICKS = 4
 
-SPECS = ROBOT + JOINTS + (
-    Spec("control_rate", 1000.0, "control (sample) rate [Hz]", 1.0, 1e6, read_only=True),
-    Spec("real_time_factor", 0.0, "0 = lockstep sim time; > 0 follow the wall clock scaled "
-         "by this factor with the latest command", 0.0, 1000.0, read_only=True),
-    Spec("lockstep_timeout", 1.0, "wall time a lockstep sample waits for its answer [s]",
-         1e-3, 600.0),
-    Spec("command_timeout", 0.05, "sim time a command stays valid after the sample it answers; "
-         "older, the safe command acts [s]", 1e-4, 600.0),
-    Spec("command_source", "leg_command", "commands from hopper/leg_command (stamped) or from "
-         "the ros2_control forward command streams (real-time mode only)",
-         choices=("leg_command", "ros2_control"), read_only=True),
-    Spec("initial_apex_z", 1.2, "initial (and reset) apex height above z = 0 [m]", 1e-3, 1e3),
-    Spec("initial_apex_xdot", 3.13, "initial (and reset) apex forward speed [m/s]", 0.0, 1e3),
-    Spec("reset_on_fall", True, "reset to the initial apex after a fall"),
-    Spec("max_strides", 0, "stop after this many apexes (0 = run forever)", 0, 10**9),
-    Spec("dr_act_stroke", 0.0, "actuator stroke limit, largest abs(dr_act) [m] (0 = unlimited)",
-         0.0, 1e3),
-    Spec("tau_max", 0.0, "hip torque saturation, largest abs(tau) [N m] (0 = unlimited)",
-         0.0, 1e9),
-    Spec("noise_position_std", 0.0, "std of noise on published r [m] and theta [rad]", 0.0, 10.0),
-    Spec("noise_velocity_std", 0.0, "std of noise on published rdot [m/s] and thetadot [rad/s]",
-         0.0, 100.0),
-    Spec("noise_seed", 0, "seed of the sensor noise generator", 0, 2**31 - 1),
-    Spec("control_delay", 0, "commands act this many samples late", 0, 1000),
-    Spec("terrain_timeout", 2.0, "wall time to wait for /terrain/profile before starting on "
-         "flat ground [s]", 0.0, 600.0),
-    Spec("state_rate", 200.0, "rate of /hopper/odom, /hopper/contact and /clock in sim time "
-         "[Hz] (the leg state goes out every control tick)", 1e-3, 1e6),
-    Spec("marker_rate", 30.0, "RViz hopper marker rate in sim time [Hz] (0 = off)", 0.0, 1e3),
-)
 
 
 class Simulator(SimulatorIO, PlantRun, ManagedNode):

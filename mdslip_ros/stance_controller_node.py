@@ -44,19 +44,8 @@ from . import topics
 from .diagnostics import ERROR, OK, WARN
 from .entry import run
 from .managed import ManagedNode
-from .params import JOINTS, MODEL, ROBOT, Spec, joint_names, make_model, robot_params
-
-SPECS = ROBOT + JOINTS + (
-    MODEL,
-    Spec("theta_td_default", 0.25, "touchdown angle used before the first plan [rad]",
-         -1.5, 1.5),
-    Spec("watchdog_timeout", 0.25, "stance leg state older than this (steady clock) gives the "
-         "safe command [s]", 1e-4, 60.0),
-    Spec("hip_mode", "position_and_effort", "hip actuation of the robot: "
-         "position_and_effort = hip position in flight (theta_ref) and effort in stance "
-         "(tau); effort = torque only (refused: no flight hold law); position = angle only "
-         "(SLIP: no stance torque)", choices=tuple(topics.HIP_MODES), read_only=True),
-)
+from .params import joint_names, make_model, robot_params
+from .specs import STANCE_CONTROLLER as SPECS
 
 
 class StanceController(ManagedNode):

@@ -21,17 +21,8 @@ from . import topics
 from .diagnostics import OK
 from .entry import run
 from .managed import ManagedNode
-from .params import ROBOT, Spec, robot_params
-
-SPECS = ROBOT + (
-    Spec("terrain", "paper", "terrain source", choices=("paper", "flat", "csv"), read_only=True),
-    Spec("terrain_number", 1, "paper terrain number (Fig 11)", 1, 7, read_only=True),
-    Spec("flat_height", 0.0, "height of the flat terrain [m]", -1e3, 1e3, read_only=True),
-    Spec("csv_path", "", "CSV file of (y, z) samples in metres", read_only=True),
-    Spec("profile_start", -2.0, "first profile sample [m]", -1e5, 1e5, read_only=True),
-    Spec("profile_length", 400.0, "profile length [m]", 1e-3, 1e6, read_only=True),
-    Spec("profile_spacing", 0.02, "profile sample spacing [m]", 1e-4, 10.0, read_only=True),
-)
+from .params import robot_params
+from .specs import TERRAIN as SPECS
 
 
 class TerrainNode(ManagedNode):
