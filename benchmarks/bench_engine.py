@@ -201,7 +201,7 @@ def main(argv=None):
     print(f"RATIO engine (2 threads) / baseline: {eng_wall / base_wall:,.0f}x wall, "
           f"{eng_cpu / base_cpu:,.0f}x per CPU s  (goal >= 2000x)")
     print("   (engine vs the scalar map MDSLIP.apex_map: ~1e-14 relative, "
-          "python -m mdslip_core.engine.agreement)")
+          "python benchmarks/agreement.py)")
 
     # single-stride latency
     kind, params = encode(Flat())

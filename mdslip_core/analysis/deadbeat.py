@@ -50,7 +50,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mdslip_core.analysis.inverse import DEFAULT_BOUNDS, ApexError, solve_inverse
-from mdslip_core.engine.api import encode_or_none, stride_result, supports
+from mdslip_core.engine.terrain import encode_or_none
+from mdslip_core.models.bridge import stride_result, supports
 from mdslip_core.models.contact import check_mu
 from mdslip_core.models.hopper import HopperModel, check_apex
 from mdslip_core.models.mdslip import MDSLIP

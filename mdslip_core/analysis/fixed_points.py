@@ -21,8 +21,8 @@ import numpy as np
 from scipy.optimize import brentq
 
 from mdslip_core.analysis.inverse import DEFAULT_BOUNDS, ApexError, solve_inverse
-from mdslip_core.engine.api import next_apex
 from mdslip_core.engine.inverse import FIXED_POINT_LIMITS
+from mdslip_core.models.bridge import next_apex
 from mdslip_core.models.hopper import APEX_Z_RANGE, check_apex
 from mdslip_core.models.mdslip import MDSLIP
 from mdslip_core.models.slip import SLIP, TDSLIP

@@ -10,7 +10,6 @@ import math
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from mdslip_core.engine.api import _fast_inputs, model_code, next_apex
 from mdslip_core.engine.contact import MU_OFF
 from mdslip_core.engine.inverse import (
     FAIL_RESIDUAL,
@@ -19,6 +18,7 @@ from mdslip_core.engine.inverse import (
     gauss_newton_py,
     problem,
 )
+from mdslip_core.models.bridge import _fast_inputs, model_code, next_apex
 from mdslip_core.state import Apex
 from mdslip_core.terrain import FLAT, Terrain
 
@@ -34,7 +34,7 @@ def apex_error(model, apex: Apex, target: Apex, values: dict, terrain: Terrain =
     controls ``values`` (theta_td and the model's controls); None if the stride fails
     (with ``mu``: also if its stance leaves the friction cone, ``Failure.TOE_SLIP``).
 
-    The stride runs on the compiled engine (``engine.api.next_apex``: the scalar
+    The stride runs on the compiled engine (``models.bridge.next_apex``: the scalar
     map's result to rounding; ``terrain`` may be an encoded pair)."""
     ctrl = {n: values[n] for n in model.controls}
     nxt = next_apex(model, apex, values["theta_td"], terrain, mu, **ctrl)

@@ -29,8 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from mdslip_core.analysis.fixed_points import FixedPoint, fixed_point
-from mdslip_core.engine.api import next_apex
 from mdslip_core.models import paper_model
+from mdslip_core.models.bridge import next_apex
 from mdslip_core.models.hopper import APEX_YDOT_RANGE, APEX_Z_RANGE, check_apex, check_theta
 from mdslip_core.state import Apex, Failure
 from mdslip_core.validate import check_array, check_finite, quiet

@@ -22,8 +22,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mdslip_core.engine import hopper as _h
-from mdslip_core.engine.api import model_batch, model_code
 from mdslip_core.engine.terrain import encode
+from mdslip_core.models.bridge import model_batch, model_code
 from mdslip_core.models.contact import check_mu
 from mdslip_core.models.hopper import (
     APEX_Y_RANGE,

@@ -7,8 +7,8 @@ import math
 import numpy as np
 
 from mdslip_core.batch import batch_apex_map
-from mdslip_core.engine.api import model_run
 from mdslip_core.models import PAPER_MODELS
+from mdslip_core.models.bridge import model_run
 from mdslip_core.models.contact import check_mu
 from mdslip_core.state import Failure
 
@@ -62,7 +62,7 @@ def model_controls(model, row_controls: dict) -> dict:
 def simulate(model, terr, z, ydot, y, theta_td, controls: dict, n_strides: int,
              shortcut: bool = True, threads=None, mu=None):
     """``n_strides`` open-loop strides with fixed controls per hopper, in compiled code
-    (``engine.api.model_run``: one kernel call, no Python per stride).
+    (``models.bridge.model_run``: one kernel call, no Python per stride).
 
     Returns final (z, ydot, y) (nan where failed), the failure code and the index
     (1-based) of the failing stride (0 = none).  Rows with a non-finite input or

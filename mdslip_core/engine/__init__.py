@@ -21,7 +21,7 @@ in a fresh environment compiles (tens of seconds), later processes load it.
 
 Modules, bottom up:
 
-* :mod:`.terrain` terrain encoding, compiled ``height`` (bit-identical to Python);
+* :mod:`.terrain` the terrain layout, compiled ``height`` (bit-identical to Python);
 * :mod:`.flight` failure codes, stride record fields, brentq, descent and ascent;
 * :mod:`.closed_form` MD-SLIP closed-form stance (eqs 13-27), symmetric angle (eqs 34-36);
 * :mod:`.contact` the unilateral contact check (``|T| <= mu N``, ``Failure.TOE_SLIP``);
@@ -31,10 +31,14 @@ Modules, bottom up:
 * :mod:`.ode_stance` SLIP / TD-SLIP stance: events, integration, t_f Newton, kernels;
 * :mod:`.hopper` one stride / batch / run kernel set for every model;
 * :mod:`.inputs` argument validation shared by the wrappers;
-* :mod:`.api` validated wrappers, every-model entry points, parallel-or-serial launch;
+* :mod:`.api` validated MD-SLIP wrappers, parallel-or-serial launch;
 * :mod:`.ode` stance wrappers (:func:`.ode.stance`, :func:`.ode.batch_stance`);
-* :mod:`.inverse` the apex-map inverse's Gauss-Newton solve with its stride residual;
-* :mod:`.agreement` comparison harness against the Python reference maps.
+* :mod:`.inverse` the apex-map inverse's Gauss-Newton solve with its stride residual.
+
+The engine knows numbers, kernels and thread policy only: model objects reach it through
+:mod:`mdslip_core.models.bridge`, terrain objects through their ``engine_code()``
+(:mod:`mdslip_core.terrain.encode`); ``benchmarks/agreement.py`` compares it with the
+Python reference maps.
 """
 import hashlib
 import os

@@ -1,7 +1,7 @@
 """Terrains as ``(kind, float64 parameter array)`` pairs and a compiled ``height``.
 
-:func:`encode` turns a terrain object of :mod:`mdslip_core` into a small pair that
-compiled code can carry; :func:`height` evaluates it and returns **the same float64
+A terrain object of :mod:`mdslip_core` is carried into compiled code as a small
+pair; :func:`height` evaluates it and returns **the same float64
 bits** as the Python ``terrain.height(y)``: every kind repeats the numpy expression
 operation by operation (numpy's float remainder, ``np.interp``'s search and slope
 formula, ``searchsorted(side="right")``).  Only ``sin``/``cos`` are transcendental
@@ -12,7 +12,7 @@ Parameter layout (all float64)::
 
     p[0] zmin   p[1] zmax   p[2] resolution   p[3] n_scale   p[4] slope bound
     p[5 : 5 + n_scale]  ScaledTerrain factors, outermost first
-    p[5 + n_scale :]    payload of the base kind (see :func:`encode`)
+    p[5 + n_scale :]    payload of the base kind (see :mod:`mdslip_core.terrain.encode`)
 
 ``zmin``, ``zmax`` and ``resolution`` are the terrain object's attributes (the scalar
 map's flight search uses them); the slope bound ``L >= |dz/dy|`` (padded) lets the
@@ -20,8 +20,10 @@ compiled descent skip grid samples whose toe gap is provably positive.
 
 ``height = f_0 * (f_1 * (... * base(y)))`` exactly as nested ``ScaledTerrain`` computes it.
 
-Also the wrappers' terrain helpers: :func:`as_encoded` (object or pair -> pair),
-:func:`flat_code` (flat ground, cached), :func:`encode_or_none`.
+Terrain objects are packed by :mod:`mdslip_core.terrain.encode` (the layer above): the
+engine reaches it through the object's own ``engine_code()`` and never imports a terrain
+class.  Wrappers' helpers: :func:`encode` (object -> pair), :func:`as_encoded` (object
+or pair -> pair), :func:`flat_code` (flat ground), :func:`encode_or_none`.
 
 Units: dimensionless (paper Table 1: heights and positions in leg lengths).
 Bit-identity contract: :func:`height` returns the Python ``terrain.height`` bits.
@@ -41,100 +43,26 @@ KIND_NAMES = {FLAT: "flat", MULTISINE: "multi-sine", MOUNDS: "mounds",
 HEADER = 5  #: zmin, zmax, resolution, n_scale, slope bound
 
 
-_CACHED = "_engine_code"  #: attribute holding a terrain object's encoding
 
 
-# --------------------------------------------------------------------------- encoding
+def cannot_encode(terrain, inside: bool = False) -> ValueError:
+    """The error for a terrain the engine has no kind for (``inside``: the base of a
+    ``ScaledTerrain``)."""
+    name = f"{type(terrain).__name__} (inside ScaledTerrain)" if inside else \
+        type(terrain).__name__
+    return ValueError(f"mdslip_core.engine cannot encode terrain class {name}; supported: "
+                      "Flat, MultiSine, Mounds, PiecewiseLinear, CsvTerrain, RandomTerrain, "
+                      "WindowedTerrain and ScaledTerrain of those")
+
+
 def encode(terrain) -> tuple[int, np.ndarray]:
-    """``(kind, params)`` of a terrain (see module doc); ValueError for unknown classes.
-
-    Classes are matched exactly (a subclass may override ``height``, so it is refused
-    rather than silently evaluated as its parent).  Terrain objects do not change after
-    construction, so the pair is built once per object and kept on it (a sampled terrain
-    of 1.6 million knots takes ~0.2 s to encode; every stride on it asks again).  Callers
-    must not write into ``params``.
-    """
-    store = getattr(terrain, "__dict__", {})  # objects without one are encoded each time
-    if _CACHED not in store:
-        store[_CACHED] = _encode(terrain)
-    return store[_CACHED]
-
-
-def _encode(terrain) -> tuple[int, np.ndarray]:
-    """:func:`encode` without the per-object cache."""
-    Flat, MultiSine, Mounds, PiecewiseLinear, CsvTerrain, RandomTerrain, ScaledTerrain = \
-        _classes()
-    factors = []
-    t = terrain
-    while type(t) is ScaledTerrain:
-        factors.append(float(t.factor))
-        t = t.base
-    cls = type(t)
-    if cls is Flat:
-        kind, payload, slope = FLAT, [t.h], 0.0
-    elif cls is MultiSine:
-        n = t._w.size
-        kind, payload = MULTISINE, [t.offset, n, *t._w, *t.amplitudes, *t.phases]
-        slope = float(np.sum(np.abs(t.amplitudes * t._w)))
-    elif cls is Mounds:
-        n = t._c.size
-        kind, payload = MOUNDS, [t.base, t.period, t._origin, n, *t._starts, *t._c, *t._w,
-                                 *t._h, *t._k]
-        slope = float(np.max(np.abs(t._h) * t._k))  # |d/dy h cos^2(k d)| <= |h| k
-    elif cls is PiecewiseLinear:
-        kind, payload = PL_PERIODIC, [0.0, t.period, t.y.size, *t.y, *t.z]
-        slope = _pl_slope(t.y, t.z)
-    elif cls is CsvTerrain:
-        if t.outside == "periodic":
-            kind, payload = PL_PERIODIC, [t.y[0], t.period, t._ky.size, *t._ky, *t._kz]
-            slope = _pl_slope(t._ky, t._kz)
-        else:
-            kind, payload = PL_HOLD, [t.y.size, *t.y, *t.z]
-            slope = _pl_slope(t.y, t.z)
-    elif cls is RandomTerrain or cls is _windowed():  # the same uniform-grid height
-        n = t._kz.size - 1
-        kind, payload = RANDOM, [t.period, n, *t._kz]
-        slope = float(np.max(np.abs(np.diff(t._kz)))) * n / t.period
-    else:
-        name = type(terrain).__name__ if t is terrain else \
-            f"{type(t).__name__} (inside ScaledTerrain)"
-        raise ValueError(f"mdslip_core.engine cannot encode terrain class {name}; supported: "
-                         "Flat, MultiSine, Mounds, PiecewiseLinear, CsvTerrain, RandomTerrain, "
-                         "WindowedTerrain and ScaledTerrain of those")
-    for f in factors:
-        slope *= abs(f)
-    slope = slope * (1.0 + 1e-6) + 1e-12  # rounding of the heights and of this bound
-    head = [float(terrain.zmin), float(terrain.zmax), float(terrain.resolution), len(factors),
-            slope]
-    params = np.array(head + factors + [float(v) for v in payload], dtype=np.float64)
-    return kind, params
-
-
-def _pl_slope(y, z):
-    y = np.asarray(y, float)
-    z = np.asarray(z, float)
-    return float(np.max(np.abs(np.diff(z) / np.diff(y))))
-
-
-def _classes():
-    """The terrain classes, from the stable top-level API only (module paths inside
-    mdslip_core may move): the paper terrains are instances of the shape classes."""
-    import mdslip_core as core
-
-    return (core.Flat, type(core.paper_terrain(2)), type(core.paper_terrain(4)),
-            type(core.paper_terrain(6)), core.CsvTerrain, core.RandomTerrain,
-            type(core.paper_terrain(3)))
-
-
-def _windowed():
-    from mdslip_core.terrain.family import WindowedTerrain
-
-    return WindowedTerrain
-
-
-def is_flat(kind: int, params: np.ndarray) -> bool:
-    """True for an unscaled ``Flat`` (the scalar map's ``isinstance(terrain, Flat)``)."""
-    return kind == FLAT and params[3] == 0.0
+    """``(kind, params)`` of a terrain object (see module doc): its ``engine_code()``
+    (:mod:`mdslip_core.terrain.encode`, cached on the object); ValueError for objects
+    the engine cannot run.  Callers must not write into ``params``."""
+    code = getattr(terrain, "engine_code", None)
+    if code is None:
+        raise cannot_encode(terrain)
+    return code()
 
 
 # --------------------------------------------------------------------------- kernels
@@ -277,30 +205,23 @@ def as_encoded(terrain):
     return encode(terrain)
 
 
-_FLAT_CODE = None
+#: flat ground at height 0: ``encode(Flat())`` (zmin = zmax = 0, resolution inf, no
+#: scale, slope bound 0 padded to 1e-12, height 0; pinned by test_engine.py)
+_FLAT_CODE = (FLAT, np.array([0.0, 0.0, math.inf, 0.0, 1e-12, 0.0]))
 
 
 def flat_code():
-    """The encoding of flat ground at height 0 (computed once)."""
-    global _FLAT_CODE
-    if _FLAT_CODE is None:
-        from mdslip_core import Flat
-
-        _FLAT_CODE = encode(Flat())
+    """The encoding of flat ground at height 0 (one shared pair)."""
     return _FLAT_CODE
 
 
 def encode_or_none(terrain):
-    """The engine encoding of ``terrain`` (None, or a flat ground at 0: the cached flat
-    pair), or None if the engine cannot compile it."""
+    """The engine encoding of ``terrain`` (None: the flat pair), or None if the engine
+    cannot compile it."""
     if terrain is None:
         return flat_code()
     if isinstance(terrain, tuple):
         return as_encoded(terrain)
-    from mdslip_core.terrain import Flat
-
-    if type(terrain) is Flat and terrain.h == 0.0:
-        return flat_code()
     try:
         return encode(terrain)
     except ValueError:

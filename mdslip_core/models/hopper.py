@@ -4,7 +4,7 @@ Every model supplies only its stance phase (:meth:`HopperModel.stance`); flight,
 coordinate changes, terrain contact and failure bookkeeping live here once.
 
 Two paths, one validation: :meth:`HopperModel.apex_map` runs the stride on the compiled
-engine (``mdslip_core.engine.api.stride_result``) whenever the engine can run it (models
+engine (``mdslip_core.models.bridge.stride_result``) whenever the engine can run it (models
 SLIP, TDSLIP, MDSLIP themselves, not subclasses; terrains ``engine.encode`` accepts; no
 ``trajectory``), so a scalar stride has exactly a batch's bits.  Otherwise, and always in
 :meth:`HopperModel.apex_map_reference`, the Python path here runs (scipy ``solve_ivp`` /
@@ -175,7 +175,7 @@ class HopperModel:
         mu = check_mu(mu)
         with quiet():
             if engine:
-                from mdslip_core.engine.api import stride_result  # engine is the layer above
+                from mdslip_core.models.bridge import stride_result
 
                 res = stride_result(self, apex, theta_td, terrain, mu=mu, **ctrl)
             else:

@@ -231,6 +231,7 @@ class MDSLIP(HopperModel):
 
     name = "MD-SLIP"
     controls = ("C0", "C1")
+    kernel = "MDSLIP"  #: engine.hopper model code (this class only: models.bridge)
     control_bounds = {"C0": C0_RANGE, "C1": C1_RANGE}
 
     def stance_law(self, touchdown: PolarState, C0: float = 0.0, C1: float = 0.0,

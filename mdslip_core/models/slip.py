@@ -93,6 +93,7 @@ class SLIP(HopperModel):
 
     name = "SLIP"
     controls = ()
+    kernel = "ODE"  #: engine.hopper model code (this class only: models.bridge)
 
     def stance(self, td: PolarState) -> StanceOutcome:
         return integrate_stance(self.k, self.c, td, horizon=self.stance_horizon)
@@ -114,6 +115,7 @@ class TDSLIP(HopperModel):
 
     name = "TD-SLIP"
     controls = ("alpha",)
+    kernel = "ODE"  #: engine.hopper model code (this class only: models.bridge)
     control_bounds = {"alpha": (-100.0, 100.0)}
     max_iter = 60
 

@@ -39,12 +39,20 @@ class Terrain:
     def __call__(self, y):
         return self.height(y)
 
+    def engine_code(self):
+        """This terrain as the compiled engine's ``(kind, params)`` pair (cached on the
+        object; ValueError for classes the engine cannot run): :mod:`.encode`."""
+        from mdslip_core.terrain.encode import encode
+
+        return encode(self)
+
 
 class Flat(Terrain):
     """Level ground at constant height ``h`` (default 0, the paper's terrain 1).
 
     Valid: ``h`` in :data:`HEIGHT_RANGE` = [-1e3, 1e3] r0 (ValueError naming ``h``).
     """
+    _engine_kind = "flat"  #: :mod:`mdslip_core.terrain.encode` layout (this class only)
 
     resolution = np.inf
 

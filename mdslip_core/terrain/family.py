@@ -284,6 +284,7 @@ class WindowedTerrain(PeriodicTerrain):
     Then ``z = mean + sqrt(variance / V) u``.  Moments are exact for the piecewise-linear
     interpolant (closed form, :func:`window_moments`).
     """
+    _engine_kind = "grid"  #: :mod:`mdslip_core.terrain.encode` layout (this class only)
 
     name = "windowed"
 

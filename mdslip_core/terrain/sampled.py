@@ -59,6 +59,7 @@ class CsvTerrain(PeriodicTerrain):
       which needs ``z_n == z_0``; a longer period closes the profile with a straight
       segment from ``(y_n, z_n)`` to ``(y_0 + period, z_0)``).  Statistics are over one period.
     """
+    _engine_kind = "csv"  #: :mod:`mdslip_core.terrain.encode` layout (this class only)
 
     name = "csv"
 
@@ -314,6 +315,7 @@ class RandomTerrain(PeriodicTerrain):
     omitted; ``dy`` defaults to ``min_wavelength / 8``.  The same arguments and
     ``seed`` always give the same terrain.
     """
+    _engine_kind = "grid"  #: :mod:`mdslip_core.terrain.encode` layout (this class only)
 
     name = "random"
 

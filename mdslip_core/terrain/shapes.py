@@ -108,6 +108,7 @@ class MultiSine(PeriodicTerrain):
     Valid: period in [1e-6, 1e6], 1 to 64 harmonics, integers in [1, 1e4]; amplitudes,
     offset in [-1e3, 1e3], phases in [-1e6, 1e6] (ValueError naming the field outside).
     """
+    _engine_kind = "multisine"  #: :mod:`mdslip_core.terrain.encode` layout (this class only)
 
     name = "multi-sine"
 
@@ -179,6 +180,7 @@ class Mounds(PeriodicTerrain):
     ``|y - centres[j]| < half_widths[j]`` (C1-smooth, zero slope at both feet); mounds
     must not overlap (modulo the period).  Negative heights give dips.
     """
+    _engine_kind = "mounds"  #: :mod:`mdslip_core.terrain.encode` layout (this class only)
 
     name = "mounds"
 
@@ -253,6 +255,7 @@ class PiecewiseLinear(PeriodicTerrain):
 
     ``z_n`` must equal ``z_0`` (the profile is continuous across the seam).
     """
+    _engine_kind = "piecewise"  #: :mod:`mdslip_core.terrain.encode` layout (this class only)
 
     name = "piecewise-linear"
 
@@ -295,6 +298,7 @@ class PiecewiseLinear(PeriodicTerrain):
 
 class ScaledTerrain(PeriodicTerrain):
     """``height(y) = factor * base.height(y)`` (how Table 3 relates terrains 3, 5, 7 to 2, 4, 6)."""
+    _engine_kind = "scaled"  #: :mod:`mdslip_core.terrain.encode` layout (this class only)
 
     def __init__(self, base: PeriodicTerrain, factor: float):
         self.base = base

@@ -9,6 +9,7 @@ import pytest
 
 from mdslip_core import MDSLIP, Apex, CsvTerrain, Failure, Flat, RandomTerrain, paper_terrain
 from mdslip_core.engine import batch_mdslip, encode, height, heights, mdslip_stride, run_strides
+from mdslip_core.engine.terrain import FLAT, encode_or_none, flat_code
 from mdslip_core.terrain.family import family_realization
 
 
@@ -75,6 +76,15 @@ def test_unknown_terrain_class_is_refused():
         encode(Ramp())
     with pytest.raises(ValueError, match="terrain class"):
         encode(object())
+
+
+def test_flat_code_is_the_encoding_of_flat_ground():
+    """The engine states flat ground at 0 as numbers (it imports no terrain class):
+    they are the bits ``encode(Flat())`` builds from the object."""
+    kind, params = flat_code()
+    fresh = encode(Flat())
+    assert kind == fresh[0] == FLAT and np.array_equal(bits(params), bits(fresh[1]))
+    assert encode_or_none(None) is flat_code() and encode_or_none(Flat(0.2))[1][5] == 0.2
 
 
 # --------------------------------------------------------------------------- vs scalar map

@@ -12,8 +12,8 @@ from mdslip_core import MDSLIP, SLIP, TDSLIP, Apex, Failure, Flat, paper_terrain
 from mdslip_core.batch import batch_apex_map
 from mdslip_core.campaigns import tasks as cp
 from mdslip_core.engine import hopper as H
-from mdslip_core.engine.api import model_batch, model_run, model_stride
 from mdslip_core.engine.terrain import encode
+from mdslip_core.models.bridge import model_batch, model_run, model_stride
 
 
 def bits(a):

@@ -52,6 +52,35 @@ def test_cli_is_where_plotting_lives():
     assert "import argparse" in text and "matplotlib" in text
 
 
+ROS = CORE.parent / "mdslip_ros"
+#: the declared layer order, bottom up: a module may import its own layer or a lower one.
+#: Terrain sits below the models (a model's flight phase evaluates terrain heights, its
+#: default ground is ``FLAT``) and above the engine (terrain/encode.py packs a terrain
+#: object into the engine's ``(kind, params)`` numbers).  The package face
+#: ``mdslip_core`` re-exports models and terrains, so it sits with the analysis.
+LAYERS = (
+    ("mdslip_core.state", "mdslip_core.validate", "mdslip_core.units"),
+    ("mdslip_core.engine",),
+    ("mdslip_core.terrain",),
+    ("mdslip_core.models",),
+    ("mdslip_core.analysis", "mdslip_core.batch", "mdslip_core.plant", "mdslip_core"),
+    ("mdslip_core.campaigns",),
+    ("mdslip_core.cli",),
+    ("mdslip_ros",),
+)
+
+
+def layer(module: str) -> int:
+    """Index in :data:`LAYERS` of the longest declared prefix of ``module``."""
+    best, rank = -1, None
+    for i, names in enumerate(LAYERS):
+        for n in names:
+            if (module == n or module.startswith(n + ".")) and len(n) > best:
+                best, rank = len(n), i
+    assert rank is not None, f"{module} is in no declared layer"
+    return rank
+
+
 def _module_name(path: Path) -> str:
     rel = path.relative_to(CORE.parent).with_suffix("")
     parts = list(rel.parts)
@@ -59,22 +88,39 @@ def _module_name(path: Path) -> str:
 
 
 def _imports(path: Path, known: set) -> set:
-    """Core modules imported at module level (``from a.b import c`` counts a.b and a.b.c)."""
+    """Our modules imported anywhere in ``path`` (module level, inside functions, in
+    ``try`` blocks; relative imports resolved).  ``from a.b import c`` counts ``a.b.c``
+    if that is a module, else ``a.b``; ``from . import c`` of a module's own package
+    counts only ``pkg.c`` (the package face runs first anyway, it is not an arrow)."""
+    me = _module_name(path)
+    package = me if path.name == "__init__.py" else me.rpartition(".")[0]
     found = set()
-    for node in ast.parse(path.read_text()).body:
+    for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.Import):
             found |= {a.name for a in node.names}
-        elif isinstance(node, ast.ImportFrom) and node.module:
-            found |= {node.module} | {f"{node.module}.{a.name}" for a in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                parts = package.split(".")
+                parts = parts[:len(parts) - (node.level - 1)]
+                base = ".".join(parts + ([node.module] if node.module else []))
+            subs = {f"{base}.{a.name}" for a in node.names} & known
+            named = len(subs) < len(node.names)  # some names are not modules
+            own = me == base or me.startswith(base + ".")
+            found |= subs | ({base} if named or not own and node.module else set())
     return {n for n in found if n in known}
 
 
-def test_no_import_cycles():
-    """The layers are a DAG: a depth-first search finds no cycle in module-level imports
-    (a package importing its own submodules in ``__init__`` is not a cycle)."""
-    paths = {_module_name(p): p for p in CORE.rglob("*.py")}
-    graph = {m: {d for d in _imports(p, set(paths)) if d != m and not d.startswith(m + ".")}
-             for m, p in paths.items()}
+def import_graph() -> dict:
+    """{module: modules it imports} over mdslip_core and mdslip_ros, imports at any depth
+    (a package importing its own submodules in ``__init__`` is not an arrow)."""
+    paths = {_module_name(p): p for root in (CORE, ROS) for p in root.rglob("*.py")}
+    return {m: {d for d in _imports(p, set(paths)) if d != m and not d.startswith(m + ".")}
+            for m, p in paths.items()}
+
+
+def find_cycles(graph: dict) -> list:
+    """Every back edge of a depth-first search, as the cycle it closes."""
     state, cycles = {}, []
 
     def visit(m, stack):
@@ -89,4 +135,29 @@ def test_no_import_cycles():
     for m in sorted(graph):
         if m not in state:
             visit(m, [m])
-    assert cycles == []
+    return cycles
+
+
+def test_no_import_cycles():
+    """The modules are a DAG, counting function-level imports (which hid two cycles from
+    the module-level check this test used to be: ``models.hopper`` -> ``engine.api`` ->
+    ``models.mdslip`` -> ``models.hopper``, and ``mdslip_ros.paramfile`` -> every node ->
+    ``entry`` -> ``paramfile``)."""
+    assert find_cycles(import_graph()) == []
+
+
+def test_no_module_imports_a_higher_layer():
+    """Every import points down (or sideways) in :data:`LAYERS`: the engine knows numbers
+    and kernels, not models or terrain classes; the core never imports mdslip_ros."""
+    up = sorted(f"{m} (layer {layer(m)}) -> {d} (layer {layer(d)})"
+                for m, deps in import_graph().items() for d in deps if layer(d) > layer(m))
+    assert up == []
+
+
+def test_the_graph_checks_can_fail():
+    """The checks above see a function-level import, a relative one and a cycle."""
+    graph = import_graph()
+    assert "mdslip_core.engine.terrain" in graph["mdslip_core.engine.hopper"]  # relative
+    assert "mdslip_core.campaigns.family" in graph["mdslip_core.cli.commands.campaigns"]
+    assert find_cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == [["a", "b", "c", "a"]]
+    assert layer("mdslip_core.engine.api") < layer("mdslip_core.models.hopper")

@@ -1,6 +1,6 @@
 """Compare the compiled stride with the Python reference ``model.apex_map_reference``.
 
-``python -m mdslip_core.engine.agreement [n_per_terrain] [seed] [terrains] [model]``
+``python benchmarks/agreement.py [n_per_terrain] [seed] [terrains] [model]``
 draws inputs in the paper's box (z in [1.01, 2], ydot in [0.032, 3.2], k in [15, 100],
 c in [0, 2], theta_td = MD-SLIP's symmetric angle +- 0.2, C0, C1 in +-0.3, TD-SLIP
 alpha in [-0.3, 0.8], apex y in [0, 8)) and prints, per terrain, the failure-code
@@ -31,8 +31,9 @@ import time
 
 import numpy as np
 
-from .api import batch_mdslip
-from .terrain import encode
+from mdslip_core.engine.api import batch_mdslip
+from mdslip_core.engine.terrain import encode
+from mdslip_core.models.bridge import model_stride
 
 FIELDS = ("z", "ydot", "y", "t_stance")
 
@@ -92,7 +93,6 @@ def engine_map(inp, terrain, model="MD-SLIP"):
         b = batch_mdslip(inp["z"], inp["ydot"], inp["theta_td"], inp["k"], inp["c"],
                          inp["C0"], inp["C1"], inp["y"], terrain=encode(terrain))
         return np.array([b.z, b.ydot, b.y, b.t_stance]), b.failure
-    from .api import model_stride
 
     code = encode(terrain)
     n = inp["z"].size
