@@ -29,9 +29,9 @@ from dataclasses import dataclass
 from enum import IntEnum
 
 import numpy as np
-from numba import njit
 from scipy.optimize import brentq
 
+from mdslip_core.engine.jit import kernel
 from mdslip_core.models.hopper import STANCE_HORIZON
 from mdslip_core.state import (
     Apex,
@@ -89,47 +89,11 @@ class Limits:
         return Command(dr, tau, cmd.theta), dr != cmd.dr_act, tau != cmd.tau
 
 
-def stance_rhs(x, k, c, dr_act, tau):
-    """Right-hand side of eqs 11-12 for x = (r, theta, rdot, thetadot), inputs held."""
-    r, th, rd, thd = x
-    return (rd, thd, r * thd * thd + k * (1.0 - r + dr_act) - math.cos(th) - c * rd,
-            (math.sin(th) - 2.0 * rd * thd) / r + tau / (r * r))
-
-
-def rk4_step(x, h, k, c, dr_act, tau):
-    """One classical Runge-Kutta step of :func:`stance_rhs` of length ``h``.
-
-    Written out for speed (the ROS simulator takes several per control sample); the
-    arithmetic is exactly that of four :func:`stance_rhs` calls combined the usual way."""
-    cos, sin = math.cos, math.sin
-    r, th, rd, thd = x
-    hh, h6 = 0.5 * h, h / 6.0
-    # k1
-    a1, b1 = rd, thd
-    c1 = r * thd * thd + k * (1.0 - r + dr_act) - cos(th) - c * rd
-    d1 = (sin(th) - 2.0 * rd * thd) / r + tau / (r * r)
-    # k2
-    r2, th2, rd2, thd2 = r + hh * a1, th + hh * b1, rd + hh * c1, thd + hh * d1
-    a2, b2 = rd2, thd2
-    c2 = r2 * thd2 * thd2 + k * (1.0 - r2 + dr_act) - cos(th2) - c * rd2
-    d2 = (sin(th2) - 2.0 * rd2 * thd2) / r2 + tau / (r2 * r2)
-    # k3
-    r3, th3, rd3, thd3 = r + hh * a2, th + hh * b2, rd + hh * c2, thd + hh * d2
-    a3, b3 = rd3, thd3
-    c3 = r3 * thd3 * thd3 + k * (1.0 - r3 + dr_act) - cos(th3) - c * rd3
-    d3 = (sin(th3) - 2.0 * rd3 * thd3) / r3 + tau / (r3 * r3)
-    # k4
-    r4, th4, rd4, thd4 = r + h * a3, th + h * b3, rd + h * c3, thd + h * d3
-    a4, b4 = rd4, thd4
-    c4 = r4 * thd4 * thd4 + k * (1.0 - r4 + dr_act) - cos(th4) - c * rd4
-    d4 = (sin(th4) - 2.0 * rd4 * thd4) / r4 + tau / (r4 * r4)
-    return (r + h6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4), th + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4),
-            rd + h6 * (c1 + 2.0 * c2 + 2.0 * c3 + c4), thd + h6 * (d1 + 2.0 * d2 + 2.0 * d3 + d4))
-
-
-@njit(cache=True, error_model="numpy")
+@kernel
 def _rk4(r, th, rd, thd, h, k, c, dr_act, tau):
-    """:func:`rk4_step`, compiled (same arithmetic)."""
+    """One classical Runge-Kutta step of length ``h`` of eqs 11-12 for the leg state
+    (r, theta, rdot, thetadot) with dr_act and tau held: the four stages written out
+    (the ROS simulator takes several per control sample)."""
     hh, h6 = 0.5 * h, h / 6.0
     a1, b1 = rd, thd
     c1 = r * thd * thd + k * (1.0 - r + dr_act) - math.cos(th) - c * rd
@@ -150,7 +114,13 @@ def _rk4(r, th, rd, thd, h, k, c, dr_act, tau):
             rd + h6 * (c1 + 2.0 * c2 + 2.0 * c3 + c4), thd + h6 * (d1 + 2.0 * d2 + 2.0 * d3 + d4))
 
 
-@njit(cache=True, error_model="numpy")
+def rk4_step(x, h, k, c, dr_act, tau):
+    """:func:`_rk4` of the tuple ``x`` in plain Python (the event refinement's steps):
+    the same expressions, so the compiled sub-steps and these agree bit for bit."""
+    return _rk4.py_func(*x, h, k, c, dr_act, tau)
+
+
+@kernel
 def _stance_steps(r, th, rd, thd, t, t_end, t_td, max_step, horizon, k, c, dr_act, tau,
                   toe_z, zmax, flat):
     """RK4 sub-steps of a stance from t towards t_end, compiled, while no event can be near.

@@ -28,7 +28,8 @@ Modules, bottom up:
 * :mod:`.mdslip` MD-SLIP liftoff search, body clearance, work, the MD-SLIP stride;
 * :mod:`.stance_rhs` SLIP / TD-SLIP stance ODE (eqs 5-6, 10);
 * :mod:`.dop853` scipy's DOP853 tableau, step, error norm and dense output;
-* :mod:`.ode_stance` SLIP / TD-SLIP stance: events, integration, t_f Newton, kernels;
+* :mod:`.ode_stance` SLIP / TD-SLIP stance integration: DOP853 steps, events, tape;
+* :mod:`.slip_stance` SLIP / TD-SLIP stance kernels, TD-SLIP's ramp end t_f (Newton);
 * :mod:`.hopper` one stride / batch / run kernel set for every model;
 * :mod:`.inputs` argument validation shared by the wrappers;
 * :mod:`.api` validated MD-SLIP wrappers, parallel-or-serial launch;

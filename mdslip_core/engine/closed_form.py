@@ -20,13 +20,12 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
-
 from .flight import brent_iter, brent_set, brent_start
+from .jit import kernel
 
 
 # --------------------------------------------------------------------------- closed form
-@njit(cache=True, error_model="numpy")
+@kernel
 def stance_consts(k, rd_td, th_td, thd_td, C0, C1):
     """(w, A0, A1, B0, B1, C0, C1, a/2, b/2, s^2, |s|, u0, k, cos C1, sin C1)."""
     w = math.sqrt(k)
@@ -41,7 +40,7 @@ def stance_consts(k, rd_td, th_td, thd_td, C0, C1):
             math.tan(0.5 * (th_td + C1)), k, math.cos(C1), math.sin(C1))
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def state(t, p):
     """(r, theta, rdot, thetadot, cos wt, sin wt) at stance time t (mdslip.state)."""
     w, a0, a1, b0, b1, C0, C1 = p[0], p[1], p[2], p[3], p[4], p[5], p[6]
@@ -54,7 +53,7 @@ def state(t, p):
     return r, phi - C1, rd, b0 * math.cos(phi) + b1, cw, sw
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def force_r_th(t, p):
     """Leg force F (mdslip.leg_force), r and theta at stance time t."""
     r, th, _, thd, cw, sw = state(t, p)
@@ -62,7 +61,7 @@ def force_r_th(t, p):
     return math.cos(th) - r * (thd * thd) - k * (a0 * cw + a1 * sw), r, th
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def pair(t, p):
     """The projective pair (num, den) of riccati.phi_of_t at t (phi = 2 atan2(num, den))."""
     q, sq, u0, ha, hb = p[9], p[10], p[11], p[7], p[8]
@@ -79,7 +78,7 @@ def pair(t, p):
     return u0 * cc + ha * s, cc - hb * u0 * s
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def fast_state(t, p):
     """The closed form with cos/sin phi taken algebraically from the pair (no atan2, no
     cos phi): (r, r' - C0, cos phi, sin phi, theta', cos wt, sin wt, num, den)."""
@@ -96,7 +95,7 @@ def fast_state(t, p):
     return r, w * (a1 * cw - a0 * sw), cphi, sphi, b0 * cphi + b1, cw, sw, num, den
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def rate(r, cphi, sphi, thd, cw, sw, p):
     """dF/dt = -sin th th' - r' th'^2 - 2 r th' th'' - k (r' - C0), th'' = -B0 sin phi th'."""
     w, a0, a1, b0, C0, k, cc1, sc1 = p[0], p[1], p[2], p[3], p[5], p[12], p[13], p[14]
@@ -105,7 +104,7 @@ def rate(r, cphi, sphi, thd, cw, sw, p):
             + 2.0 * r * thd * thd * b0 * sphi - k * rd0)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def force_rate(t, p):
     """Leg force F and dF/dt from :func:`fast_state` (for root finding and checks).
 
@@ -118,7 +117,7 @@ def force_rate(t, p):
 
 
 # --------------------------------------------------------------------------- roots
-@njit(cache=True, error_model="numpy")
+@kernel
 def force_root(p, lo, hi):
     """scipy brentq (xtol = rtol = 1e-15, maxiter 200) of the leg force on [lo, hi]:
     the scalar map's own liftoff root finder (``mdslip._find_liftoff``)."""
@@ -133,9 +132,9 @@ def force_root(p, lo, hi):
     return st[1]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def theta_at_bottom(z, ydot, k, theta_td):
-    """``MDSLIP._theta_at_bottom``: theta at the time of maximum compression (eq 34, C0 =
+    """Theta at the time of maximum compression (eq 34, C0 =
     C1 = 0) after touchdown on flat ground at ``theta_td``; nan if the toe cannot reach."""
     s = math.sin(theta_td)
     c = math.cos(theta_td)
@@ -150,7 +149,7 @@ def theta_at_bottom(z, ydot, k, theta_td):
     return state(t_b, p)[1]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _sym_root(z, ydot, k, lo, hi):
     """scipy brentq (xtol = rtol = 1e-15, maxiter 100) of theta_at_bottom on [lo, hi]."""
     done, x, st = brent_start(lo, hi, theta_at_bottom(z, ydot, k, lo),
@@ -165,7 +164,7 @@ def _sym_root(z, ydot, k, lo, hi):
     return st[1]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def symmetric_theta_td(z, ydot, k, n_scan):
     """``MDSLIP.symmetric_theta_td``: the smallest root of theta(t_b) = 0 on the scalar
     method's grid, refined by its brentq (xtol = rtol = 1e-15); nan if none."""

@@ -22,11 +22,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from . import ode_stance as _ode
 from .closed_form import fast_state
 from .dop853 import W_ROWS
+from .jit import kernel
 from .terrain import height
 
 TOE_SLIP = 9  #: ``Failure.TOE_SLIP``
@@ -36,14 +36,14 @@ EDGE = 1e-7  #: as ``models.contact.EDGE``
 SLOPE_STEP = 1e-6  #: as ``models.contact.SLOPE_STEP``
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def slope_at(kind, tp, y_toe):
     """dh/dy at the toe (central difference; exactly 0 on flat ground)."""
     return (height(kind, tp, y_toe + SLOPE_STEP)
             - height(kind, tp, y_toe - SLOPE_STEP)) / (2.0 * SLOPE_STEP)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@kernel(inline="always")
 def _fraction(j):
     if j == 0:
         return EDGE
@@ -52,7 +52,7 @@ def _fraction(j):
     return j / (CONTACT_SAMPLES - 1.0)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@kernel(inline="always")
 def _cone_left(f, tau, r, sn, cs, slope, mu):
     """|T| > mu N for leg force f, hip torque tau, leg length r, sin/cos theta."""
     gy = -f * sn - tau / r * cs
@@ -61,7 +61,7 @@ def _cone_left(f, tau, r, sn, cs, slope, mu):
     return abs((gy + slope * gz) / q) > mu * ((gz - slope * gy) / q)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@kernel(inline="always")
 def _mdslip_left(p, r, rd0, cphi, sphi, thd, cw, sw, slope, mu):
     """The cone test from the closed form's pieces at one stance time (``fast_state``)."""
     a0, a1, b0, C0, k, cc1, sc1 = p[1], p[2], p[3], p[5], p[12], p[13], p[14]
@@ -72,7 +72,7 @@ def _mdslip_left(p, r, rd0, cphi, sphi, thd, cw, sw, slope, mu):
     return _cone_left(f, tau, r, sn, cs, slope, mu)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def mdslip_slips(p, t_lo, mu, slope):
     """True if the MD-SLIP stance (closed-form constants ``p``) leaves the cone.
 
@@ -118,7 +118,7 @@ def mdslip_slips(p, t_lo, mu, slope):
     return False
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def ode_samples(k, c, rd_td, theta_td, thd_td, tau0, t_f, horizon, tape, ts):
     """(r, th, r', th') at the ascending stance times ``ts`` on the converged SLIP /
     TD-SLIP stance's dense output: from its recorded steps (``tape``) or, if the stance
@@ -133,7 +133,7 @@ def ode_samples(k, c, rd_td, theta_td, thd_td, tau0, t_f, horizon, tape, ts):
     return xs
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def ode_slips(k, c, rd_td, theta_td, thd_td, tau0, t_f, t_lo, horizon, tape, mu, slope):
     """True if the SLIP / TD-SLIP stance (ramp tau0 (1 - t/t_f), eq 10) leaves the cone."""
     ts = np.empty(CONTACT_SAMPLES)

@@ -24,9 +24,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 from scipy.integrate import DOP853
 
+from .jit import kernel
 from .stance_rhs import NWORK, rhs
 
 __all__ = ["NWORK", "SAFETY", "MIN_FACTOR", "MAX_FACTOR", "EXPONENT"]
@@ -65,7 +65,7 @@ W_Y, W_YN, W_YS, W_F, W_DF = 16, 17, 18, 19, 20
 W_ROWS = 27
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _combo(W, i, a, cols):
     """``sum_j W[j, i] a[j]`` over ``cols``, summed left to right in increasing j."""
     v = W[cols[0], i] * a[cols[0]]
@@ -75,7 +75,7 @@ def _combo(W, i, a, cols):
     return v
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _stage(tt, h, W, dst, a, cols, k, c, tau0, t_f, n, m):
     """Stage ``dst``: y + (sum_j a[j] K_j) h into the stage row, its rhs at ``tt``."""
     for i in range(m):
@@ -83,7 +83,7 @@ def _stage(tt, h, W, dst, a, cols, k, c, tau0, t_f, n, m):
     rhs(tt, W, W_YS, dst, k, c, tau0, t_f, n, m)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _rms(W, v, scale, n, m):
     """scipy ``common.norm(v / scale)`` of workspace rows: RMS norm (n components, the
     first min(m, n) nonzero)."""
@@ -94,19 +94,19 @@ def _rms(W, v, scale, n, m):
     return math.sqrt(s) / n ** 0.5
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def pymin(a, b):
     """Python ``min(a, b)`` (keeps ``a`` unless ``b < a``; nan-safe as Python)."""
     return b if b < a else a
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def pymax(a, b):
     """Python ``max(a, b)``."""
     return b if b > a else a
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def initial_step(k, c, tau0, t_f, horizon, rtol, atol, n, m, W):
     """scipy ``select_initial_step`` for t0 = 0, direction +1, max_step inf.
 
@@ -140,7 +140,7 @@ def initial_step(k, c, tau0, t_f, horizon, rtol, atol, n, m, W):
     return pymin(pymin(pymin(100.0 * h0, h1), interval), math.inf)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def rk_step(t, h, k, c, tau0, t_f, n, m, W):
     """scipy ``rk_step``: stages into W[0:13], y_new into W[W_YN] (f_new = W[NS])."""
     for i in range(m):
@@ -161,7 +161,7 @@ def rk_step(t, h, k, c, tau0, t_f, n, m, W):
     rhs(t + h, W, W_YN, NS, k, c, tau0, t_f, n, m)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def error_norm(h, rtol, atol, n, m, W):
     """DOP853 ``_estimate_error_norm`` with scipy's scale atol + max(|y|, |y_new|) rtol."""
     s5 = 0.0
@@ -182,7 +182,7 @@ def error_norm(h, rtol, atol, n, m, W):
     return abs(h) * n5 / math.sqrt(denom * n)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _npmax(a, b):
     """``np.maximum`` on floats (nan propagates)."""
     if a != a or b != b:
@@ -190,7 +190,7 @@ def _npmax(a, b):
     return a if a >= b else b
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def dense_prepare(t_old, h, k, c, tau0, t_f, n, m, W):
     """DOP853 ``_dense_output_impl``: extra stages W[13:16] and F into W[W_DF:W_DF+7].
 
@@ -211,7 +211,7 @@ def dense_prepare(t_old, h, k, c, tau0, t_f, n, m, W):
         W[W_DF + 6, i] = h * _combo(W, i, _D3, _ND3)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def dense(W, i, x):
     """Component i of ``Dop853DenseOutput`` at x = (t - t_old) / h."""
     v = 0.0

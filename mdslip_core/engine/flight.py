@@ -28,8 +28,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from .jit import kernel
 from .terrain import FLAT, height
 
 STANCE_HORIZON = 20.0  #: as ``hopper.STANCE_HORIZON``
@@ -53,7 +53,7 @@ FIELDS = ("z", "ydot", "y", "t_stance", "t_flight_down", "t_flight_up", "rdot_td
 
 
 # --------------------------------------------------------------------------- brentq
-@njit(cache=True, error_model="numpy")
+@kernel
 def brent_start(xa, xb, fa, fb, signbit):
     """brentq's entry checks: (done, root, state).  ``done`` with ``root`` a bracket end
     where f is 0, or nan where f has no sign change (scipy raises); otherwise ``state``
@@ -69,14 +69,14 @@ def brent_start(xa, xb, fa, fb, signbit):
     return False, math.nan, state
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _same_sign(a, b, signbit):
     if signbit:
         return np.signbit(a) == np.signbit(b)
     return (a < 0.0) == (b < 0.0)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def brent_iter(state, xtol, rtol, signbit):
     """One iteration of brentq.c, step for step, on ``state`` = (xpre, xcur, xblk, fpre,
     fcur, fblk, spre, scur) with ``fcur`` the value at ``xcur``.
@@ -125,14 +125,14 @@ def brent_iter(state, xtol, rtol, signbit):
     return False, (xpre, xcur, xblk, fpre, fcur, fblk, spre, scur)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def brent_set(state, fcur):
     """``state`` with ``fcur`` (the function at ``state[1]``) set."""
     return (state[0], state[1], state[2], state[3], fcur, state[5], state[6], state[7])
 
 
 # --------------------------------------------------------------------------- descent
-@njit(cache=True, error_model="numpy")
+@kernel
 def linspace_at(j, stop, n):
     """Sample j of np.linspace(0.0, stop, n + 1)."""
     if j == n:
@@ -143,13 +143,13 @@ def linspace_at(j, stop, n):
     return j * step + 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _gap(t, z, yd, y, s, c, kind, tp):
     """Toe height above the ground at flight time t after the apex."""
     return z - 0.5 * t * t - c - height(kind, tp, y + yd * t + s)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _gap_root(lo, hi, z, yd, y, s, c, kind, tp):
     """scipy brentq (xtol = rtol = 1e-15, maxiter 100) of the toe gap on [lo, hi]."""
     done, x, st = brent_start(lo, hi, _gap(lo, z, yd, y, s, c, kind, tp),
@@ -164,7 +164,7 @@ def _gap_root(lo, hi, z, yd, y, s, c, kind, tp):
     return st[1]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def descent(z, yd, y, s, c, kind, tp):
     """(t_touchdown, failure) of flight.apex_to_touchdown (``s, c`` = sin, cos theta_td)."""
     g0 = z - 0.5 * 0.0 * 0.0 - c - height(kind, tp, y + yd * 0.0 + s)
@@ -211,7 +211,7 @@ def descent(z, yd, y, s, c, kind, tp):
     return math.nan, NO_TOUCHDOWN
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def touchdown_into(z, ydot, y, theta_td, kind, tp, row):
     """Clear ``row`` (nan), run the descent and record the touchdown (eqs 7-8).
 
@@ -238,7 +238,7 @@ def touchdown_into(z, ydot, y, theta_td, kind, tp, row):
 
 
 # --------------------------------------------------------------------------- ascent
-@njit(cache=True, error_model="numpy")
+@kernel
 def liftoff_velocity(r, th, rd, thd):
     """(sin th, cos th, y', z') of the liftoff state (``model.polar_to_cartesian``)."""
     sn = math.sin(th)
@@ -246,7 +246,7 @@ def liftoff_velocity(r, th, rd, thd):
     return sn, cs, -rd * sn - r * cs * thd, rd * cs - r * sn * thd
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def ascend(r, th, rd, thd, y_toe, z_toe, row):
     """``hopper._ascend`` from the liftoff state: failure code; next apex into ``row``."""
     sn, cs, yd, zdot = liftoff_velocity(r, th, rd, thd)

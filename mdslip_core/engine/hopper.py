@@ -13,7 +13,7 @@ The stance always integrates the three work integrals with the state, as the sca
 model does (they enter its error norm), so the steps, hence the results, are the scalar
 map's to ~1e-14 whether or not the work terms are asked for.
 
-Kernels (all ``@njit(cache=True, error_model="numpy")``):
+Kernels (all ``@kernel``, :mod:`.jit`):
 
 * :func:`stride_into` one stride into a full record (fields :data:`FIELDS`);
 * :func:`stride_batch` the same for every hopper (``prange``), :func:`stride_serial` its
@@ -43,9 +43,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
 from . import ode_stance as _ode
+from . import slip_stance as _slip
 from .contact import TOE_SLIP, ode_samples, ode_slips, slope_at
 from .flight import (
     BODY_HIT_GROUND,
@@ -77,6 +78,7 @@ from .flight import (
     linspace_at,
     touchdown_into,
 )
+from .jit import kernel
 from .mdslip import mdslip_into
 from .terrain import FLAT, height
 
@@ -88,7 +90,7 @@ __all__ = ["MDSLIP", "ODE", "CYCLE_MAX", "FIELDS", "NFIELD", "stride_into", "str
            "F_TUP"]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _body_hits_ode(k, c, rd_td, theta_td, thd_td, tau0, t_f, t_lo, horizon, y_toe, z_toe,
                    kind, tp, tape):
     """``hopper._body_clearance`` for the integrated stance: the body at ``linspace(0,
@@ -110,7 +112,7 @@ def _body_hits_ode(k, c, rd_td, theta_td, thd_td, tau0, t_f, t_lo, horizon, y_to
     return False
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _ode_into(z, ydot, y, theta_td, alpha, k, c, kind, tp, horizon, mu, row):
     """One SLIP / TD-SLIP stride into ``row``: ``TDSLIP(k, c).apex_map`` (alpha = 0:
     ``SLIP(k, c).apex_map``; ``|alpha / thetadot_td| > TAU0_MAX``: INVALID_CONTROL;
@@ -123,8 +125,8 @@ def _ode_into(z, ydot, y, theta_td, alpha, k, c, kind, tp, horizon, mu, row):
     rough = not (kind == FLAT and tp[3] == 0.0)
     taped = rough or mu >= 0.0
     tape = np.empty((_ode.TAPE_STEPS if taped else 0, _ode.TAPE_ROWS, _ode.NSTATE))
-    _ode.stance_into(k, c, 1.0, theta_td, rd_td, thd_td, alpha, horizon, _ode.RTOL,
-                     _ode.ATOL, _ode.NWORK, _ode.TF_TOL, _ode.MAX_ITER, out, codes, tape)
+    _slip.stance_into(k, c, 1.0, theta_td, rd_td, thd_td, alpha, horizon, _ode.RTOL,
+                      _ode.ATOL, _ode.NWORK, _slip.TF_TOL, _slip.MAX_ITER, out, codes, tape)
     if codes[0] != NONE:
         return codes[0]
     t_lo = out[_ode.O_T]
@@ -151,7 +153,7 @@ def _ode_into(z, ydot, y, theta_td, alpha, k, c, kind, tp, horizon, mu, row):
     return ascend(r, th, rd, thd, y_toe, z_toe, row)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def stride_into(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, mu, work,
                 row):
     """One stride of ``model`` (:data:`MDSLIP`: u0, u1 = C0, C1; :data:`ODE`: u0 = alpha)
@@ -168,7 +170,7 @@ def stride_into(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, mu
     return _ode_into(z, ydot, y, theta_td, u0, k, c, kind, tp, horizon, mu, row)
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@kernel(parallel=True)
 def stride_batch(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, mu, work,
                  out, fail):
     """:func:`stride_into` for every hopper i (prange): ``out[i]`` its record (n, NFIELD),
@@ -178,7 +180,7 @@ def stride_batch(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, m
                               c[i], kind, tp, horizon, mu, work, out[i])
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def stride_serial(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, mu, work,
                   out, fail):
     """:func:`stride_batch` on the calling thread (threads, forked workers)."""
@@ -187,7 +189,7 @@ def stride_serial(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, 
                               c[i], kind, tp, horizon, mu, work, out[i])
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _run_one(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, mu, n_strides,
              shortcut, rec, i, row, hist):
     """Up to n_strides strides with fixed controls; stops at the first failure.
@@ -245,7 +247,7 @@ def _run_one(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, mu, n
     return z, ydot, y, NONE, -1, time, n_strides
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _run_into(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, mu, n_strides,
               shortcut, out, fail, rec, i, row, hist):
     """:func:`_run_one` of hopper i into column i of ``out`` and ``fail``."""
@@ -260,7 +262,7 @@ def _run_into(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, mu, 
     fail[2, i] = r[6]
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@kernel(parallel=True)
 def run_batch(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, mu, n_strides,
               shortcut, out, fail, rec):
     """:func:`_run_one` for every hopper (prange); ``out`` (4, n): z, ydot, y, time of the
@@ -271,7 +273,7 @@ def run_batch(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, mu, 
                   shortcut, out, fail, rec, i, np.empty(NFIELD), np.empty((CYCLE_MAX, 4)))
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def run_serial(model, z, ydot, y, theta_td, u0, u1, k, c, kind, tp, horizon, mu, n_strides,
                shortcut, out, fail, rec):
     """:func:`run_batch` on the calling thread (threads, forked workers)."""

@@ -19,11 +19,11 @@ import math
 import types
 
 import numpy as np
-from numba import njit
 
 from .contact import MU_OFF
 from .flight import F_YD, F_Z, NFIELD, NONE
 from .hopper import stride_into
+from .jit import kernel
 
 FAIL_RESIDUAL = 10.0  #: residual component used when a predicted stride fails
 MAX_ITER = 30  #: Gauss-Newton iterations (a Jacobian refresh counts as one)
@@ -50,7 +50,7 @@ def problem(code, k, c, horizon, apex, target, values, mu=MU_OFF) -> np.ndarray:
                      mu, *values], np.float64)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def stride_error(prob, free, kind, tp, x):
     """e(x) = ((z1 - z_d)/z_d, (ydot1 - ydot_d)/ydot_d) of the stride with ``x`` in the
     value slots ``free``; FAIL_RESIDUAL per component if the stride fails."""
@@ -130,7 +130,7 @@ def _solve(prob, free, kind, tp, x0, lo, hi, max_iter, max_nfev, refresh):
     return x, e
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _broyden(jac, s, de):
     """Broyden's rank-one update of ``jac`` in place for the step ``s`` and the change
     ``de`` of the residual: jac += (de - jac s) s^T / (s^T s)."""
@@ -152,8 +152,8 @@ def _python_error(fun, free, kind, tp, x):
 
 
 _error = stride_error
-_norm = njit(cache=True, error_model="numpy")(_norm)
-gauss_newton = njit(cache=True, error_model="numpy")(_solve)
+_norm = kernel(_norm)
+gauss_newton = kernel(_solve)
 gauss_newton.__doc__ = "Compiled :func:`_solve` on the stride residual (:func:`stride_error`)."
 #: :func:`_solve` as plain Python on ``fun(x)``: ``gauss_newton_py(fun, None, 0, None, x0,
 #: lo, hi, *limits)`` (same code object, only the residual differs)

@@ -35,7 +35,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from .closed_form import (
     fast_state,
@@ -77,6 +76,7 @@ from .flight import (
     linspace_at,
     touchdown_into,
 )
+from .jit import kernel
 from .terrain import FLAT, height
 
 CHUNK = 32  #: liftoff search samples per pass, as ``mdslip._find_liftoff``
@@ -87,7 +87,7 @@ NEWTON_STEP = 1e-8  #: liftoff Newton stops after a relative step below this: th
 
 
 # --------------------------------------------------------------------------- liftoff
-@njit(cache=True, error_model="numpy")
+@kernel
 def _scan_exact(p, t0, h):
     """One chunk of the liftoff search in closed form: (neg, collapse, horizontal)."""
     neg = -1
@@ -105,7 +105,7 @@ def _scan_exact(p, t0, h):
     return neg, collapse, horizontal
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _scan_fast(p, t0, h, rot, mob, carry):
     """The chunk of :func:`_scan_exact` by recurrences (no transcendental per sample).
 
@@ -180,7 +180,7 @@ def _scan_fast(p, t0, h, rot, mob, carry):
     return neg, collapse, horizontal, ok, f_prev, df_prev, f, df, (cw, sw, num, den)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _hermite_guess(lo, hi, f0, f1, d0, d1):
     """Root in [lo, hi] of the cubic Hermite interpolant of (F, F') at the ends."""
     dt = hi - lo
@@ -200,7 +200,7 @@ def _hermite_guess(lo, hi, f0, f1, d0, d1):
     return lo + s * dt
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _newton_root(p, lo, hi, x):
     """Leg-force root in [lo, hi] (F(lo) > 0 >= F(hi)) by safeguarded Newton from x.
 
@@ -228,7 +228,7 @@ def _newton_root(p, lo, hi, x):
     return x
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _liftoff(p, horizon):
     """(failure, t_liftoff) of mdslip._find_liftoff."""
     k, w, ha, hb, q, sq = p[12], p[0], p[7], p[8], p[9], p[10]
@@ -282,7 +282,7 @@ def _liftoff(p, horizon):
     return NO_LIFTOFF, math.nan
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _body_hits(p, t_lo, cmin, y_toe, z_toe, kind, tp):
     """hopper._body_clearance: body on/below the ground at one of the 129 samples.
 
@@ -311,7 +311,7 @@ def _body_hits(p, t_lo, cmin, y_toe, z_toe, kind, tp):
 _GL_X, _GL_W = (tuple(float(v) for v in a) for a in np.polynomial.legendre.leggauss(96))
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _mdslip_work(p, t_lo, c, rd_td, rd_lo, row):
     """``StanceLaw.work``: 96-point Gauss-Legendre of ``mdslip.stance_power`` on [0, t_lo]."""
     a0, a1, b0, C0, C1, k = p[1], p[2], p[3], p[5], p[6], p[12]
@@ -340,7 +340,7 @@ def _mdslip_work(p, t_lo, c, rd_td, rd_lo, row):
 
 
 # --------------------------------------------------------------------------- one stride
-@njit(cache=True, error_model="numpy")
+@kernel
 def mdslip_into(z, ydot, y, theta_td, C0, C1, k, c, kind, tp, horizon, mu, work, row):
     """One MD-SLIP stride from apex (z, ydot, y) into the full record ``row`` (nan where
     a phase was not reached; work terms only with ``work``; ``mu >= 0``: the contact
@@ -371,7 +371,7 @@ def mdslip_into(z, ydot, y, theta_td, C0, C1, k, c, kind, tp, horizon, mu, work,
     return ascend(r, th, rd, thd, y_toe, z_toe, row)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def stride(z, ydot, y, theta_td, C0, C1, k, c, kind, tp, horizon):
     """One MD-SLIP stride from apex (z, ydot, y).
 

@@ -47,7 +47,6 @@ from .inputs import (
 from .ode_stance import (
     ATOL,
     EPS,
-    MAX_ITER,
     NCODE,
     NOUT,
     NSTATE,
@@ -66,10 +65,8 @@ from .ode_stance import (
     O_UNLOAD,
     RTOL,
     STANCE_HORIZON,
-    TF_TOL,
-    stance_batch,
-    stance_serial,
 )
+from .slip_stance import MAX_ITER, TF_TOL, stance_batch, stance_serial
 
 __all__ = ["stance", "batch_stance", "StanceResult", "StanceBatch", "STANCE_HORIZON",
            "RTOL", "ATOL", "TF_TOL", "MAX_ITER"]

@@ -30,13 +30,13 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from .jit import kernel
 
 NSTATE, NWORK = 4, 7  #: components without / with the work integrals
 NMAX = NWORK + NSTATE  #: most components integrated (work integrals and sensitivity)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@kernel(inline="always")
 def rhs(t, W, src, dst, k, c, tau0, t_f, n, m):
     """``slip.integrate_stance.rhs`` (gravity 1) of state row ``src`` into row ``dst``.
 
@@ -72,7 +72,7 @@ def rhs(t, W, src, dst, k, c, tau0, t_f, n, m):
         _variational(t, W, src, dst, k, c, tau0, t_f, n, tau, sn, cs)
 
 
-@njit(cache=True, error_model="numpy", inline="never")
+@kernel(inline="never")
 def _variational(t, W, src, dst, k, c, tau0, t_f, n, tau, sn, cs):
     """ds/dt = J s + df/dt_f (module doc) of the sensitivity at columns n..n+3; ``tau``,
     ``sn``, ``cs``: the torque, sin th and cos th of the state.  Not inlined (only the

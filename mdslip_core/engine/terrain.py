@@ -34,7 +34,8 @@ import math
 import numbers
 
 import numpy as np
-from numba import njit
+
+from .jit import kernel
 
 FLAT, MULTISINE, MOUNDS, PL_PERIODIC, PL_HOLD, RANDOM = 0, 1, 2, 3, 4, 5
 KIND_NAMES = {FLAT: "flat", MULTISINE: "multi-sine", MOUNDS: "mounds",
@@ -66,7 +67,7 @@ def encode(terrain) -> tuple[int, np.ndarray]:
 
 
 # --------------------------------------------------------------------------- kernels
-@njit(cache=True, error_model="numpy")
+@kernel
 def _pymod(a, b):
     """numpy's float remainder ``np.mod(a, b)`` (npy_divmod: fmod, then Python's sign rule)."""
     mod = np.fmod(a, b)  # exact, so any correct fmod gives these bits
@@ -80,7 +81,7 @@ def _pymod(a, b):
     return mod
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _interp(x, p, o, n):
     """``np.interp(x, xp, fp)`` with ``xp = p[o:o+n]``, ``fp = p[o+n:o+2n]`` (numpy's rules)."""
     if x != x:
@@ -112,7 +113,7 @@ def _interp(x, p, o, n):
     return res
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _base_height(kind, p, o, y):
     if kind == FLAT:
         return p[o]
@@ -164,7 +165,7 @@ def _base_height(kind, p, o, y):
     return math.nan
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def height(kind, params, y):
     """Ground height at ``y`` of the encoded terrain; bit-identical to ``terrain.height(y)``."""
     ns = int(params[3])
@@ -174,7 +175,7 @@ def height(kind, params, y):
     return z
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def heights(kind, params, ys):
     """:func:`height` on a 1-D array."""
     out = np.empty(ys.size)

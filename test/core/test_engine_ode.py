@@ -436,7 +436,7 @@ def test_batch_validation_names_index_shapes_and_threads():
 # --------------------------------------------------------------------------- Newton on t_f
 def _lo(td, k, c, tau0, t_f, rtol=1e-12, atol=1e-13, sens=True):
     """Liftoff (t_lo, state (4,), sensitivity s(t_lo) (4,), dT/dt_f) of ``integrate``."""
-    from mdslip_core.engine import ode_stance as o
+    from mdslip_core.engine import slip_stance as o
     from mdslip_core.engine.dop853 import W_ROWS
 
     W, res = np.empty((W_ROWS, o.NMAX)), np.full(o.NMAX, np.nan)
@@ -491,11 +491,12 @@ def _run(td, k, c, tau0, t_f, n, m, ts=None, tape_steps=0):
     """``integrate`` from ``td``: (failure, t, steps, event state (m,), samples, tape)."""
     from mdslip_core.engine import ode_stance as o
     from mdslip_core.engine.dop853 import W_ROWS
+    from mdslip_core.engine.stance_rhs import NMAX
 
     ts = np.empty(0) if ts is None else ts
     xs = np.full((ts.size, 4), np.nan)
     tape = np.empty((tape_steps, o.TAPE_ROWS, o.NSTATE))
-    W, res = np.empty((W_ROWS, o.NMAX)), np.full(o.NMAX, np.nan)
+    W, res = np.empty((W_ROWS, NMAX)), np.full(NMAX, np.nan)
     f, t, st = o.integrate(k, c, *td, tau0, t_f, 20.0, 1e-12, 1e-13, n, m, W, res, ts, xs,
                            tape)
     return f, t, st, res[:m].copy(), xs, tape

@@ -153,3 +153,19 @@ def test_bad_command_raises_naming_the_field():
     plant = Plant(K, C)
     with pytest.raises(ValueError, match="cmd.tau"):
         plant.advance(0.1, Command(0.0, math.nan, 0.2))
+
+
+def test_compiled_and_python_rk4_steps_agree_bit_for_bit():
+    """The stance sub-steps run compiled (``_rk4``), the event refinement in Python
+    (``rk4_step``): one written-out step, so both give the same bits."""
+    import numpy as np
+
+    from mdslip_core.plant import _rk4, rk4_step
+
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        x = (rng.uniform(0.6, 1.0), rng.uniform(-1.0, 1.0), rng.uniform(-3, 3),
+             rng.uniform(-5, 5))
+        h, k, c, dr, tau = (rng.uniform(1e-5, 1e-2), rng.uniform(10, 100), rng.uniform(0, 2),
+                            rng.uniform(-0.1, 0.1), rng.uniform(-1, 1))
+        assert _rk4(*x, h, k, c, dr, tau) == rk4_step(x, h, k, c, dr, tau)
