@@ -216,16 +216,6 @@ def leg_state_msg(x: PolarState, force: float, tau: float, ns: int, p: RobotPara
     return msg
 
 
-def leg_state_from_msg(msg: JointState, p: RobotParams, names=topics.STATE_JOINTS) -> PolarState:
-    """Dimensionless leg state of a LEG_STATE / TOUCHDOWN / LIFTOFF message."""
-    r, th = _by_name(msg, names, "position", "leg state")
-    rd, thd = _by_name(msg, names, "velocity", "leg state")
-    if r <= 0.0:
-        raise ValueError(f"leg state: leg length must be in (0, inf) m, got {r!r}")
-    return PolarState(core(r, "length", p), th, core(rd, "velocity", p),
-                      core(thd, "angular_velocity", p))
-
-
 # commands --------------------------------------------------------------------------------
 def command_values(cmd: Command, p: RobotParams):
     """SI (position, effort) pairs of a command (see :func:`command_msg`)."""

@@ -17,6 +17,7 @@ All arrays broadcast; every output has the broadcast shape.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -122,9 +123,9 @@ def batch_apex_map(model: HopperModel, z, ydot, theta_td, terrain: Terrain = FLA
     in (-pi/2, pi/2), controls in ``model.control_bounds``), at most 2^26 hoppers.  A
     hopper is ``ok`` only if every number of its stride is finite (else NO_LIFTOFF).
 
-    ``tf_guess`` (TD-SLIP only; validated, nan = no guess) is accepted for
-    compatibility and has no effect: the engine always solves for t_f (Newton) from its
-    own start, so results do not depend on it.  ``threads``: numba threads
+    ``tf_guess`` is deprecated (DeprecationWarning; to be removed): it has no effect,
+    the engine solves for t_f (Newton) from its own start.  It is still validated
+    (TD-SLIP only, in (0, inf) or nan).  ``threads``: numba threads
     for this call (default: numba's setting).  ``mu``: as ``model.apex_map`` (None: the
     paper's bilateral contact; else unilateral with friction, ``Failure.TOE_SLIP``).
     """
@@ -199,7 +200,7 @@ def _scalar_fallback(model, a, terrain, work, mu=None):
 
 
 def _tf_guess(model, tf_guess, shape):
-    """Validate the TD-SLIP t_f guesses (see batch_apex_map)."""
+    """Validate the deprecated TD-SLIP t_f guesses, and warn (see batch_apex_map)."""
     if tf_guess is None:
         return None
     if not isinstance(model, TDSLIP):
@@ -210,4 +211,6 @@ def _tf_guess(model, tf_guess, shape):
         raise ValueError(f"tf_guess{np.shape(tf_guess)} does not broadcast to {shape}") from None
     if np.any(g <= 0.0) or np.any(np.isinf(g)):
         raise ValueError("tf_guess must be in (0, inf) or nan (no guess)")
+    warnings.warn("batch_apex_map(tf_guess=...) is deprecated and has no effect (the engine "
+                  "solves t_f by Newton from its own start)", DeprecationWarning, stacklevel=3)
     return g

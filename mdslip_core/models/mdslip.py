@@ -266,8 +266,8 @@ class MDSLIP(HopperModel):
 
         The scan (``n_scan`` grid points from ``max(1e-4, acos z + 1e-9)`` to pi/2 - 1e-4,
         the first sign change refined by brentq, xtol = rtol = 1e-15) runs compiled
-        (``engine.closed_form.symmetric_theta_td``); :meth:`_theta_at_bottom` is its Python
-        reference.
+        (``engine.closed_form.symmetric_theta_td``); ``test_symmetric_gait.py`` checks
+        that the apex map returns the apex at the angle found.
         """
         n_scan = int(n_scan)
         if n_scan < 2:
@@ -275,13 +275,6 @@ class MDSLIP(HopperModel):
         from mdslip_core.engine.closed_form import symmetric_theta_td
 
         return float(symmetric_theta_td(float(apex.z), float(apex.ydot), float(self.k), n_scan))
-
-    def _theta_at_bottom(self, apex: Apex, theta_td: float) -> float:
-        td = touchdown_state(apex, theta_td)
-        if td is None:
-            return float("nan")
-        a0, a1, b0, b1 = coefficients(td.rdot, td.theta, td.thetadot, self.k)
-        return float(state(self.bottom_time(td), td.theta, (a0, a1, b0, b1), self.k)[1])
 
 
 def touchdown_state(apex: Apex, theta_td: float) -> PolarState | None:

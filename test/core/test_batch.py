@@ -174,21 +174,18 @@ def test_unknown_control_and_model_raise():
         batch_apex_map(ActiveSLIP(36.0, 0.96), [1.2], [1.0], [0.4])
 
 
-def test_tdslip_tf_guess_converges_to_the_scalar_gait():
-    """A warm start of the t_f secant (campaign use) reaches the scalar map's t_f."""
+def test_tdslip_tf_guess_is_deprecated_and_has_no_effect():
+    """The engine solves t_f by Newton from its own start (no warm start): a guess, even
+    a poor one, leaves every bit unchanged; it is still validated, and it warns."""
     model = TDSLIP(36.0, 0.96)
     s = sample(model, 20, seed=6, wide=False)
-    refs = [model.apex_map_reference(Apex(s["z"][i], s["ydot"][i]), theta_td=s["theta_td"][i],
-                                     alpha=s["alpha"][i]) for i in range(20)]
-    ok = np.array([r.ok for r in refs])
-    assert ok.sum() >= 10
-    guess = np.array([r.t_stance * 1.002 if r.ok else np.nan for r in refs])
-    b = batch_apex_map(model, s["z"], s["ydot"], s["theta_td"], alpha=s["alpha"],
-                       tf_guess=guess)
-    assert np.all(b.failure[ok] == 0)
-    np.testing.assert_allclose(b.z[ok], [r.apex.z for r in np.array(refs)[ok]], atol=1e-8)
-    np.testing.assert_allclose(b.t_stance[ok], [r.t_stance for r in np.array(refs)[ok]],
-                               atol=1e-8)
+    plain = batch_apex_map(model, s["z"], s["ydot"], s["theta_td"], alpha=s["alpha"])
+    assert plain.ok.sum() >= 10
+    with pytest.warns(DeprecationWarning, match="tf_guess"):
+        guessed = batch_apex_map(model, s["z"], s["ydot"], s["theta_td"], alpha=s["alpha"],
+                                 tf_guess=np.where(plain.ok, 3.0 * plain.t_stance, np.nan))
+    for f in ("z", "ydot", "y", "failure", "t_stance"):
+        np.testing.assert_array_equal(getattr(guessed, f), getattr(plain, f))
     with pytest.raises(ValueError, match="TD-SLIP only"):
         batch_apex_map(MDSLIP(36.0, 0.96), [1.2], [1.0], [0.4], tf_guess=[0.5])
     with pytest.raises(ValueError, match="tf_guess must be in"):
