@@ -14,6 +14,8 @@ from mdslip_core.campaigns.closed_loop import PLAN_TOL
 from mdslip_core.campaigns.family import PAPER_456
 from mdslip_core.campaigns.tasks import DEADBEAT_TERRAINS, MODELS, NO_FIXED_POINT, TERRAINS
 from mdslip_core.cli.figures import doa_figure, fig13, fig14
+from mdslip_core.cli.report_family import family_section
+from mdslip_core.cli.report_text import QUICK_NOTE, SETUP, deviations
 from mdslip_core.state import Failure
 
 #: Tables 4-6 of the paper [%]: {table: {model: (terrain 1, ..., terrain 7)}}
@@ -263,39 +265,7 @@ def _header(out: Path, ol, db) -> list[str]:
                                             "from disk, not timed here)" if loaded else "")
             lines.append(f"| {name} | {x['grid'][0]} x {x['grid'][1]} | {strides(x)} | "
                          f"{wall} | {r['workers']} |")
-    lines += ["", "Wall times are measured on the development machine (2 cores, shared with "
-              "other jobs while it ran), including the fixed-point stage.", "",
-              "## How the runs are set up", "",
-              "* Models: SLIP with c = 0 (the paper needs energy conservation for its fixed "
-              "points), TD-SLIP and MD-SLIP with k = 36, c = 0.96.",
-              "* IC grid: z_a linearly spaced in [1.01, 2], ydot_a in [0.032, 3.2]. Each IC is "
-              "made a flat-ground fixed point of each model: SLIP theta_td; TD-SLIP "
-              "(theta_td, alpha); MD-SLIP the eq 43 gait, i.e. the member of the fixed-point "
-              "family theta_td = theta_sym + delta, (C0, C1) solved, with the smallest max|lambda| "
-              "(delta on a 24-point grid over [0, 0.35] rad, then a bounded scalar search to "
-              "1e-7 rad; the symmetric gait itself where no member beats it). The gaits are "
-              "the analysis layer's (`analysis.stability.stability_at`, "
-              "`analysis.optimize.optimise_gait`), solved IC by IC. ICs for which no fixed "
-              "point is found count as failures (code NO_FIXED_POINT) in Tables 4-6.",
-              "* Schedule (Sect. 5.1): the strides on terrain n start at y = 0; survivors then "
-              "hop on flat ground at height 0 (terrain 1); Table 6 accepts an IC when "
-              "||w_f - w_i|| < 1e-4 with w = (z_a, ydot_a) at the end.",
-              "* Table 7 (Sect. 5.2): every IC is both the start and the desired apex (w_d = "
-              "w_0: the controller should hold the gait the IC defines against the terrain). "
-              "Each run has its own `DeadbeatPlanner` (`mdslip_core.analysis.deadbeat`, the "
-              "planner the ROS planner node runs), warm-started from its previous plan: a "
-              "numeric inverse of the apex map (compiled damped Gauss-Newton, forward-"
-              "difference Jacobian, step halving) on the relative errors of eqs 44-45. "
-              "Unknowns: SLIP theta_td (least squares, 1 unknown for 2 targets), TD-SLIP "
-              "(theta_td, alpha), MD-SLIP (C0, C1) with theta_td the symmetric-gait angle "
-              "over the ground where the toe lands (eqs 34-36; the spare degree of freedom, "
-              "rule 'symmetric'; all three unknowns where that rule has no exact plan). The "
-              "blind planner predicts from (z_a, ydot_a) on flat ground at height 0 as the "
-              "paper; the terrain-aware one predicts on the true terrain at the true "
-              "position. P_z, P_ydot, P_a are eqs 44-46 over apexes 1..n of a run; mean ± std "
-              "are over the runs that complete all n strides with every plan converged "
-              "(|e| <= 1e-6); failed runs and runs with an unconverged plan are counted "
-              "separately.", ""]
+    lines += SETUP
     return lines
 
 
@@ -421,142 +391,7 @@ def _stride_count_note(ol) -> str:
 
 
 def _deviations(ol, db) -> list[str]:
-    lines = ["## Deviations from the paper and why", "",
-             "* **Terrain shapes.** Table 3 fixes only the mean, variance and average power of "
-             "terrains 2-7; the profiles are ours (see docs/terrains.md). Failure rates depend "
-             "on slopes and step heights that Table 3 does not fix, so the numbers per terrain "
-             "can differ a lot while the ordering of the models is the robust result.",
-             "* **Which fixed point.** SLIP and TD-SLIP can have several fixed points per apex; "
-             "we take the one our solve reaches (SLIP: bracketed root from the symmetric "
-             "MD-SLIP angle; TD-SLIP: Gauss-Newton from that angle, restarted from an angle "
-             "scan where it misses; the paper does not say which it used). For MD-SLIP we "
-             "minimise max|lambda| along the family (eq 43); the paper's optimiser, bounds "
-             "and tolerances are not given.",
-             "* **ICs without a fixed point** count as failures in every table; if the paper "
-             "dropped them instead, its percentages have a different denominator.",
-             "* **Apex height on terrain.** Apex heights are absolute (world frame); the "
-             "phase-2 flat ground is at height 0. The paper does not state its convention for "
-             "terrains with a non-zero mean (4-7).",
-             "* **Table 7 target.** The paper does not state the desired apex of its 10,000 "
-             "runs; we use each IC itself (see above). The stride count per run is ours too. "
-             "Our IC box includes very slow targets (ydot_d down to 0.032), where eq 45 divides "
-             "by a small speed. Runs in which a plan did not reach its own prediction's "
-             "target (most are TD-SLIP runs toward slow targets, where a damped leg with a "
-             "hip torque ramp cannot return the energy a rough stride took) are flagged and "
-             "counted apart, not averaged in. If the paper used one moderate target for all "
-             "runs, its errors would be smaller and more uniform.",
-             "* **Planner.** Our inverse solves its own prediction to |e| < 1e-12 where the "
-             "target is reachable (TD-SLIP, MD-SLIP; SLIP's single unknown gives a least-squares "
-             "plan), so the blind planner's error comes from the unseen terrain, and the "
-             "terrain-aware MD-SLIP planner (closed-form stance) tracks to about 1e-11 % where "
-             "its plans converge. The paper's solver and its tolerances are not given.",
-             "* **Roundoff and stride count.** On terrain 1 each IC starts exactly on its "
-             "fixed point, so only rounding perturbs it: an unstable gait with |lambda| = 1.05 "
-             "needs about 700 strides to grow a 1e-16 error to 1e-4, and neutral SLIP gaits "
-             "drift along their energy level. " + _stride_count_note(ol) + " The exact "
-             "numbers also depend on the integrator's rounding.",
-             "* **TD-SLIP in Table 6.** The paper's TD-SLIP returns to its IC in 15-18 % of "
-             "the ICs on every terrain, flat ground included, although on flat ground 64.7 % "
-             "of its runs survive all 2000 strides (Table 4: 35.29 % fail). On flat ground "
-             "an IC that is an exact fixed point either stays there or diverges, so "
-             "survivors that do not return mean the paper's TD-SLIP ICs were not exact fixed "
-             "points of the map it simulated. The paper's own SLIP (22.3 % survive, 22.08 % "
-             "return) and MD-SLIP (97.3 %, 95.2 %) show no such gap. Measured here "
-             "(`benchmarks/td_slip_gap.py perturb 20 2000`, 20 x 20 ICs, 2000 flat strides): "
-             "our exact TD-SLIP gaits survive in 78.5 % and return in 60.2 %. With theta_td "
-             "perturbed by a relative 1e-6, 1e-5 or 1e-4 they still survive in 80 %, but "
-             "return in 53.8 %, 14.5 % and 1.0 % (alpha: 56.0 %, 45.5 %, 6.0 %). A TD-SLIP "
-             "gait solved only to about 1e-5 in theta_td, as an approximate stance map or a "
-             "loose solver tolerance would give, therefore reproduces the paper's uniform "
-             "15-18 %. The same perturbation leaves MD-SLIP at 98.5 % (it drops only at "
-             "1e-4: 17 %), and SLIP goes from 22.8 % to 11.5 %. The ramp end t_f does not "
-             "explain the gap: the stable share of TD-SLIP gaits on an 8 x 8 grid is 35 of "
-             "64 with the self-consistent t_f = T_lo, 37 with t_f the passive stance's "
-             "liftoff time and 26 with t_f = pi/omega (`benchmarks/td_slip_gap.py variants "
-             "8`). Nor does the choice of root (issue 8).",
-             ""]
+    lines = deviations(_stride_count_note(ol))
     if ol and ol["settings"].get("quick") or db and db["settings"].get("quick"):
-        lines += ["* **Quick mode.** Fewer ICs and strides than the paper: percentages move by "
-                  "several points between grid sizes (the paper reports the same for 100 vs "
-                  "1000 strides).", ""]
+        lines += QUICK_NOTE
     return lines
-
-
-# -- issue 9: the terrain family ------------------------------------------------------
-def family_section(ol: dict, db: dict | None = None, figure: str | None = None,
-                   authored: list[str] = ()) -> list[str]:
-    """Tables 4-6 (and 7) over the terrain family: paper | ours on the fixed terrain |
-    family median [10 %, 90 %] | paper inside the band; claim shares per terrain.
-    ``authored`` lines (the reading of the numbers) follow the run-size note."""
-    s = ol["settings"]
-    size = (f"{s['grid'][0]} x {s['grid'][1]} ICs, {s['strides']} terrain + "
-            f"{s['flat_strides']} flat strides, K = {ol['K']} realizations (seed {ol['seed']}) "
-            f"of each terrain 2-7 plus the fixed terrains, {ol['workers']} workers, "
-            f"{ol['seconds'] / 60:.1f} min wall time")
-    lines = [f"> **REDUCED RUN** ({size}), not the paper's 100 x 100 ICs and 1000 + 1000 "
-             "strides. The longest distance covered on a terrain was "
-             f"{ol.get('longest_run_r0', float('nan')):.0f} r0, so the non-periodic "
-             "realizations (period 16384 r0) never repeat within a run.", "", *authored]
-    n_in, n_all = 0, 0
-    for key, title in (("4", "failures on the terrain"), ("5", "failures, terrain + flat"),
-                       ("6", "accepted as fixed-point gaits")):
-        lines += [f"**Table {key}** ({title}) [%]: paper | ours, fixed terrain | family "
-                  "median [10 %, 90 %]", "",
-                  "| model | " + " | ".join(f"T{t}" for t in range(2, 8)) + " |",
-                  "|---|" + "---|" * 6]
-        for name, row in ol["entries"][key].items():
-            cells = []
-            for t in range(2, 8):
-                e = row.get(str(t), row.get(t))
-                n_all += 1
-                n_in += bool(e["inside"])
-                mark = "**in**" if e["inside"] else "out"
-                cells.append(f"{e['paper']:.1f} / {e['fixed']:.1f} / {e['median']:.1f} "
-                             f"[{e['p10']:.1f}, {e['p90']:.1f}] {mark}")
-            lines.append(f"| {name} | " + " | ".join(cells) + " |")
-        lines.append("")
-    lines += [f"Paper values inside the family's 10-90 % band: **{n_in} of {n_all}** "
-              "entries of Tables 4-6.", ""]
-    lines += _claim_lines(ol["claims"], {"ordering": "MD-SLIP < TD-SLIP < SLIP in Table 4 "
-                                         "failures", "returns_most": "MD-SLIP returns most "
-                                         "(Table 6)"})
-    if db:
-        lines += [f"**Table 7** (mean P_a [%] of clean runs, {db['planner']} planner, "
-                  f"{db['settings']['grid'][0]} x {db['settings']['grid'][1]} ICs, "
-                  f"{db['settings']['deadbeat_strides']} strides, K = {db['K']}): paper | "
-                  "fixed | family median [10 %, 90 %]", "",
-                  "| model | " + " | ".join(f"T{t}" for t in range(2, 8)) + " |",
-                  "|---|" + "---|" * 6]
-        for name, row in db["entries"].items():
-            cells = []
-            for t in range(2, 8):
-                a = row.get(str(t), row.get(t))["P_a"]
-                cells.append(f"{a['paper']:.3g} / {a['fixed']:.3g} / {a['median']:.3g} "
-                             f"[{a['p10']:.3g}, {a['p90']:.3g}] "
-                             f"{'**in**' if a['inside'] else 'out'}")
-            lines.append(f"| {name} | " + " | ".join(cells) + " |")
-        lines.append("")
-        labels = {"tracks_best": "MD-SLIP tracks best (lowest mean P_a, Table 7)",
-                  "tracks_best_median": "MD-SLIP tracks best (lowest median P_a)"}
-        lines += _claim_lines(db["claims"], {k: v for k, v in labels.items()
-                                             if k in db["claims"]})
-    if figure:
-        lines += [f"![failure rate against the terrain's shape]({figure})", ""]
-    return lines
-
-
-def _claim_lines(claims, labels) -> list[str]:
-    lines = ["| claim | share of (terrain, realization) cases | per terrain 2-7 (holds / K; "
-             "fixed terrain) |", "|---|---:|---|"]
-    for key, label in labels.items():
-        c = claims[key]
-        per = []
-        for t in range(2, 8):
-            row = c["terrains"].get(str(t), c["terrains"].get(t))
-            if row is None:
-                continue
-            per.append(f"T{t} {sum(row['per_realization'])}/{len(row['per_realization'])}"
-                       f" ({'yes' if row['fixed'] else 'no'})")
-        lines.append(f"| {label} | {100 * c['share']:.0f} % ({c['holds']}/{c['cases']}) | "
-                     + ", ".join(per) + " |")
-    return lines + [""]
