@@ -12,11 +12,8 @@ from functools import cached_property
 
 import numpy as np
 
+from mdslip_core.limits import SI_RANGES  # valid SI ranges (issue 12)
 from mdslip_core.validate import check_finite
-
-# Valid SI ranges (issue 12): every derived scale stays a finite positive float.
-SI_RANGES = {"mass": (1e-3, 1e4), "rest_length": (1e-3, 1e2), "stiffness": (1e-3, 1e9),
-             "damping": (0.0, 1e7), "gravity": (1e-2, 1e3)}  #: kg, m, N/m, N s/m, m/s^2
 
 
 def _positive(name: str, value: float, allow_zero: bool = False) -> float:

@@ -22,6 +22,7 @@ from rcl_interfaces.msg import (
 )
 from rclpy.parameter import Parameter
 
+from mdslip_core.limits import SI_RANGES
 from mdslip_core.units import RobotParams
 
 
@@ -61,15 +62,15 @@ class Spec:
 #: physical robot (SI); read-only because the core models are built from them
 _DEFAULT = RobotParams()
 ROBOT = (
-    Spec("mass", _DEFAULT.mass, "body mass m [kg]", 1e-3, 1e4, read_only=True),
-    Spec("rest_length", _DEFAULT.rest_length, "leg rest length r0 [m]", 1e-3, 100.0,
-         read_only=True),
+    Spec("mass", _DEFAULT.mass, "body mass m [kg]", *SI_RANGES["mass"], read_only=True),
+    Spec("rest_length", _DEFAULT.rest_length, "leg rest length r0 [m]",
+         *SI_RANGES["rest_length"], read_only=True),
     Spec("stiffness", _DEFAULT.stiffness, "leg spring stiffness k_bar [N/m] (default: k = 36)",
-         1e-3, 1e9, read_only=True),
+         *SI_RANGES["stiffness"], read_only=True),
     Spec("damping", _DEFAULT.damping, "leg damping c_bar [N s/m] (default: c = 0.96)",
-         0.0, 1e7, read_only=True),
-    Spec("gravity", _DEFAULT.gravity, "gravitational acceleration g [m/s^2]", 1e-3, 100.0,
-         read_only=True),
+         *SI_RANGES["damping"], read_only=True),
+    Spec("gravity", _DEFAULT.gravity, "gravitational acceleration g [m/s^2]",
+         *SI_RANGES["gravity"], read_only=True),
 )
 MODEL = Spec("model", "MDSLIP", "hopper model", choices=("MDSLIP", "TDSLIP", "SLIP"),
              read_only=True)

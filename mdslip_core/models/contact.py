@@ -43,9 +43,9 @@ import math
 
 import numpy as np
 
+from mdslip_core.limits import MU_RANGE  # friction coefficient mu accepted
 from mdslip_core.validate import check_finite
 
-MU_RANGE = (0.0, 1e3)  #: friction coefficient mu accepted (None: the paper's bilateral contact)
 CONTACT_SAMPLES = 65   #: stance samples of the cone check
 EDGE = 1e-7            #: first / last sample at t_lo EDGE, t_lo (1 - EDGE)
 SLOPE_STEP = 1e-6      #: half-width [r0] of the slope's central difference

@@ -13,10 +13,10 @@ from typing import NamedTuple
 import numpy as np
 from scipy.optimize import brentq
 
+from mdslip_core.limits import FLIGHT_HORIZON  # noqa: F401  (longest descent searched)
 from mdslip_core.state import Apex, Failure
 from mdslip_core.terrain import Flat, Terrain
 
-FLIGHT_HORIZON = 50.0  #: longest descent searched on unbounded terrain [sqrt(r0/g)]
 MAX_SAMPLES = 2**25  #: most grid points of one touchdown scan (ValueError beyond)
 CHUNK = 2**16  #: grid points evaluated at once
 

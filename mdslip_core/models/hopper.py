@@ -21,26 +21,25 @@ from typing import Callable
 
 import numpy as np
 
+# Horizons and the valid input ranges of every public entry (issue 12): mdslip_core.limits
+from mdslip_core.limits import (  # noqa: F401  (importable from here)
+    APEX_Y_RANGE,
+    APEX_YDOT_RANGE,
+    APEX_Z_RANGE,
+    C_RANGE,
+    K_RANGE,
+    LAW_T_RANGE,
+    STANCE_HORIZON,
+    TAU0_MAX,
+    TD_R_RANGE,
+    TD_RATE_RANGE,
+    THETA_RANGE,
+)
 from mdslip_core.models.contact import check_mu, ground_slope, slips
 from mdslip_core.models.flight import apex_to_touchdown, liftoff_to_apex
 from mdslip_core.state import Apex, Failure, PolarState, StrideResult, polar_to_cartesian
 from mdslip_core.terrain import FLAT, Flat, Terrain
 from mdslip_core.validate import all_finite, check_finite, quiet
-
-STANCE_HORIZON = 20.0  #: longest stance searched [sqrt(r0/g)]
-TAU0_MAX = 1e4  #: largest TD-SLIP torque |tau0| = |alpha / thetadot_td| (INVALID_CONTROL above)
-
-# Valid input ranges of every public entry (issue 12), dimensionless (Table 1).  Wide
-# enough for every paper box and test, tight enough that no float overflows.
-K_RANGE = (1e-3, 1e5)          #: stiffness k
-C_RANGE = (0.0, 1e3)           #: damping c
-APEX_Z_RANGE = (-1e3, 1e3)     #: apex height z (absolute, world frame) [r0]
-APEX_YDOT_RANGE = (0.0, 100.0)  #: apex forward speed [sqrt(g r0)]
-APEX_Y_RANGE = (-1e6, 1e6)     #: apex position y [r0]
-THETA_RANGE = (-math.pi / 2, math.pi / 2)  #: touchdown / leg angle, open interval [rad]
-TD_R_RANGE = (1e-6, 10.0)      #: measured leg length r [r0] (below: 1/r overflows)
-TD_RATE_RANGE = (-1e3, 1e3)    #: measured rdot, thetadot [sqrt(g/r0)]
-LAW_T_RANGE = (0.0, 1e6)       #: stance time t >= 0 of a law's call / predict
 
 
 def check_apex(apex, name: str = "apex", ydot_lo: float = 0.0,

@@ -30,6 +30,7 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
+from mdslip_core.limits import C0_RANGE, C1_RANGE  # MD-SLIP controls
 from mdslip_core.models.hopper import (
     C_RANGE,
     K_RANGE,
@@ -43,9 +44,6 @@ from mdslip_core.models.hopper import (
 from mdslip_core.models.riccati import phi_of_t
 from mdslip_core.state import Apex, Failure, PolarState
 from mdslip_core.validate import check_finite, quiet
-
-C0_RANGE = (-10.0, 10.0)  #: MD-SLIP radial control C0
-C1_RANGE = (-1.5, 1.5)    #: MD-SLIP angular control C1 [rad]
 
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(96)
 

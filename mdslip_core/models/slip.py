@@ -17,6 +17,7 @@ import math
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from mdslip_core.limits import ALPHA_RANGE
 from mdslip_core.models.hopper import (
     STANCE_HORIZON,
     TAU0_MAX,
@@ -116,7 +117,7 @@ class TDSLIP(HopperModel):
     name = "TD-SLIP"
     controls = ("alpha",)
     kernel = "ODE"  #: engine.hopper model code (this class only: models.bridge)
-    control_bounds = {"alpha": (-100.0, 100.0)}
+    control_bounds = {"alpha": ALPHA_RANGE}
     max_iter = 60
 
     def stance(self, td: PolarState, alpha: float = 0.0) -> StanceOutcome:

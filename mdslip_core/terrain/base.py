@@ -13,10 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from mdslip_core.limits import HEIGHT_RANGE, Y_RANGE  # positions, heights [r0]
 from mdslip_core.validate import check_array, check_finite
-
-Y_RANGE = (-1e9, 1e9)        #: positions y [r0] accepted by ``height`` (and CSV samples)
-HEIGHT_RANGE = (-1e3, 1e3)   #: any terrain height, amplitude, offset or base [r0]
 
 
 def positions(y) -> np.ndarray:

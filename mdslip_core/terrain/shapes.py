@@ -8,12 +8,12 @@ import math
 
 import numpy as np
 
+from mdslip_core.limits import LENGTH_RANGE  # periods, widths, wavelengths
 from mdslip_core.terrain.base import HEIGHT_RANGE, Terrain, positions
 from mdslip_core.validate import check_array, check_finite
 
 # Valid parameter ranges of the terrain constructors (issue 12), in r0 (and HEIGHT_RANGE).
 MIN_SPACING = 1e-9           #: smallest knot / sample spacing (finite slopes, resolution)
-LENGTH_RANGE = (1e-6, 1e6)   #: periods, widths, wavelengths
 HARMONIC_MAX = 10_000        #: largest MultiSine harmonic
 MAX_POINTS = 2**24           #: most knots / samples / mounds a terrain holds
 

@@ -59,7 +59,7 @@ ROS = CORE.parent / "mdslip_ros"
 #: object into the engine's ``(kind, params)`` numbers).  The package face
 #: ``mdslip_core`` re-exports models and terrains, so it sits with the analysis.
 LAYERS = (
-    ("mdslip_core.state", "mdslip_core.validate", "mdslip_core.units"),
+    ("mdslip_core.state", "mdslip_core.limits", "mdslip_core.validate", "mdslip_core.units"),
     ("mdslip_core.engine",),
     ("mdslip_core.terrain",),
     ("mdslip_core.models",),

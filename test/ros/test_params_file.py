@@ -6,10 +6,10 @@ import pytest
 rclpy = pytest.importorskip("rclpy")
 pytestmark = pytest.mark.ros
 
-from ros_procs import executable  # noqa: E402
-
 from mdslip_ros import paramfile  # noqa: E402
 from mdslip_ros.paramfile import ParamsFileError, check_file  # noqa: E402
+
+from .ros_procs import executable  # noqa: E402
 
 T = "terrain:\n  ros__parameters:\n"
 #: case -> (file content, line named, words the message must hold)
@@ -90,7 +90,7 @@ def test_good_params_files_pass(tmp_path, content):
 
 
 def test_the_shipped_config_passes():
-    from test_time_and_params import REPO
+    from .test_time_and_params import REPO
     check_file(str(REPO / "config" / "hopper.yaml"))
 
 
@@ -222,7 +222,8 @@ def test_p_after_params_file_wins_over_the_shipped_config(tmp_path):
     from rcl_interfaces.srv import GetParameters
     from rclpy.node import Node
     from rclpy.parameter import parameter_value_to_python
-    from ros_procs import Proc, ros_context, spin_until
+
+    from .ros_procs import Proc, ros_context, spin_until
     config = Path(__file__).resolve().parents[2] / "config" / "hopper.yaml"
     args = [executable("simulator"), "--ros-args", "-p", "command_timeout:=0.2",
             "--params-file", config, "-p", "real_time_factor:=1.0", "-p",
@@ -271,3 +272,21 @@ def test_stack_p_after_params_file_wins(tmp_path):
             st.close()
     finally:
         rclpy.shutdown(context=ctx)
+
+
+def test_robot_parameter_ranges_are_the_ones_robot_params_accepts():
+    """The declared SI ranges of the robot are exactly what ``RobotParams`` accepts: each
+    bound builds, a value just outside is refused by both (they had drifted: gravity was
+    declared [1e-3, 100] while the core accepts [1e-2, 1e3])."""
+    import math
+
+    from mdslip_core.units import RobotParams
+    from mdslip_ros.params import ROBOT
+    specs = {s.name: s for s in ROBOT}
+    assert set(specs) == {"mass", "rest_length", "stiffness", "damping", "gravity"}
+    for name, s in specs.items():
+        for bound in (s.lo, s.hi):
+            assert getattr(RobotParams(**{name: bound}), name) == bound
+        for outside in (math.nextafter(s.lo, -math.inf), math.nextafter(s.hi, math.inf)):
+            with pytest.raises(ValueError, match=name):
+                RobotParams(**{name: outside})
