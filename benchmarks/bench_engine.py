@@ -40,7 +40,6 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, ROOT)
 
 from mdslip_core import MDSLIP, Apex, Flat  # noqa: E402
 from mdslip_core.engine import batch_mdslip, mdslip_stride  # noqa: E402

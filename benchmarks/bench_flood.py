@@ -1,6 +1,6 @@
 """Controller answer latency under a bad-input flood (not a test; figures go to RESULTS.md).
 
-    .venv/bin/python benchmarks/bench_flood.py [--samples 5000] [--rate 1000]
+    ./dev python -m benchmarks.bench_flood [--samples 5000] [--rate 1000]
 
 The ``stance_controller`` executable runs as its own process; this process is the driver:
 it publishes ``hopper/joint_states`` at ``--rate`` Hz (steady timer), in ``flood`` mode every
@@ -15,19 +15,16 @@ import argparse
 import math
 import os
 import platform
-import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test" / "ros"))
-import conftest  # noqa: E402,F401  (ROS env: loopback discovery, private domain, log dir)
-from domains import private_domain  # noqa: E402
-from ros_procs import Proc, executable, ros_context, spin_until  # noqa: E402
-
+import test.ros.ros_env  # noqa: E402,F401  (ROS env: loopback discovery, private domain, log dir)
 from mdslip_core.state import PolarState  # noqa: E402
 from mdslip_core.units import RobotParams  # noqa: E402
 from mdslip_ros import conversions as cv  # noqa: E402
 from mdslip_ros import topics  # noqa: E402
+from test.ros.domains import private_domain  # noqa: E402
+from test.ros.ros_procs import Proc, executable, ros_context, spin_until  # noqa: E402
 
 WARM_UP = 200  #: samples sent before the measured ones
 

@@ -2,8 +2,8 @@
 
 Usage::
 
-    .venv/bin/python benchmarks/bench_models.py            # print the table
-    .venv/bin/python benchmarks/bench_models.py --write    # also update benchmarks/RESULTS.md
+    ./dev python -m benchmarks.bench_models            # print the table
+    ./dev python -m benchmarks.bench_models --write    # also update benchmarks/RESULTS.md
 
 For each model (k = 36; c = 0 for SLIP, c = 0.96 otherwise) one set of random
 apexes and controls (z in [1.01, 2], ydot in [0.032, 3.2], near-gait touchdown
@@ -38,18 +38,16 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
+from benchmarks.baseline import RTOL, baseline_stride
 from mdslip_core import MDSLIP, SLIP, TDSLIP, ActiveSLIP, Apex
 from mdslip_core.batch import batch_apex_map
-from mdslip_core.models.hopper import STANCE_HORIZON
 
 try:
     from tqdm.auto import tqdm
 except ImportError:  # pragma: no cover
     tqdm = None
 
-RTOL = 1e-10  #: the plain baseline's rtol (atol = rtol/100)
 MATCH_RTOLS = (1e-10, 1e-11, 1e-12, 1e-13, 3e-14)  #: rtols tried to match the engine's error
 #: the tight reference of the integrated models: DOP853 at scipy's smallest rtol with
 #: steps capped at 2e-3 (~250 per stance: truncation far below rounding), secant to
@@ -82,124 +80,6 @@ def models() -> dict:
 def row(inp: dict, i: int) -> tuple[Apex, dict]:
     ctrl = {k: float(v[i]) for k, v in inp.items() if k not in ("z", "ydot")}
     return Apex(float(inp["z"][i]), float(inp["ydot"][i])), ctrl
-
-
-# --- (b) the plain solve_ivp baseline ---------------------------------------------------
-def _touchdown(apex: Apex, theta):
-    """Flat-ground descent (eq 28) and the polar touchdown state, or None."""
-    s, c = math.sin(theta), math.cos(theta)
-    if apex.z < c:
-        return None
-    zd = -math.sqrt(2.0 * (apex.z - c))
-    return np.array([1.0, theta, -apex.ydot * s + zd * c, -apex.ydot * c - zd * s])
-
-
-def _apex_from(x, apex: Apex):
-    """Liftoff polar state -> next apex height and speed (toe at the origin height)."""
-    r, th, rd, thd = x
-    yd = -rd * math.sin(th) - r * math.cos(th) * thd
-    zd = rd * math.cos(th) - r * math.sin(th) * thd
-    if yd < 0.0 or zd <= 0.0:
-        return None
-    return r * math.cos(th) + 0.5 * zd * zd, yd
-
-
-def tolerances(rtol: float) -> dict:
-    """The plain baseline's settings at ``rtol``: atol = rtol/100, no step cap, the TD-SLIP
-    secant to min(1e-12, rtol)."""
-    return {"rtol": rtol, "atol": rtol * 1e-2, "max_step": math.inf,
-            "tf_tol": min(1e-12, rtol)}
-
-
-def _solve(rhs, event, x0, tol, t0=0.0, t1=STANCE_HORIZON):
-    """solve_ivp on [t0, t1] to the liftoff event: (t, state) at liftoff, (None, None)
-    if there is none, or (None, state at t1) if ``t1`` is before the horizon."""
-    event.terminal, event.direction = True, -1
-    sol = solve_ivp(rhs, (t0, t1), x0, method="DOP853", rtol=tol["rtol"],
-                    atol=tol["atol"], max_step=tol["max_step"], events=event)
-    if not sol.t_events[0].size:
-        return None, (sol.y[:, -1] if t1 < STANCE_HORIZON and sol.success else None)
-    return float(sol.t_events[0][0]), sol.y_events[0][0]
-
-
-def slip_stance(k, c, x0, tol, tau0=0.0, t_f=math.inf):
-    """Eqs 5-6 with the TD-SLIP torque ramp tau0 (1 - t/t_f), t <= t_f (eq 10).  With
-    ``tol["split"]`` (the reference) the integration stops at the ramp's kink t_f and
-    restarts there."""
-    def rhs(t, x):
-        r, th, rd, thd = x
-        tau = tau0 * (1.0 - t / t_f) if t <= t_f else 0.0
-        return [rd, thd, r * thd * thd + k * (1.0 - r) - math.cos(th) - c * rd,
-                (math.sin(th) - 2.0 * rd * thd) / r + tau / (r * r)]
-
-    def liftoff(t, x):
-        return k * (1.0 - x[0]) - c * x[2]
-
-    if not (tol.get("split") and tau0 != 0.0 and t_f < STANCE_HORIZON):
-        return _solve(rhs, liftoff, x0, tol)
-    t_lo, x = _solve(rhs, liftoff, x0, tol, 0.0, t_f)
-    if t_lo is not None or x is None:
-        return t_lo, x
-    return _solve(rhs, liftoff, x, tol, t_f)
-
-
-def mdslip_stance(model: MDSLIP, x0, C0, C1, tol):
-    """Eqs 11-12 with the stance law (eqs 13, 21) evaluated on the integrated state."""
-    from mdslip_core.state import PolarState
-    law = model.stance_law(PolarState(*x0), C0, C1)
-    k, c = model.k, model.c
-
-    def rhs(t, x):
-        r, th, rd, thd = x
-        dr_act, tau = law(t, x)
-        return [rd, thd, r * thd * thd + k * (1.0 - r + dr_act) - math.cos(th) - c * rd,
-                (math.sin(th) - 2.0 * rd * thd) / r + tau / (r * r)]
-
-    def liftoff(t, x):
-        return k * (1.0 + law(t, x)[0] - x[0]) - c * x[2]
-
-    return _solve(rhs, liftoff, x0, tol)
-
-
-def tdslip_stance(model: TDSLIP, x0, alpha, tol):
-    """Secant on t_f = T_lo(t_f) with a solve_ivp stance per evaluation."""
-    k, c = model.k, model.c
-    t_lo, x = slip_stance(k, c, x0, tol)
-    if alpha == 0.0:
-        return t_lo, x
-    tau0 = alpha / x0[3]
-    xa = t_lo if t_lo is not None else math.pi / model.omega
-    t_a = slip_stance(k, c, x0, tol, tau0, xa)[0]
-    ga = math.nan if t_a is None else t_a - xa
-    xb = xa + ga if math.isfinite(ga) else 0.9 * xa
-    for _ in range(60):
-        t_lo, x = slip_stance(k, c, x0, tol, tau0, xb)
-        if t_lo is None:
-            return None, None
-        gb = t_lo - xb
-        if abs(gb) < tol["tf_tol"]:
-            return t_lo, x
-        xa, ga, xb = xb, gb, xb - gb * (xb - xa) / (gb - ga) if gb != ga else xb + gb
-    return None, None
-
-
-def baseline_stride(name: str, model, apex: Apex, ctrl: dict, rtol: float = RTOL, tol=None):
-    """One stride (z, ydot) of the plain baseline at ``rtol`` (or the settings ``tol``),
-    or None on failure."""
-    td = _touchdown(apex, ctrl["theta_td"])
-    if td is None:
-        return None
-    x0 = td
-    tol = tol or tolerances(rtol)
-    if name == "SLIP":
-        t_lo, x = slip_stance(model.k, model.c, x0, tol)
-    elif name == "TD-SLIP":
-        t_lo, x = tdslip_stance(model, x0, ctrl["alpha"], tol)
-    elif name == "MD-SLIP":
-        t_lo, x = mdslip_stance(model, x0, ctrl["C0"], ctrl["C1"], tol)
-    else:
-        return None
-    return None if x is None else _apex_from(x, apex)
 
 
 # --- timing ----------------------------------------------------------------------------
@@ -430,7 +310,7 @@ ANALYSIS = """### Where the time goes
 
 def _section(text, info, a, rows=()) -> str:
     load = ", ".join(f"{x:.2f}" for x in info["load"])
-    return f"""Measured by `benchmarks/bench_models.py --write` on {info['date']}.
+    return f"""Measured by `python -m benchmarks.bench_models --write` on {info['date']}.
 
 * Machine: `{info['uname']}`
 * CPU: {info['cpu']}, {info['cores']} cores; load average at the start {load} (the

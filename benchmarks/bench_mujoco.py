@@ -1,6 +1,6 @@
 """Lockstep sim-time over wall-time with the MuJoCo driver (not a test; figures go to RESULTS.md).
 
-    ./dev python benchmarks/bench_mujoco.py [--strides 10] [--repeat 3]
+    ./dev python -m benchmarks.bench_mujoco [--strides 10] [--repeat 3]
 
 Modes: ``in_process`` (``Stack(plant="mujoco")`` on one EventsExecutor) and
 ``cross_process`` (terrain, stance_controller, command_guard, apex_planner and mujoco_driver
@@ -20,16 +20,14 @@ import sys
 import tempfile
 import time
 from datetime import datetime, timezone
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 import rclpy  # noqa: E402
-from bench_ros import _factor, cpu_seconds, machine  # noqa: E402  (sets up the ROS env)
-from domains import private_domain  # noqa: E402
-from ros_procs import Probe, logs, processes, ros_context, spin_until, start_node  # noqa: E402
 
+from benchmarks.bench_ros import _factor, cpu_seconds, machine  # noqa: E402  (sets up the ROS env)
 from mdslip_ros import plants  # noqa: E402
 from mdslip_ros.stack import Stack, _per_node  # noqa: E402
+from test.ros.domains import private_domain  # noqa: E402
+from test.ros.ros_procs import Probe, logs, processes, ros_context, spin_until, start_node  # noqa: E402
 
 Z, XDOT = 1.3, 1.5 * math.sqrt(9.81)
 

@@ -1,6 +1,6 @@
 """Samples per wall second of the real-time simulator (not a test; figures go to RESULTS.md).
 
-    .venv/bin/python benchmarks/bench_realtime.py [--seconds 10] [--rate 1000]
+    ./dev python -m benchmarks.bench_realtime [--seconds 10] [--rate 1000]
 
 The whole stack in one process (``mdslip_ros.stack.Stack``) with ``real_time_factor`` 1.0 on
 flat ground: after the first apex, the simulator's ticks over ``--seconds`` of wall time
@@ -12,17 +12,13 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import sys
 import time
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test" / "ros"))
-import conftest  # noqa: E402,F401  (ROS env: loopback discovery, private domain, log dir)
-from domains import private_domain  # noqa: E402
-from ros_procs import ros_context  # noqa: E402
-
+import test.ros.ros_env  # noqa: E402,F401  (ROS env: loopback discovery, private domain, log dir)
 from mdslip_core.units import RobotParams  # noqa: E402
 from mdslip_ros.stack import Stack  # noqa: E402
+from test.ros.domains import private_domain  # noqa: E402
+from test.ros.ros_procs import ros_context  # noqa: E402
 
 
 def params(rate: float) -> dict:

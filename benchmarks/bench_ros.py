@@ -1,6 +1,6 @@
 """Sim-time over wall-time of the ROS stack in lockstep (not a test; figures go to RESULTS.md).
 
-    .venv/bin/python benchmarks/bench_ros.py [--strides 10] [--rate 1000] [--modes ...]
+    ./dev python -m benchmarks.bench_ros [--strides 10] [--rate 1000] [--modes ...]
 
 Modes: ``in_process`` (mdslip_ros.stack.Stack on one EventsExecutor), ``in_process_bag``
 (the same plus the recorder), ``cross_process`` (the four installed executables as
@@ -26,11 +26,13 @@ import tempfile
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test" / "ros"))
-import conftest  # noqa: E402,F401  (ROS env: loopback discovery, private domain, log dir)
 import rclpy  # noqa: E402
-from domains import private_domain  # noqa: E402
-from ros_procs import (  # noqa: E402
+
+import test.ros.ros_env  # noqa: E402,F401  (ROS env: loopback discovery, private domain, log dir)
+from mdslip_ros import conversions as cv  # noqa: E402
+from mdslip_ros.stack import Stack, job_params, parse_args  # noqa: E402
+from test.ros.domains import private_domain  # noqa: E402
+from test.ros.ros_procs import (  # noqa: E402
     Probe,
     Proc,
     executable,
@@ -40,9 +42,6 @@ from ros_procs import (  # noqa: E402
     spin_until,
     start_graph,
 )
-
-from mdslip_ros import conversions as cv  # noqa: E402
-from mdslip_ros.stack import Stack, job_params, parse_args  # noqa: E402
 
 NS = 1e9
 

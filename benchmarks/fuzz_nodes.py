@@ -7,7 +7,7 @@ Counts per subscription and in total: messages, bad messages (oracle), messages 
 with a diagnostic, node deaths (a callback raised: must be 0) and messages with a
 non-finite output (must be 0).  Exit status 1 if any property was violated.
 
-Run:  ``./dev python benchmarks/fuzz_nodes.py --messages 10000 [--seed 1] [--json out.json]``
+Run:  ``./dev python -m benchmarks.fuzz_nodes --messages 10000 [--seed 1] [--json out.json]``
 """
 from __future__ import annotations
 
@@ -20,12 +20,11 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test" / "ros"))
-
 import rclpy  # noqa: E402
-from hostile import TARGETS, Capture, Harness, fleet  # noqa: E402
 from hypothesis import HealthCheck, Phase, given, seed, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
+
+from test.ros.hostile import TARGETS, Capture, Harness, fleet  # noqa: E402
 
 COLUMNS = ("messages", "bad", "answers", "safe_answers", "diagnostics", "deaths", "non_finite")
 

@@ -1,22 +1,15 @@
 """The P1 benchmark's accuracy reference (benchmarks/bench_models.py) is the models' physics:
 the solve_ivp baseline at the reference settings agrees with the MD-SLIP closed form and
 with the compiled SLIP / TD-SLIP strides."""
-import importlib.util
-from pathlib import Path
-
 import pytest
 
+from benchmarks import bench_models
 from mdslip_core.batch import batch_apex_map
-
-_PATH = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_models.py"
 
 
 @pytest.fixture(scope="module")
 def bm():
-    spec = importlib.util.spec_from_file_location("bench_models", _PATH)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return bench_models
 
 
 @pytest.mark.parametrize("name, tol", [("MD-SLIP", 1e-12), ("SLIP", 1e-11),

@@ -8,7 +8,6 @@ import math
 
 import numpy as np
 import pytest
-from reference import unilateral_stance
 
 from mdslip_core import Apex, Failure, paper_terrain
 from mdslip_core.analysis.contact import gait_friction
@@ -17,6 +16,8 @@ from mdslip_core.analysis.optimize import optimise_gait
 from mdslip_core.campaigns.gaits import gait
 from mdslip_core.models import paper_model
 from mdslip_core.models.mdslip import touchdown_state
+
+from .reference import unilateral_stance
 
 MODEL = paper_model("MD-SLIP")
 APEXES = [Apex(1.2, 1.5), Apex(1.5, 2.0), Apex(1.8, 0.8), Apex(1.4, 2.8), Apex(1.9, 2.2)]

@@ -8,9 +8,7 @@ non-finite number, no RuntimeWarning from a call that returns normally.
 from __future__ import annotations
 
 import math
-import sys
 import warnings
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -290,8 +288,7 @@ def test_malformed_csv_names_file_and_line(tmp_path, case):
 # gait_stability, spectral_measure / is_stable, stability_map, terrain constructors and
 # height, CsvTerrain.from_file, units, run_chunked, the engine's wrappers), floats drawn
 # from the box mixed with +-0, subnormals, +-1e308, NaN, +-inf and any float.
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
-import fuzz  # noqa: E402
+from benchmarks import fuzz  # noqa: E402
 
 ENTRY_EXAMPLES = {"apex_map": 80, "batch_apex_map": 50, "stance_law": 40, "law_call": 50,
                   "law_predict": 50, "deadbeat": 15, "fixed_point": 10, "stability": 15,

@@ -3,10 +3,11 @@ import math
 
 import numpy as np
 import pytest
-from reference import integrate_law
 
 from mdslip_core import MDSLIP, Apex
 from mdslip_core.models.mdslip import coefficients, touchdown_state
+
+from .reference import integrate_law
 
 K, C = 36.0, 0.96
 # (apex z, ydot, theta_td, C0, C1): B2 real (B0^2 > B1^2) and imaginary (B0^2 < B1^2) cases

@@ -8,13 +8,14 @@ import math
 
 import numpy as np
 import pytest
-from reference import unilateral_stance
 
 from mdslip_core import MDSLIP, SLIP, TDSLIP, Apex, Failure, paper_terrain
 from mdslip_core.analysis.contact import stance_friction
 from mdslip_core.batch import batch_apex_map
 from mdslip_core.campaigns.common import simulate
 from mdslip_core.models.mdslip import touchdown_state
+
+from .reference import unilateral_stance
 
 MODEL = MDSLIP(k=36.0, c=0.96)
 

@@ -23,11 +23,12 @@ rclpy = pytest.importorskip("rclpy")
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 from rclpy.event_handler import PublisherEventCallbacks  # noqa: E402
-from ros_procs import Proc, processes, ros_context, spin_until  # noqa: E402
 from ruamel.yaml import YAML  # noqa: E402
 from std_msgs.msg import Bool  # noqa: E402
 
 from mdslip_ros import bag  # noqa: E402
+
+from .ros_procs import Proc, processes, ros_context, spin_until  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 COLCON = Path(sys.executable).parent / "colcon"

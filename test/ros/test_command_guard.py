@@ -17,7 +17,6 @@ from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from rclpy.clock import Clock, ClockType  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
-from ros_procs import Proc, executable, processes, ros_context, spin_until  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Bool, Float64MultiArray  # noqa: E402
 
@@ -26,6 +25,8 @@ from mdslip_ros import topics  # noqa: E402
 from mdslip_ros.command_guard_node import CommandGuard  # noqa: E402
 from mdslip_ros.diagnostics import ERROR, OK  # noqa: E402
 from mdslip_ros.stance_controller_node import StanceController  # noqa: E402
+
+from .ros_procs import Proc, executable, processes, ros_context, spin_until  # noqa: E402
 
 WAIT = 120.0  # generous: a condition deadline, never a measured duration
 STREAMS = (topics.LEG_ACTUATOR_COMMANDS, topics.HIP_POSITION_COMMANDS,

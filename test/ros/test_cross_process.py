@@ -13,7 +13,7 @@ import pytest
 rclpy = pytest.importorskip("rclpy")
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
-from ros_procs import (  # noqa: E402
+from .ros_procs import (  # noqa: E402
     Probe,
     logs,
     processes,
@@ -211,9 +211,9 @@ def test_two_stacks_in_two_namespaces(tmp_path):
     started together on one graph (one domain): each writes the apexes it writes when it
     runs alone in the root namespace (no cross-talk), and each bag holds its own hopper's
     topics under its namespace (plus the shared /diagnostics)."""
-    from ros_procs import VENV_BIN, Proc
-
     from mdslip_ros import bag
+
+    from .ros_procs import VENV_BIN, Proc
 
     runs = {"h1": ["--target-z", "1.2", "--target-ydot", "3.13"],
             "h2": ["--target-z", "1.3", "--target-ydot", "3.5"]}

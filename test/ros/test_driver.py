@@ -13,9 +13,7 @@ from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.serialization import serialize_message as raw  # noqa: E402
-from ros_procs import spin_until  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
-from test_ros_nodes import TINY, P, bits, robot, stack_params  # noqa: E402
 
 from mdslip_core import MDSLIP  # noqa: E402
 from mdslip_core.state import Command, PolarState  # noqa: E402
@@ -24,6 +22,9 @@ from mdslip_ros import topics  # noqa: E402
 from mdslip_ros.simulator_node import Simulator  # noqa: E402
 from mdslip_ros.stack import Stack  # noqa: E402
 from mdslip_ros.stance_controller_node import StanceController  # noqa: E402
+
+from .ros_procs import spin_until  # noqa: E402
+from .test_ros_nodes import TINY, P, bits, robot, stack_params  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -237,9 +238,9 @@ def test_hip_mode_position_is_refused_for_models_with_hip_torque(ctx):
 def test_real_time_simulator_hops_on_the_ros2_control_streams(ctx):
     """The simulator as a ros2_control driver: it consumes only the forward command
     streams (effort in stance, position in flight) and hops at the target."""
-    from test_ros_nodes import SMALL, TARGET
-
     from mdslip_core.analysis.deadbeat import tracking_errors
+
+    from .test_ros_nodes import SMALL, TARGET
     params = stack_params(SMALL, 500.0, 3, real_time_factor=2.0, command_source="ros2_control",
                           terrain_timeout=120.0)
     st = Stack(params, robot=robot(SMALL), context=ctx)

@@ -11,9 +11,7 @@ from lifecycle_msgs.msg import Transition  # noqa: E402
 from lifecycle_msgs.srv import ChangeState, GetState  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
-from ros_procs import Proc, executable, ros_context, spin_until  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
-from test_ros_nodes import P, leg  # noqa: E402
 
 from mdslip_core.state import PolarState  # noqa: E402
 from mdslip_ros import conversions as cv  # noqa: E402
@@ -21,6 +19,10 @@ from mdslip_ros import topics  # noqa: E402
 from mdslip_ros.apex_planner_node import ApexPlanner  # noqa: E402
 from mdslip_ros.simulator_node import Simulator  # noqa: E402
 from mdslip_ros.stance_controller_node import StanceController  # noqa: E402
+
+from .ros_procs import Proc, executable, ros_context, spin_until  # noqa: E402
+from .test_node_inputs import leg  # noqa: E402
+from .test_ros_nodes import P  # noqa: E402
 
 NO_AUTOSTART = [Parameter("autostart", value=False)]
 

@@ -13,9 +13,9 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen, headless (before mujoco 
 pytest.importorskip("mujoco")
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
-from ros_procs import Probe, logs, processes, ros_context, spin_until, start_node  # noqa: E402
-
 from mdslip_ros import topics  # noqa: E402
+
+from .ros_procs import Probe, logs, processes, ros_context, spin_until, start_node  # noqa: E402
 
 TARGET_Z, TARGET_XDOT = 1.3, 4.70   # the goal apex [m, m/s] = (1.3, 1.5) dimensionless
 STRIDES = 10

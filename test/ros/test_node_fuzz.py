@@ -13,7 +13,6 @@ rclpy = pytest.importorskip("rclpy")
 hypothesis = pytest.importorskip("hypothesis")
 pytestmark = pytest.mark.ros
 
-import hostile  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import PoseStamped  # noqa: E402
 from hypothesis import HealthCheck, given, settings  # noqa: E402
@@ -21,12 +20,14 @@ from hypothesis import strategies as st  # noqa: E402
 from nav_msgs.msg import Odometry, Path  # noqa: E402
 from rclpy.experimental import EventsExecutor  # noqa: E402
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
-from ros_procs import spin_until  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout  # noqa: E402
 
 from mdslip_ros import conversions as cv  # noqa: E402
 from mdslip_ros import topics  # noqa: E402
+
+from . import hostile, hostile_messages  # noqa: E402
+from .ros_procs import spin_until  # noqa: E402
 
 FUZZ = settings(max_examples=300, deadline=None, derandomize=True, database=None,
                 suppress_health_check=list(HealthCheck))
@@ -59,7 +60,7 @@ def test_node_callbacks_survive_hostile_messages(fuzzed):
 
 # -- the raw decoder -------------------------------------------------------------------------
 @settings(FUZZ, max_examples=400)
-@given(hostile.raw_joint_states(topics.STATE_JOINTS))
+@given(hostile_messages.raw_joint_states(topics.STATE_JOINTS))
 def test_decode_joint_state_rejects_what_it_cannot_read(data):
     """Truncated, garbage, huge-count bytes: decode_joint_state raises ValueError or returns
     what rclpy reads from the same bytes (a message with a valid stamp)."""
@@ -185,7 +186,7 @@ def test_hostile_leg_states_through_dds_get_an_answer_or_a_diagnostic(ctx, capfd
                           and ctrl.pub.get_subscription_count() > 0, 60), "never matched"
 
         @settings(FUZZ, max_examples=30)
-        @given(hostile.raw_joint_states(topics.STATE_JOINTS, current=hostile._newer(ctrl)))
+        @given(hostile_messages.raw_joint_states(topics.STATE_JOINTS, current=hostile._newer(ctrl)))
         def one_message(data):
             before, held = published(), taken()
             with capture.installed():

@@ -7,26 +7,26 @@ with rclpy's own deserializer.
 """
 from __future__ import annotations
 
-import struct
-
 import pytest
 
 rclpy = pytest.importorskip("rclpy")
 pytestmark = pytest.mark.ros
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
-from domains import private_domain  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from rclpy.event_handler import PublisherEventCallbacks  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.serialization import deserialize_message  # noqa: E402
-from ros_procs import Proc, executable, processes, ros_context, spin_until  # noqa: E402
 from ruamel.yaml import YAML  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Bool, Float64MultiArray  # noqa: E402
 
 from mdslip_ros import bag  # noqa: E402
 from mdslip_ros.recorder_node import request_qos  # noqa: E402
+
+from .domains import private_domain  # noqa: E402
+from .mcap_walk import walk_mcap  # noqa: E402
+from .ros_procs import Proc, executable, processes, ros_context, spin_until  # noqa: E402
 
 RELIABLE = QoSProfile(depth=1000)  # deep enough that the publisher itself never drops
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -172,64 +172,6 @@ def test_metadata_is_rosbag2_v9(recording):
         assert offer["durability"] == qos.durability.name.lower()
         assert offer["liveliness"] == "automatic"
         assert set(offer["deadline"]) == {"sec", "nsec"}
-
-
-def _string(buf, pos):
-    (n,) = struct.unpack_from("<I", buf, pos)
-    return buf[pos + 4:pos + 4 + n].decode(), pos + 4 + n
-
-
-def _string_map(buf, pos):
-    (n,) = struct.unpack_from("<I", buf, pos)
-    end, out = pos + 4 + n, {}
-    pos += 4
-    while pos < end:
-        key, pos = _string(buf, pos)
-        out[key], pos = _string(buf, pos)
-    return out, end
-
-
-def _records(buf, pos, end):
-    while pos < end:
-        op, n = struct.unpack_from("<BQ", buf, pos)
-        yield op, buf[pos + 9:pos + 9 + n]
-        pos += 9 + n
-
-
-def walk_mcap(path):
-    """Independent MCAP reader (spec opcodes): channels, schemas, messages, metadata."""
-    data = path.read_bytes()
-    magic = b"\x89MCAP0\r\n"
-    assert data[:8] == magic and data[-8:] == magic
-    channels, schemas, counts, metadata = {}, {}, {}, {}
-
-    def visit(op, rec):
-        if op == 0x03:  # schema
-            sid, = struct.unpack_from("<H", rec)
-            schemas[sid], _ = _string(rec, 2)
-        elif op == 0x04:  # channel
-            cid, sid = struct.unpack_from("<HH", rec)
-            topic, pos = _string(rec, 4)
-            encoding, pos = _string(rec, pos)
-            channels[cid] = (topic, schemas[sid], encoding, _string_map(rec, pos)[0])
-        elif op == 0x05:  # message
-            cid, = struct.unpack_from("<H", rec)
-            counts[channels[cid][0]] = counts.get(channels[cid][0], 0) + 1
-        elif op == 0x06:  # chunk (uncompressed): start, end, size, crc, compression, records
-            compression, pos = _string(rec, 28)
-            assert compression == ""
-            (n,) = struct.unpack_from("<Q", rec, pos)
-            for inner in _records(rec, pos + 8, pos + 8 + n):
-                visit(*inner)
-        elif op == 0x0C:  # metadata
-            name, pos = _string(rec, 0)
-            metadata[name] = _string_map(rec, pos)[0]
-
-    for op, rec in _records(data, 8, len(data) - 8):
-        if op == 0x02:  # footer: the summary is a repeat of what was seen
-            break
-        visit(op, rec)
-    return channels, counts, metadata
 
 
 def test_mcap_file_agrees_with_metadata(recording):
@@ -422,7 +364,8 @@ def test_main_job_bag_reads_with_independent_readers(tmp_path):
 
     from mcap.reader import make_reader
     from rclpy.serialization import deserialize_message
-    from ros_procs import executable
+
+    from .ros_procs import executable
 
     out = tmp_path / "job"
     run = subprocess.run([str(executable("stack")), "--terrain", "3", "--target-z", "1.5",

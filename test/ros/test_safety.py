@@ -17,12 +17,13 @@ pytestmark = pytest.mark.ros
 from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from std_msgs.msg import Bool  # noqa: E402
-from test_ros_nodes import P, robot, stack_params  # noqa: E402
 
 from mdslip_ros import conversions as cv  # noqa: E402
 from mdslip_ros import topics  # noqa: E402
 from mdslip_ros.diagnostics import stale  # noqa: E402
 from mdslip_ros.stack import Stack  # noqa: E402
+
+from .test_ros_nodes import P, robot, stack_params  # noqa: E402
 
 
 class Watch(Node):

@@ -15,13 +15,14 @@ from lifecycle_msgs.msg import Transition  # noqa: E402
 from rclpy.clock import ClockType  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
-from ros_procs import Proc, executable, ros_context, spin_until  # noqa: E402
-from test_ros_nodes import TINY, robot, stack_params  # noqa: E402
 
 from mdslip_ros import bag, topics  # noqa: E402
 from mdslip_ros import conversions as cv  # noqa: E402
 from mdslip_ros.simulator_node import Simulator  # noqa: E402
 from mdslip_ros.stack import Stack  # noqa: E402
+
+from .ros_procs import Proc, executable, ros_context, spin_until  # noqa: E402
+from .test_ros_nodes import TINY, robot, stack_params  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -290,9 +291,10 @@ def test_a_second_clock_publisher_is_detected_and_reported(ctx):
     the publisher count (sim time would step backwards)."""
     from rclpy.experimental import EventsExecutor
     from rclpy.parameter import Parameter
-    from ros_procs import spin_until
 
     from mdslip_ros.simulator_node import Simulator
+
+    from .ros_procs import spin_until
     sims = [Simulator(context=ctx, namespace=ns, parameter_overrides=[
         Parameter("diagnostic_period", value=0.1), Parameter("terrain_timeout", value=600.0)])
         for ns in ("h1", "h2")]

@@ -1,0 +1,1 @@
+"""Core (numpy/scipy/numba) tests; shared helper: reference.py."""
