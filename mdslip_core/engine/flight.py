@@ -29,12 +29,11 @@ import math
 
 import numpy as np
 
+from mdslip_core.limits import FLIGHT_HORIZON, STANCE_HORIZON, TAU0_MAX  # noqa: F401  (re-exported)
+
 from .jit import kernel
 from .terrain import FLAT, height
 
-STANCE_HORIZON = 20.0  #: as ``hopper.STANCE_HORIZON``
-TAU0_MAX = 1e4  #: as ``hopper.TAU0_MAX``
-FLIGHT_HORIZON = 50.0  #: as ``flight.FLIGHT_HORIZON``
 CLEARANCE_SAMPLES = 129  #: as ``hopper._body_clearance``
 SKIP_MARGIN = 1e-9  #: a toe/body this far above ``zmax`` cannot touch the ground
 HALF_PI = math.pi / 2

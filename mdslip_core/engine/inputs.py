@@ -14,6 +14,8 @@ import numbers
 
 import numpy as np
 
+from mdslip_core import limits as L
+
 FINITE = (-math.inf, math.inf, False, "finite")
 POSITIVE = (0.0, math.inf, True, "finite and > 0")
 NONNEGATIVE = (0.0, math.inf, False, "finite and >= 0")
@@ -24,18 +26,18 @@ def _bounded(text, lo, hi):
     return (lo, hi, False, f"{text} (valid: [{lo:g}, {hi:g}])")
 
 
-# The scalar models' documented ranges (``models.hopper``: APEX_*_RANGE, K_RANGE, C_RANGE,
+# The scalar models' ranges (:mod:`mdslip_core.limits`: APEX_*_RANGE, K_RANGE, C_RANGE,
 # TD_*_RANGE, control bounds), so the engine refuses what they refuse: outside them a
 # compiled stride can overflow or never end (z = 1e308 with k = 1e22 hung a kernel).
-APEX_Z = _bounded("finite", -1e3, 1e3)
-APEX_YDOT = _bounded("finite and in [0, inf)", 0.0, 100.0)
-APEX_Y = _bounded("finite", -1e6, 1e6)
-STIFFNESS = _bounded("finite and > 0", 1e-3, 1e5)
-DAMPING = _bounded("finite and >= 0", 0.0, 1e3)
-LEG_R = _bounded("finite and > 0", 1e-6, 10.0)
-RATE = _bounded("finite", -1e3, 1e3)
-C0_RANGE, C1_RANGE = _bounded("finite", -10.0, 10.0), _bounded("finite", -1.5, 1.5)
-ALPHA = _bounded("finite", -100.0, 100.0)
+APEX_Z = _bounded("finite", *L.APEX_Z_RANGE)
+APEX_YDOT = _bounded("finite and in [0, inf)", *L.APEX_YDOT_RANGE)
+APEX_Y = _bounded("finite", *L.APEX_Y_RANGE)
+STIFFNESS = _bounded("finite and > 0", *L.K_RANGE)
+DAMPING = _bounded("finite and >= 0", *L.C_RANGE)
+LEG_R = _bounded("finite and > 0", *L.TD_R_RANGE)
+RATE = _bounded("finite", *L.TD_RATE_RANGE)
+C0_RANGE, C1_RANGE = _bounded("finite", *L.C0_RANGE), _bounded("finite", *L.C1_RANGE)
+ALPHA = _bounded("finite", *L.ALPHA_RANGE)
 
 #: ``ok`` of every result type: True where the failure code is 0 (``Failure.NONE``)
 OK = property(lambda self: self.failure == 0, doc="True where ``failure == 0``.")
