@@ -40,7 +40,6 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, ROOT)
 
 from mdslip_core import MDSLIP, Apex, Flat  # noqa: E402
 from mdslip_core.engine import batch_mdslip, mdslip_stride  # noqa: E402
@@ -201,7 +200,7 @@ def main(argv=None):
     print(f"RATIO engine (2 threads) / baseline: {eng_wall / base_wall:,.0f}x wall, "
           f"{eng_cpu / base_cpu:,.0f}x per CPU s  (goal >= 2000x)")
     print("   (engine vs the scalar map MDSLIP.apex_map: ~1e-14 relative, "
-          "python -m mdslip_core.engine.agreement)")
+          "python benchmarks/agreement.py)")
 
     # single-stride latency
     kind, params = encode(Flat())

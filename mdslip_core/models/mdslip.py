@@ -30,6 +30,7 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
+from mdslip_core.limits import C0_RANGE, C1_RANGE  # MD-SLIP controls
 from mdslip_core.models.hopper import (
     C_RANGE,
     K_RANGE,
@@ -43,9 +44,6 @@ from mdslip_core.models.hopper import (
 from mdslip_core.models.riccati import phi_of_t
 from mdslip_core.state import Apex, Failure, PolarState
 from mdslip_core.validate import check_finite, quiet
-
-C0_RANGE = (-10.0, 10.0)  #: MD-SLIP radial control C0
-C1_RANGE = (-1.5, 1.5)    #: MD-SLIP angular control C1 [rad]
 
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(96)
 
@@ -231,6 +229,7 @@ class MDSLIP(HopperModel):
 
     name = "MD-SLIP"
     controls = ("C0", "C1")
+    kernel = "MDSLIP"  #: engine.hopper model code (this class only: models.bridge)
     control_bounds = {"C0": C0_RANGE, "C1": C1_RANGE}
 
     def stance_law(self, touchdown: PolarState, C0: float = 0.0, C1: float = 0.0,
@@ -265,8 +264,8 @@ class MDSLIP(HopperModel):
 
         The scan (``n_scan`` grid points from ``max(1e-4, acos z + 1e-9)`` to pi/2 - 1e-4,
         the first sign change refined by brentq, xtol = rtol = 1e-15) runs compiled
-        (``engine.closed_form.symmetric_theta_td``); :meth:`_theta_at_bottom` is its Python
-        reference.
+        (``engine.closed_form.symmetric_theta_td``); ``test_symmetric_gait.py`` checks
+        that the apex map returns the apex at the angle found.
         """
         n_scan = int(n_scan)
         if n_scan < 2:
@@ -274,13 +273,6 @@ class MDSLIP(HopperModel):
         from mdslip_core.engine.closed_form import symmetric_theta_td
 
         return float(symmetric_theta_td(float(apex.z), float(apex.ydot), float(self.k), n_scan))
-
-    def _theta_at_bottom(self, apex: Apex, theta_td: float) -> float:
-        td = touchdown_state(apex, theta_td)
-        if td is None:
-            return float("nan")
-        a0, a1, b0, b1 = coefficients(td.rdot, td.theta, td.thetadot, self.k)
-        return float(state(self.bottom_time(td), td.theta, (a0, a1, b0, b1), self.k)[1])
 
 
 def touchdown_state(apex: Apex, theta_td: float) -> PolarState | None:

@@ -17,6 +17,7 @@ import math
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from mdslip_core.limits import ALPHA_RANGE
 from mdslip_core.models.hopper import (
     STANCE_HORIZON,
     TAU0_MAX,
@@ -93,6 +94,7 @@ class SLIP(HopperModel):
 
     name = "SLIP"
     controls = ()
+    kernel = "ODE"  #: engine.hopper model code (this class only: models.bridge)
 
     def stance(self, td: PolarState) -> StanceOutcome:
         return integrate_stance(self.k, self.c, td, horizon=self.stance_horizon)
@@ -114,7 +116,8 @@ class TDSLIP(HopperModel):
 
     name = "TD-SLIP"
     controls = ("alpha",)
-    control_bounds = {"alpha": (-100.0, 100.0)}
+    kernel = "ODE"  #: engine.hopper model code (this class only: models.bridge)
+    control_bounds = {"alpha": ALPHA_RANGE}
     max_iter = 60
 
     def stance(self, td: PolarState, alpha: float = 0.0) -> StanceOutcome:

@@ -13,10 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from mdslip_core.limits import HEIGHT_RANGE, Y_RANGE  # positions, heights [r0]
 from mdslip_core.validate import check_array, check_finite
-
-Y_RANGE = (-1e9, 1e9)        #: positions y [r0] accepted by ``height`` (and CSV samples)
-HEIGHT_RANGE = (-1e3, 1e3)   #: any terrain height, amplitude, offset or base [r0]
 
 
 def positions(y) -> np.ndarray:
@@ -39,12 +37,20 @@ class Terrain:
     def __call__(self, y):
         return self.height(y)
 
+    def engine_code(self):
+        """This terrain as the compiled engine's ``(kind, params)`` pair (cached on the
+        object; ValueError for classes the engine cannot run): :mod:`.encode`."""
+        from mdslip_core.terrain.encode import encode
+
+        return encode(self)
+
 
 class Flat(Terrain):
     """Level ground at constant height ``h`` (default 0, the paper's terrain 1).
 
     Valid: ``h`` in :data:`HEIGHT_RANGE` = [-1e3, 1e3] r0 (ValueError naming ``h``).
     """
+    _engine_kind = "flat"  #: :mod:`mdslip_core.terrain.encode` layout (this class only)
 
     resolution = np.inf
 

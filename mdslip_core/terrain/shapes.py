@@ -8,12 +8,12 @@ import math
 
 import numpy as np
 
+from mdslip_core.limits import LENGTH_RANGE  # periods, widths, wavelengths
 from mdslip_core.terrain.base import HEIGHT_RANGE, Terrain, positions
 from mdslip_core.validate import check_array, check_finite
 
 # Valid parameter ranges of the terrain constructors (issue 12), in r0 (and HEIGHT_RANGE).
 MIN_SPACING = 1e-9           #: smallest knot / sample spacing (finite slopes, resolution)
-LENGTH_RANGE = (1e-6, 1e6)   #: periods, widths, wavelengths
 HARMONIC_MAX = 10_000        #: largest MultiSine harmonic
 MAX_POINTS = 2**24           #: most knots / samples / mounds a terrain holds
 
@@ -108,6 +108,7 @@ class MultiSine(PeriodicTerrain):
     Valid: period in [1e-6, 1e6], 1 to 64 harmonics, integers in [1, 1e4]; amplitudes,
     offset in [-1e3, 1e3], phases in [-1e6, 1e6] (ValueError naming the field outside).
     """
+    _engine_kind = "multisine"  #: :mod:`mdslip_core.terrain.encode` layout (this class only)
 
     name = "multi-sine"
 
@@ -179,6 +180,7 @@ class Mounds(PeriodicTerrain):
     ``|y - centres[j]| < half_widths[j]`` (C1-smooth, zero slope at both feet); mounds
     must not overlap (modulo the period).  Negative heights give dips.
     """
+    _engine_kind = "mounds"  #: :mod:`mdslip_core.terrain.encode` layout (this class only)
 
     name = "mounds"
 
@@ -253,6 +255,7 @@ class PiecewiseLinear(PeriodicTerrain):
 
     ``z_n`` must equal ``z_0`` (the profile is continuous across the seam).
     """
+    _engine_kind = "piecewise"  #: :mod:`mdslip_core.terrain.encode` layout (this class only)
 
     name = "piecewise-linear"
 
@@ -295,6 +298,7 @@ class PiecewiseLinear(PeriodicTerrain):
 
 class ScaledTerrain(PeriodicTerrain):
     """``height(y) = factor * base.height(y)`` (how Table 3 relates terrains 3, 5, 7 to 2, 4, 6)."""
+    _engine_kind = "scaled"  #: :mod:`mdslip_core.terrain.encode` layout (this class only)
 
     def __init__(self, base: PeriodicTerrain, factor: float):
         self.base = base
